@@ -1,0 +1,12 @@
+#include "register.hpp"
+#include "stages.hpp"
+
+namespace vkf::bindings {
+
+void register_stages(pybind11::module_& m) {
+    register_surface_measurement(m);
+    register_tsdf_volume(m);
+    register_icp(m);
+}
+
+}  // namespace vkf::bindings

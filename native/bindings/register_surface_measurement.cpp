@@ -1,0 +1,7 @@
+#include "stages.hpp"
+
+namespace vkf::bindings {
+
+void register_surface_measurement(pybind11::module_&) {}
+
+}  // namespace vkf::bindings

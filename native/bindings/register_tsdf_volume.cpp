@@ -1,0 +1,7 @@
+#include "stages.hpp"
+
+namespace vkf::bindings {
+
+void register_tsdf_volume(pybind11::module_&) {}
+
+}  // namespace vkf::bindings

@@ -1,0 +1,64 @@
+"""Shared fixtures: one Vulkan context for the session, validation asserted clean after each test.
+
+Validation is on unless VKFUSION_VALIDATION=0 is set explicitly; every test that touched Vulkan
+fails if the Khronos validation layer reported anything during it.
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+
+import pytest
+
+os.environ.setdefault("VKFUSION_VALIDATION", "1")
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def shared_data_dir() -> pathlib.Path:
+    """../shared/data beside the checkout, or VKFUSION_DATA_DIR."""
+    return pathlib.Path(os.environ.get("VKFUSION_DATA_DIR", REPO_ROOT.parent / "shared" / "data"))
+
+
+@pytest.fixture(scope="session")
+def data_dir() -> pathlib.Path:
+    return shared_data_dir()
+
+
+@pytest.fixture(scope="session")
+def ctx():
+    """The session's shared Vulkan context (validation on unless disabled)."""
+    from vkfusion.engine import default_context
+
+    context = default_context()
+    if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
+        assert context.validation, "VKFUSION_VALIDATION is set but the validation layer is not active"
+    return context
+
+
+@pytest.fixture(autouse=True)
+def _validation_clean(request):
+    """Fail any test during which the validation layer reported a message."""
+    native = _native_if_loaded()
+    if native is not None:
+        native.clear_validation_messages()
+    yield
+    native = _native_if_loaded()
+    if native is not None:
+        messages = list(native.validation_messages())
+        native.clear_validation_messages()
+        assert not messages, "validation messages:\n" + "\n".join(messages)
+
+
+def _native_if_loaded():
+    import sys
+
+    return sys.modules.get("vkfusion._native")
+
+
+@pytest.fixture
+def output_dir(request) -> pathlib.Path:
+    """A per-test folder under test-output/ for artefacts (images, meshes) kept after the run."""
+    path = REPO_ROOT / "test-output" / request.node.name.replace("/", "_").replace("[", "_").replace("]", "")
+    path.mkdir(parents=True, exist_ok=True)
+    return path

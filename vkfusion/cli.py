@@ -1,0 +1,61 @@
+"""The `vkfusion` command line."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Optional, Sequence
+
+from . import __version__
+
+
+def _mib(n: int) -> str:
+    return f"{n / 2**20:.0f} MiB"
+
+
+def format_devices(infos: list[dict]) -> str:
+    """A table of `vkfusion.devices()` output, one device per block."""
+    lines = []
+    for d in infos:
+        mark = "selected" if d["selected"] else f"rejected: {d['rejected_reason']}"
+        lim = d["limits"]
+        heaps = ", ".join(f"{_mib(h['size_bytes'])}{' (device-local)' if h['device_local'] else ''}" for h in d["heaps"])
+        lines += [
+            f"[{d['index']}] {d['name']}  ({d['type']}, {mark})",
+            f"    driver: {d['driver']} {d['driver_info']}  Vulkan {d['api_version']}",
+            f"    maxStorageBufferRange: {lim['max_storage_buffer_range']} bytes ({_mib(lim['max_storage_buffer_range'])})",
+            f"    maxComputeWorkGroupSize: {lim['max_compute_work_group_size']}  invocations: "
+            f"{lim['max_compute_work_group_invocations']}  count: {lim['max_compute_work_group_count']}",
+            f"    subgroup size: {lim['subgroup_size']}  push constants: {lim['max_push_constants_size']} bytes  "
+            f"timestamps: {'yes' if d['timestamps'] else 'no'}",
+            f"    memory heaps: {heaps}",
+        ]
+    return "\n".join(lines)
+
+
+def _cmd_devices(args: argparse.Namespace) -> int:
+    from .engine import devices
+
+    print(format_devices(devices(args.device)))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vkfusion", description="KinectFusion on Vulkan compute shaders")
+    parser.add_argument("--version", action="version", version=f"vkfusion {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("devices", help="list Vulkan devices, the selected one and why others were rejected")
+    p.add_argument("--device", default=None, help="device index or name substring (default: VKFUSION_DEVICE or best)")
+    p.set_defaults(func=_cmd_devices)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ValueError, OSError) as exc:
+        print(f"vkfusion: error: {exc}", file=sys.stderr)
+        return 2
+    except RuntimeError as exc:
+        print(f"vkfusion: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
