@@ -69,6 +69,7 @@ void CommandStream::begin() {
     info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     VKF_CHECK(vkBeginCommandBuffer(cmd_, &info));
     if (queries_) vkCmdResetQueryPool(cmd_, queries_, 0, 2 * limits_.max_stages);
+    record_submission_barrier();
     sets_used_ = 0;
     stage_names_.clear();
     stage_open_ = false;
@@ -128,6 +129,16 @@ void CommandStream::dispatch_threads(const Kernel& kernel, const std::vector<con
     const auto& local = kernel.local_size();
     dispatch(kernel, buffers, push, push_bytes, groups_for(tx, local[0]), groups_for(ty, local[1]),
              groups_for(tz, local[2]));
+}
+
+void CommandStream::record_submission_barrier() {
+    VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+    b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT;
+    b.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_READ_BIT |
+                      VK_ACCESS_TRANSFER_WRITE_BIT;
+    vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+                         VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &b, 0, nullptr,
+                         0, nullptr);
 }
 
 void CommandStream::barrier() {

@@ -29,6 +29,8 @@ public:
     CommandStream& operator=(const CommandStream&) = delete;
 
     // Starts recording; waits for this stream's previous submission first if it is still running.
+    // The recording starts with a barrier against all earlier work on the queue, so streams may
+    // hand buffers to each other in submission order.
     void begin();
     // Binds `buffers` to bindings 0..n-1 and dispatches `groups` workgroups.
     void dispatch(const Kernel& kernel, const std::vector<const Buffer*>& buffers, const void* push,
@@ -67,6 +69,8 @@ private:
     std::map<std::string, double> stage_ms_;
 
     void require_recording(const char* what) const;
+    // Orders this submission after everything earlier on the queue (other streams included).
+    void record_submission_barrier();
     void read_timestamps();
 };
 

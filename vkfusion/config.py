@@ -1,0 +1,113 @@
+"""FusionConfig: every tunable of the KinectFusion pipeline, in metres, pixels and degrees."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Optional
+
+
+def _triple(name: str, value: Any, kind: type) -> tuple:
+    if isinstance(value, (int, float)):
+        value = (value, value, value)
+    value = tuple(value)
+    if len(value) != 3:
+        raise ValueError(f"FusionConfig.{name} must be one number or three, got {value!r}")
+    return tuple(kind(v) for v in value)
+
+
+@dataclass(frozen=True)
+class HealthThresholds:
+    """When a frame counts as tracked; any failed test marks it lost (not integrated)."""
+
+    min_inlier_ratio: float = 0.15  # inliers / valid live pixels at the finest level
+    min_inliers: int = 300  # absolute number of inlier correspondences at the finest level
+    max_rms_residual_m: float = 0.03  # RMS point-to-plane residual of the last iteration
+    max_condition_number: float = 1e5  # of J^T J; a single plane (3 DoF free) is far above this
+    max_translation_step_m: float = 0.15  # jump between consecutive tracked poses
+    max_rotation_step_deg: float = 20.0
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Configuration of `vkfusion.KinectFusion`. All fields are validated on construction.
+
+    The world frame is the first camera's frame. Unless `volume_origin_m` is given, the volume is
+    centred on the first camera's optical axis with its near face `volume_near_m` in front of it.
+    """
+
+    volume_resolution: tuple[int, int, int] = (256, 256, 256)  # voxels per axis (each <= 512 in total budget)
+    volume_size_m: tuple[float, float, float] = (3.0, 3.0, 3.0)  # edge lengths of the volume in metres
+    volume_origin_m: Optional[tuple[float, float, float]] = None  # world corner of voxel (0,0,0); None = auto
+    volume_near_m: float = 0.0  # auto placement: distance of the volume's near face from the first camera
+    truncation_m: Optional[float] = None  # TSDF truncation; None = 5 voxels (at least 1.5 cm)
+    max_weight: float = 128.0  # cap of the running TSDF weight (larger = slower adaptation, less noise)
+    weighting: str = "constant"  # per-observation weight: "constant" or "cos_depth"
+    color: bool = True  # integrate colour when frames carry it
+    depth_min_m: float = 0.2  # measurements nearer than this are invalid
+    depth_max_m: float = 4.0  # measurements farther than this are invalid
+    bilateral_radius_px: int = 3  # 7x7 window
+    bilateral_sigma_space_px: float = 4.5
+    bilateral_sigma_depth_m: float = 0.03
+    pyramid_levels: int = 3
+    icp_iterations: tuple[int, ...] = (10, 5, 4)  # per level, finest first
+    icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
+    icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
+    tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
+    health: HealthThresholds = field(default_factory=HealthThresholds)
+    reacquire_threshold_scale: float = 2.0  # ICP thresholds are widened by this while re-acquiring
+
+    def __post_init__(self) -> None:
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("volume_resolution", _triple("volume_resolution", self.volume_resolution, int))
+        set_("volume_size_m", _triple("volume_size_m", self.volume_size_m, float))
+        if self.volume_origin_m is not None:
+            set_("volume_origin_m", _triple("volume_origin_m", self.volume_origin_m, float))
+        set_("icp_iterations", tuple(int(i) for i in self.icp_iterations))
+        self._validate()
+
+    def _validate(self) -> None:
+        def need(ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(f"FusionConfig: {what}")
+
+        need(all(r >= 2 for r in self.volume_resolution), f"volume_resolution must be >= 2 per axis, got {self.volume_resolution}")
+        need(math.prod(self.volume_resolution) <= 512**3, f"volume_resolution {self.volume_resolution} exceeds 512^3 voxels")
+        need(all(s > 0 and math.isfinite(s) for s in self.volume_size_m), f"volume_size_m must be positive, got {self.volume_size_m}")
+        sizes = [s / r for s, r in zip(self.volume_size_m, self.volume_resolution)]
+        need(max(sizes) - min(sizes) <= 1e-6 * max(sizes), f"voxels must be cubic: volume_size_m / volume_resolution = {sizes}")
+        need(self.truncation_m is None or self.truncation_m > 0, f"truncation_m must be positive, got {self.truncation_m}")
+        need(self.max_weight > 0, f"max_weight must be positive, got {self.max_weight}")
+        need(self.weighting in ("constant", "cos_depth"), f"weighting must be 'constant' or 'cos_depth', got {self.weighting!r}")
+        need(0 <= self.depth_min_m < self.depth_max_m, f"need 0 <= depth_min_m < depth_max_m, got {self.depth_min_m}, {self.depth_max_m}")
+        need(self.bilateral_radius_px >= 0, "bilateral_radius_px must be >= 0")
+        need(self.bilateral_sigma_space_px > 0 and self.bilateral_sigma_depth_m > 0, "bilateral sigmas must be positive")
+        need(1 <= self.pyramid_levels <= 5, f"pyramid_levels must be 1..5, got {self.pyramid_levels}")
+        need(len(self.icp_iterations) == self.pyramid_levels, f"icp_iterations needs one count per pyramid level ({self.pyramid_levels}), got {self.icp_iterations}")
+        need(all(i >= 0 for i in self.icp_iterations), "icp_iterations must be >= 0")
+        need(self.icp_distance_threshold_m > 0, "icp_distance_threshold_m must be positive")
+        need(0 < self.icp_angle_threshold_deg < 90, "icp_angle_threshold_deg must be in (0, 90)")
+        need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
+        need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
+
+    @property
+    def voxel_size_m(self) -> float:
+        """Edge of one (cubic) voxel in metres."""
+        return self.volume_size_m[0] / self.volume_resolution[0]
+
+    @property
+    def effective_truncation_m(self) -> float:
+        return self.truncation_m if self.truncation_m is not None else max(5.0 * self.voxel_size_m, 0.015)
+
+    def origin_m(self) -> tuple[float, float, float]:
+        """World position of voxel (0, 0, 0)'s corner."""
+        if self.volume_origin_m is not None:
+            return self.volume_origin_m
+        sx, sy, _ = self.volume_size_m
+        return (-sx / 2.0, -sy / 2.0, self.volume_near_m)
+
+    def with_(self, **changes: Any) -> "FusionConfig":
+        """A copy with `changes` applied (validated)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
