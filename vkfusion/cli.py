@@ -1,11 +1,18 @@
-"""The `vkfusion` command line."""
+"""The `vkfusion` command line: devices, run, demo, eval (and the viewers added by later stages).
+
+Bad input (a missing folder, a malformed file, an invalid option) ends the command with one line
+on stderr naming the file and the problem, and exit status 2.
+"""
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+import warnings
 from typing import Optional, Sequence
 
 from . import __version__
+from .cli_fusion import add_fusion_arguments, add_run_parser, add_demo_parser
 
 
 def _mib(n: int) -> str:
@@ -42,15 +49,28 @@ def _cmd_devices(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vkfusion", description="KinectFusion on Vulkan compute shaders")
     parser.add_argument("--version", action="version", version=f"vkfusion {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("devices", help="list Vulkan devices, the selected one and why others were rejected")
     p.add_argument("--device", default=None, help="device index or name substring (default: VKFUSION_DEVICE or best)")
     p.set_defaults(func=_cmd_devices)
+    add_run_parser(sub)
+    add_demo_parser(sub)
+    from .eval.cli import add_parser as add_eval_parser
+
+    add_eval_parser(sub)
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> str:
+    return f"vkfusion: warning: {message}\n"
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="vkfusion: %(message)s")
+    warnings.formatwarning = _one_line_warning
     try:
         return int(args.func(args))
     except (ValueError, OSError) as exc:
@@ -59,3 +79,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except RuntimeError as exc:
         print(f"vkfusion: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("vkfusion: interrupted", file=sys.stderr)
+        return 130
+
+
+__all__ = ["main", "build_parser", "format_devices", "add_fusion_arguments"]

@@ -1,0 +1,148 @@
+"""Arguments shared by every command that fuses a sequence (run, demo, view, ar)."""
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+from typing import Any, Optional
+
+from .config import FusionConfig
+
+
+def _numbers(text: str, kind: type, name: str) -> tuple:
+    try:
+        values = tuple(kind(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name} must be a number or X,Y,Z, got {text!r}") from None
+    if len(values) not in (1, 3):
+        raise argparse.ArgumentTypeError(f"{name} must be a number or X,Y,Z, got {text!r}")
+    return values * 3 if len(values) == 1 else values
+
+
+def _resolution(text: str) -> tuple:
+    return _numbers(text, int, "--resolution")
+
+
+def _size(text: str) -> tuple:
+    return _numbers(text, float, "--volume-size")
+
+
+def _intrinsics(text: str) -> tuple:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(f"--intrinsics must be fx,fy,cx,cy, got {text!r}")
+    return values
+
+
+def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
+    """Data selection and fusion flags (the `vkfusion run` set)."""
+    p.add_argument("--frames", type=int, default=None, help="fuse at most N frames")
+    p.add_argument("--stride", type=int, default=1, help="use every K-th frame")
+    p.add_argument("--start", type=int, default=0, help="first frame index")
+    p.add_argument("--resolution", type=_resolution, default=None, help="voxels per axis: R or X,Y,Z")
+    p.add_argument("--volume-size", type=_size, default=None, help="volume edge length in metres: M or X,Y,Z")
+    p.add_argument("--voxel-size", type=float, default=None, help="voxel edge in metres")
+    p.add_argument("--volume-origin", type=_size, default=None,
+                   help="world position (first-camera frame) of the volume corner X,Y,Z (default: centred ahead)")
+    p.add_argument("--truncation", type=float, default=None, help="TSDF truncation in metres (default 5 voxels)")
+    p.add_argument("--depth-max", type=float, default=None, help="ignore depth beyond M metres (default 4)")
+    p.add_argument("--depth-scale", type=float, default=None, help="raw depth units per metre (overrides the data set)")
+    p.add_argument("--intrinsics", type=_intrinsics, default=None, help="fx,fy,cx,cy (overrides the data set)")
+    p.add_argument("--no-color", action="store_true", help="do not integrate colour")
+    p.add_argument("--device", default=None, help="Vulkan device index or name substring")
+    p.add_argument("--tracking", choices=("model", "frame"), default="model", help="frame-to-model or frame-to-frame ICP")
+    p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip", help="what to do with an unreadable frame")
+
+
+def volume_geometry(resolution: Optional[tuple], size_m: Optional[tuple], voxel_m: Optional[float]) -> dict[str, Any]:
+    """Resolution and size from any two of (resolution, volume size, voxel size).
+
+    Missing values come from FusionConfig's defaults, resolution first. All three must agree.
+    """
+    defaults = FusionConfig()
+    if voxel_m is not None and not (voxel_m > 0 and math.isfinite(voxel_m)):
+        raise ValueError(f"--voxel-size must be a positive number of metres, got {voxel_m}")
+    given = sum(v is not None for v in (resolution, size_m, voxel_m))
+    if given == 3:
+        for r, s in zip(resolution, size_m):
+            if abs(s / r - voxel_m) > 1e-6 * voxel_m:
+                raise ValueError(f"--resolution {resolution}, --volume-size {size_m} and --voxel-size {voxel_m} disagree")
+    if resolution is None and size_m is not None and voxel_m is not None:
+        resolution = tuple(max(2, round(s / voxel_m)) for s in size_m)
+        size_m = tuple(r * voxel_m for r in resolution)
+    if resolution is None:
+        resolution = defaults.volume_resolution
+    if size_m is None:
+        size_m = tuple(r * voxel_m for r in resolution) if voxel_m is not None else defaults.volume_size_m
+    return {"volume_resolution": tuple(resolution), "volume_size_m": tuple(size_m)}
+
+
+def config_from_args(args: argparse.Namespace, **overrides: Any) -> FusionConfig:
+    """FusionConfig from the fusion flags (ValueError on inconsistent values)."""
+    fields: dict[str, Any] = volume_geometry(args.resolution, args.volume_size, args.voxel_size)
+    if args.volume_origin is not None:
+        fields["volume_origin_m"] = args.volume_origin
+    if args.truncation is not None:
+        fields["truncation_m"] = args.truncation
+    if args.depth_max is not None:
+        fields["depth_max_m"] = args.depth_max
+    fields["color"] = not args.no_color
+    fields["tracking"] = args.tracking
+    fields.update(overrides)
+    return FusionConfig(**fields)
+
+
+def open_loader(data: str, args: argparse.Namespace):
+    """The DataLoader for DATA with the selection flags applied."""
+    from . import loaders
+
+    options: dict[str, Any] = {"stride": args.stride, "start": args.start, "on_bad_frame": args.on_bad_frame}
+    if args.frames is not None:
+        options["max_frames"] = args.frames
+    if args.depth_scale is not None:
+        options["depth_scale"] = args.depth_scale
+    if args.intrinsics is not None:
+        options["intrinsics"] = args.intrinsics
+    return loaders.open(data, **options)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .run import run_sequence
+
+    config = config_from_args(args)
+    with open_loader(args.data, args) as loader:
+        result = run_sequence(loader, config, args.out, device=args.device)
+    s = result.summary
+    ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if "ate_rmse_m" in s else ""
+    print(f"fused {s['frames']} frames ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} skipped) "
+          f"at {s['fps']:.2f} fps{ate}")
+    print(f"mesh: {result.mesh_path}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")
+    return 0
+
+
+def add_run_parser(sub) -> None:
+    p = sub.add_parser("run", help="fuse a sequence; write mesh.ply, trajectory.txt and summary.json")
+    p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    add_fusion_arguments(p)
+    p.set_defaults(func=_cmd_run)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    paths = run_demo(args.out, frames=args.frames, device=args.device)
+    for name, path in paths.items():
+        print(f"{name}: {path}")
+    return 0
+
+
+def add_demo_parser(sub) -> None:
+    p = sub.add_parser("demo", help="fuse the built-in synthetic scene and render a picture of the mesh")
+    p.add_argument("--out", type=Path, default=Path("vkfusion-demo"), help="output folder (default ./vkfusion-demo)")
+    p.add_argument("--frames", type=int, default=60, help="number of synthetic frames (default 60)")
+    p.add_argument("--device", default=None, help="Vulkan device index or name substring")
+    p.set_defaults(func=_cmd_demo)

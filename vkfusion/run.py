@@ -1,0 +1,116 @@
+"""Fuse a whole sequence and write its results: the engine behind `vkfusion run` and `demo`."""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from .config import FusionConfig
+from .loaders.base import DataLoader
+from .progress import Progress
+
+log = logging.getLogger("vkfusion.run")
+
+
+@dataclass
+class RunResult:
+    """What a run produced: output paths and the summary written to summary.json."""
+
+    out_dir: Path
+    mesh_path: Path
+    trajectory_path: Path
+    summary_path: Path
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def _stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
+    keys = sorted({k for d in per_frame for k in d})
+    return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
+
+
+def _accuracy(gt_stamps: list[float], gt_poses: list[np.ndarray], stamps: list[float], poses: list[np.ndarray]) -> dict:
+    """ATE/RPE of the estimate against the frames' ground truth (same frames, so index-matched)."""
+    from .eval.metrics import ate, rpe
+
+    if len(gt_poses) < 3:
+        return {}
+    gt = (np.asarray(gt_stamps), np.asarray(gt_poses))
+    est = (np.asarray(stamps), np.asarray(poses))
+    out: dict[str, Any] = {"ate": ate(gt, est)}
+    out["ate_rmse_m"] = out["ate"]["rmse"]
+    try:
+        out["rpe"] = rpe(gt, est, 1.0)
+    except ValueError as exc:
+        out["rpe"] = None
+        out["rpe_error"] = str(exc)
+    return out
+
+
+def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
+                 device: Optional[str] = None, progress: bool = True) -> RunResult:
+    """Fuse every frame of `loader` with `config`; write mesh.ply, trajectory.txt, summary.json.
+
+    The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
+    tracking was lost keep the last good pose. Ground truth, where the loader has it, is
+    evaluated with ATE (SE(3)-aligned) and RPE over 1 s.
+    """
+    from . import engine
+    from .fusion import KinectFusion
+    from .io.mesh import save_mesh
+    from .io.trajectory import write_tum
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fusion = KinectFusion(loader.intrinsics, config=config, device=device)
+    try:
+        total = len(loader)
+    except TypeError:
+        total = None
+    bar = Progress(total) if progress else None
+    stamps, poses, gt_stamps, gt_poses, gt_est, stage_ms = [], [], [], [], [], []
+    counts = {"tracked": 0, "lost": 0}
+    start = time.perf_counter()
+    for frame in loader:
+        result = fusion.process(frame)
+        stamps.append(frame.timestamp_s)
+        poses.append(result.T_world_cam)
+        stage_ms.append(result.stage_ms)
+        counts["tracked" if result.tracked else "lost"] += 1
+        if frame.T_world_cam_gt is not None:
+            gt_stamps.append(frame.timestamp_s)
+            gt_poses.append(frame.T_world_cam_gt)
+            gt_est.append(result.T_world_cam)
+        if bar:
+            bar.update(result.state, counts["lost"])
+    elapsed = time.perf_counter() - start
+    if bar:
+        bar.close()
+    if not poses:
+        raise ValueError("the sequence yielded no frames")
+
+    mesh_path, traj_path, summary_path = out / "mesh.ply", out / "trajectory.txt", out / "summary.json"
+    save_mesh(fusion.extract_mesh(), mesh_path)
+    write_tum(traj_path, stamps, np.asarray(poses))
+    summary: dict[str, Any] = {
+        "frames": len(poses),
+        "tracked": counts["tracked"],
+        "lost": counts["lost"],
+        "skipped": len(loader.skipped),
+        "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
+        "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
+        "wall_s": elapsed,
+        "stage_ms": _stage_means(stage_ms),
+        "device": fusion.device_name,
+        "config": config.to_dict(),
+    }
+    if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
+        summary["validation_messages"] = len(engine.validation_messages())
+    summary.update(_accuracy(gt_stamps, gt_poses, gt_stamps, gt_est))
+    summary_path.write_text(json.dumps(summary, indent=2, default=float))
+    return RunResult(out, mesh_path, traj_path, summary_path, summary)
