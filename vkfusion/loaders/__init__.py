@@ -1,9 +1,17 @@
-"""RGB-D data loaders: every source yields vkfusion.Frame objects through DataLoader."""
+"""RGB-D data loaders: every source yields vkfusion.Frame objects through DataLoader.
+
+RealSenseLoader (needs pyrealsense2) and SyntheticLoader (needs vkfusion.synthetic) import
+their dependencies only when constructed.
+"""
 from .base import DataLoader
+from .detect import detect_format, open
 from .icl_nuim import ICLNUIMLoader
+from .realsense import RealSenseLoader
 from .redwood import RedwoodLoader
 from .replica import ReplicaLoader
 from .seven_scenes import SevenScenesLoader
+from .synthetic import SyntheticLoader
 from .tum import TUMLoader
 
-__all__ = ["DataLoader", "TUMLoader", "SevenScenesLoader", "ICLNUIMLoader", "RedwoodLoader", "ReplicaLoader"]
+__all__ = ["DataLoader", "open", "detect_format", "TUMLoader", "SevenScenesLoader", "ICLNUIMLoader",
+           "RedwoodLoader", "ReplicaLoader", "RealSenseLoader", "SyntheticLoader"]

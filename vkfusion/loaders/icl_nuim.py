@@ -14,10 +14,11 @@ from .images import depth_to_m, read_color, read_depth_png
 
 DEPTH_SCALE = 5000.0
 FPS = 30.0
-# ICL-NUIM renders with a negative fy: with fy = -480 the back-projected points
-# (x, (v - cy) z / fy, z) are in the frame its camera-to-world poses expect (y up in the image
-# means y up in the camera); tests/loaders checks this against the ground truth and that +480
-# does not fit. Flipping the sign instead would need an improper (det -1) pose correction.
+# ICL-NUIM renders with a negative fy. With fy = -480 the back-projected points
+# (x, (v - cy) z / fy, z) are in the camera frame its camera-to-world poses expect;
+# tests/loaders checks this against the ground truth and that +480 does not fit. (An
+# equivalent choice is fy = +480 with every pose conjugated, T' = F T F, F = diag(1, -1, 1, 1),
+# which also mirrors the world's y axis; we keep the data set's own poses and sign.)
 CAMERA = CameraInfo(481.2, -480.0, 319.5, 239.5, 640, 480, "ICL-NUIM intrinsics")
 
 

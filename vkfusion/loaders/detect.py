@@ -1,0 +1,100 @@
+"""open(path): pick the loader for a folder, recording file or pseudo-path."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Dict, Union
+
+from ..errors import DataError
+from .base import DataLoader
+
+LOOKED_FOR = ("rgb.txt/depth.txt (TUM)", "frame-NNNNNN.depth.png (7-Scenes)", "depth/ + pose.txt (ICL-NUIM)",
+              "depth/ + color/ (Redwood)", "results/ or cam_params.json (Replica)", ".bag/.db3 (RealSense)",
+              "'synthetic[:key=value,...]'", "'realsense' (live camera)")
+_SYNTHETIC_KEYS = {"frames": "n_frames"}
+
+
+def _number(text: str) -> Any:
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_synthetic(spec: str) -> Dict[str, Any]:
+    """'synthetic:seed=3,frames=40' -> {'seed': 3, 'n_frames': 40} (numbers parsed, 'frames' = n_frames)."""
+    _, _, rest = spec.partition(":")
+    options: Dict[str, Any] = {}
+    for item in filter(None, (part.strip() for part in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise DataError(spec, f"bad synthetic option {item!r}; expected key=value")
+        key = key.strip()
+        options[_SYNTHETIC_KEYS.get(key, key)] = _number(value.strip())
+    return options
+
+
+def _is_realsense_recording(path: Path) -> bool:
+    if path.is_file():
+        return path.suffix.lower() in (".bag", ".db3")
+    return path.is_dir() and any(path.glob("*.db3"))
+
+
+def detect_format(path: Path) -> str:
+    """Format name (tum, 7scenes, icl-nuim, redwood, replica, realsense) of an existing path."""
+    if _is_realsense_recording(path):
+        return "realsense"
+    if not path.is_dir():
+        raise DataError(path, f"unknown format: not a folder or a .bag/.db3 recording (looked for {'; '.join(LOOKED_FOR)})")
+    names = {p.name for p in path.iterdir()}
+    if "depth.txt" in names or "rgb.txt" in names:
+        return "tum"
+    if any(n.startswith("frame-") and n.endswith(".depth.png") for n in names):
+        return "7scenes"
+    if "depth" in names and "pose.txt" in names:
+        return "icl-nuim"
+    if "depth" in names and ("color" in names or "trajectory.log" in names or "camera_primesense.json" in names):
+        return "redwood"
+    if "results" in names or "cam_params.json" in names:
+        return "replica"
+    raise DataError(path, f"unknown format (looked for {'; '.join(LOOKED_FOR)})")
+
+
+def open(path: Union[str, "os.PathLike[str]"], **overrides: Any) -> DataLoader:  # noqa: A001
+    """The loader for `path`, constructed with `overrides` (loader options, e.g. max_frames=10).
+
+    `path`: a data set folder, a RealSense .bag/.db3 recording, 'realsense' for a live camera,
+    or 'synthetic' / 'synthetic:seed=3,frames=40' for SyntheticLoader. DataError when the path
+    is missing or its format unknown (the message lists what was looked for).
+    """
+    text = os.fspath(path)
+    if text == "synthetic" or text.startswith("synthetic:"):
+        from .synthetic import SyntheticLoader
+
+        return SyntheticLoader(**{**parse_synthetic(text), **overrides})
+    if text == "realsense":
+        from .realsense import RealSenseLoader
+
+        return RealSenseLoader(None, **overrides)
+    p = Path(text)
+    if not p.exists():
+        raise DataError(p, "no such file or folder")
+    return _construct(detect_format(p), p, overrides)
+
+
+def _construct(fmt: str, path: Path, overrides: Dict[str, Any]) -> DataLoader:
+    if fmt == "realsense":
+        from .realsense import RealSenseLoader as cls
+    elif fmt == "tum":
+        from .tum import TUMLoader as cls
+    elif fmt == "7scenes":
+        from .seven_scenes import SevenScenesLoader as cls
+    elif fmt == "icl-nuim":
+        from .icl_nuim import ICLNUIMLoader as cls
+    elif fmt == "redwood":
+        from .redwood import RedwoodLoader as cls
+    else:
+        from .replica import ReplicaLoader as cls
+    return cls(path, **overrides)
