@@ -17,8 +17,8 @@ _EIGHT_BIT_MODES = ("1", "L", "P", "LA", "PA")
 
 def _open(path: Path) -> Image.Image:
     try:
-        image = Image.open(path)
-        image.load()
+        with Image.open(path) as image:
+            image.load()
     except FileNotFoundError:
         raise DataError(path, "image file not found") from None
     except UnidentifiedImageError:
