@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import logging
 import os
-from pathlib import Path
 import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
