@@ -12,17 +12,7 @@ import pytest
 
 os.environ.setdefault("VKFUSION_VALIDATION", "1")
 
-REPO_ROOT = pathlib.Path(__file__).resolve().parents[1]
-
-
-def shared_data_dir() -> pathlib.Path:
-    """../shared/data beside the checkout, or VKFUSION_DATA_DIR."""
-    return pathlib.Path(os.environ.get("VKFUSION_DATA_DIR", REPO_ROOT.parent / "shared" / "data"))
-
-
-@pytest.fixture(scope="session")
-def data_dir() -> pathlib.Path:
-    return shared_data_dir()
+from data_paths import REPO_ROOT
 
 
 @pytest.fixture(scope="session")

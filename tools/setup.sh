@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 DEBIAN_PACKAGES=(
   g++ cmake ninja-build python3-venv python3-dev
   libvulkan-dev glslang-tools spirv-tools mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
-  libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb
+  libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri xvfb libusb-1.0-0
 )
 
 missing=()
@@ -24,4 +24,4 @@ fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q "scikit-build-core>=0.8" "pybind11>=2.11"
-.venv/bin/python -m pip install -q --no-build-isolation -e ".[test,viewer]"
+.venv/bin/python -m pip install -q --no-build-isolation -e ".[test,viewer,realsense]"
