@@ -1,0 +1,1 @@
+"""Synthetic RGB-D test scenes (placeholder, filled below)."""

@@ -1,0 +1,150 @@
+"""The analytic test room: a closed box room with objects of varied curvature.
+
+Scene (world) axes: x along the room's 4 m length, y along its 3 m width, z up; the origin lies on
+the floor at the room's centre, so the floor is the plane z = 0 (`floor_height_m`), the ceiling
+z = 2.6 and the walls x = +-2, y = +-1.5. All lengths are metres.
+
+The SDF is the minimum of exact primitive SDFs, positive in free space. It is the exact Euclidean
+distance to the surface everywhere in free space and inside the walls; inside an object it is
+exact where only that object contains the point and a lower bound on the distance where solids
+overlap (objects sink 1 cm into the floor so that no thin gaps form at contacts).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Optional, Sequence
+
+import numpy as np
+import trimesh
+
+from ..se3 import exp_so3
+from . import surface
+from .primitives import Box, Cylinder, Primitive, Room, Sphere, Torus
+
+ROOM_SIZE_M = (4.0, 3.0, 2.6)
+
+
+def default_objects() -> list[Primitive]:
+    """The standard furniture: sphere, rounded box, cylinder, tilted torus and a ledge by a wall."""
+    yaw = exp_so3([0.0, 0.0, np.deg2rad(25.0)])
+    tilt = exp_so3([np.deg2rad(30.0), 0.0, 0.0])
+    return [
+        Sphere([-0.45, 0.25, 0.27], 0.28),
+        Box("rounded_box", [0.45, 0.30, 0.29], [0.22, 0.18, 0.30], yaw, rounding_m=0.04),
+        Cylinder([0.10, -0.45, 0.39], 0.12, 0.40),
+        Torus([-0.55, -0.40, 0.15], 0.20, 0.06, tilt),
+        Box("ledge", [-0.60, 1.35, 0.20], [0.60, 0.20, 0.20], cell_m=0.2,
+            colors=((150, 150, 160), (90, 90, 100))),
+    ]
+
+
+class RoomScene:
+    """A room of size room_size_m = (x, y, z) metres, floor at z = 0, centred on x = y = 0.
+
+    objects: solids inside the room (default `default_objects()`). `primitives[0]` is the room
+    shell; labels returned by `label` and the renderer index `primitives`.
+    """
+
+    floor_height_m = 0.0
+    up_axis = 2
+
+    def __init__(self, objects: Optional[Sequence[Primitive]] = None,
+                 room_size_m: Sequence[float] = ROOM_SIZE_M):
+        size = np.asarray(room_size_m, dtype=np.float64)
+        self.room_min_m = np.array([-size[0] / 2, -size[1] / 2, 0.0])
+        self.room_max_m = self.room_min_m + size
+        room = Room((self.room_min_m + self.room_max_m) / 2, size / 2)
+        self.primitives: list[Primitive] = [room, *(default_objects() if objects is None else objects)]
+        self._meshes: dict[float, trimesh.Trimesh] = {}
+
+    @property
+    def names(self) -> list[str]:
+        """Primitive names, indexed by label."""
+        return [p.name for p in self.primitives]
+
+    @property
+    def bounds_m(self) -> np.ndarray:
+        """(2, 3) float64: room min and max corners."""
+        return np.stack([self.room_min_m, self.room_max_m])
+
+    @property
+    def floor_plane(self) -> tuple[np.ndarray, float]:
+        """Floor as (unit normal n (3,), offset d): points x on it satisfy n . x + d = 0, n points up."""
+        return np.array([0.0, 0.0, 1.0]), -self.floor_height_m
+
+    def sdf_all(self, points_m: np.ndarray) -> np.ndarray:
+        """(..., P) signed distance of points (..., 3) to every primitive."""
+        p = np.asarray(points_m, dtype=np.float64)
+        return np.stack([prim.sdf(p) for prim in self.primitives], axis=-1)
+
+    def sdf(self, points_m: np.ndarray) -> np.ndarray:
+        """(...,) float64 signed distance in metres of points (..., 3); positive in free space."""
+        p = _points(points_m)
+        shape = p.shape[:-1]
+        p = p.reshape(-1, 3)
+        out = self.primitives[0].sdf(p)
+        for prim in self.primitives[1:]:
+            lower = np.linalg.norm(p - prim.center_m, axis=1) - prim.bound_radius_m
+            sel = np.flatnonzero(lower < out)
+            out[sel] = np.minimum(out[sel], prim.sdf(p[sel]))
+        return out.reshape(shape)
+
+    def label(self, points_m: np.ndarray) -> np.ndarray:
+        """(...,) int index into `primitives` of the solid whose SDF is smallest at each point."""
+        return np.argmin(self.sdf_all(_points(points_m)), axis=-1)
+
+    def color(self, points_m: np.ndarray) -> np.ndarray:
+        """(..., 3) uint8 albedo of points (..., 3), taken from the nearest primitive's texture."""
+        p = _points(points_m)
+        lab = self.label(p)
+        out = np.zeros(p.shape[:-1] + (3,), dtype=np.uint8)
+        for k, prim in enumerate(self.primitives):
+            sel = lab == k
+            if np.any(sel):
+                out[sel] = prim.color(p[sel])
+        return out
+
+    def distance_to_surface(self, points_m: np.ndarray) -> np.ndarray:
+        """(...,) unsigned distance in metres to the true surface, |sdf|.
+
+        Exact for points in free space, inside walls, or inside exactly one object; a lower bound
+        (within about 1 cm, the sink depth) for points inside overlapping solids.
+        """
+        return np.abs(self.sdf(points_m))
+
+    def true_mesh(self, spacing_m: float = 0.01) -> trimesh.Trimesh:
+        """Marching-cubes mesh of the zero level set on a grid of `spacing_m` (cached per spacing).
+
+        Closed, normals pointing into free space; vertices lie within ~1e-3 spacing of the
+        surface on planes and within spacing^2 * curvature / 8 on curved parts.
+        """
+        key = float(spacing_m)
+        if key not in self._meshes:
+            self._meshes[key] = surface.sparse_marching_cubes(
+                self.sdf, self.room_min_m, self.room_max_m, key)
+        return self._meshes[key].copy()
+
+    def intersect(self, origin_m: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """First hit of rays origin_m (3,) + t dirs (N, 3): (t (N,) float64, label (N,) int16).
+
+        Every ray from inside the room hits (the room is closed), so t is finite everywhere.
+        """
+        origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
+        if self.sdf(origin) <= 0.0:
+            raise ValueError(f"ray origin {origin.tolist()} is not in free space")
+        ts = np.stack([prim.intersect(origin, dirs) for prim in self.primitives])
+        lab = np.argmin(ts, axis=0)
+        return ts[lab, np.arange(len(dirs))], lab.astype(np.int16)
+
+
+def _points(points_m) -> np.ndarray:
+    p = np.asarray(points_m, dtype=np.float64)
+    if p.shape[-1:] != (3,):
+        raise ValueError(f"points must have shape (..., 3), got {p.shape}")
+    return p
+
+
+@lru_cache(maxsize=1)
+def default_scene() -> RoomScene:
+    """A shared default RoomScene (treat as read-only)."""
+    return RoomScene()
