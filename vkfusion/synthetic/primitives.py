@@ -28,7 +28,20 @@ def _nonzero(d: np.ndarray) -> np.ndarray:
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+    """Row-wise dot product (...,) of (..., 3) arrays (explicit columns: fast for short rows)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def _norm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(a, a))
+
+
+def _max3(a: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
+
+
+def _min3(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[..., 0], a[..., 1]), a[..., 2])
 
 
 def _quadratic_near(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -47,8 +60,7 @@ def _quadratic_near(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.nda
 def box_sdf(p: np.ndarray, half: np.ndarray) -> np.ndarray:
     """Exact signed distance (..., ) of points p (..., 3) to the axis-aligned box |x| <= half."""
     q = np.abs(p) - half
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    return outside + np.minimum(q.max(axis=-1), 0.0)
+    return _norm(np.maximum(q, 0.0)) + np.minimum(_max3(q), 0.0)
 
 
 def slab(o: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +68,7 @@ def slab(o: np.ndarray, d: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np
     inv = 1.0 / _nonzero(d)
     t1 = (-half - o) * inv
     t2 = (half - o) * inv
-    return np.minimum(t1, t2).max(axis=1), np.maximum(t1, t2).min(axis=1)
+    return _max3(np.minimum(t1, t2)), _min3(np.maximum(t1, t2))
 
 
 class Primitive:
@@ -96,15 +108,18 @@ class Primitive:
         h = 1e-6
         offsets = np.array([[1, -1, -1], [-1, -1, 1], [-1, 1, -1], [1, 1, 1]], dtype=np.float64)
         g = sum(k * self.local_sdf(p + h * k)[:, None] for k in offsets)
-        g = g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), _TINY)
-        return g @ self.rotation.T
+        return self.to_world_dir(g / np.maximum(_norm(g), _TINY)[:, None])
+
+    def to_world_dir(self, v: np.ndarray) -> np.ndarray:
+        """Local directions (N, 3) -> world directions (N, 3)."""
+        return v @ self.rotation.T if self._rotated else v
 
     def intersect(self, origin_m: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         """First entering hit t (N,) of rays origin_m + t dirs (world), np.inf where missed."""
         o = self.to_local(origin_m)
-        d = dirs @ self.rotation
+        d = dirs @ self.rotation if self._rotated else dirs
         t = np.full(len(d), np.inf)
-        near, far = _quadratic_near(_dot(d, d), d @ o, float(o @ o) - self.bound_radius_m**2)
+        near, far = _quadratic_near(_dot(d, d), _dot(d, o), float(o @ o) - self.bound_radius_m**2)
         cand = np.flatnonzero(far > 0.0)
         if cand.size:
             t[cand] = self.local_intersect(o, d[cand], np.maximum(near[cand], 0.0), far[cand])
@@ -116,7 +131,7 @@ class Primitive:
 
     def sphere_trace(self, o, d, t0, t1) -> np.ndarray:
         """Sphere-trace the local SDF from t0 until |sdf| < TRACE_TOL_M or t > t1, then refine."""
-        inv_len = 1.0 / np.linalg.norm(d, axis=1)
+        inv_len = 1.0 / _norm(d)
         out = np.full(len(d), np.inf)
         idx = np.arange(len(d))
         t = np.array(t0, dtype=np.float64)
@@ -159,18 +174,22 @@ class Sphere(Primitive):
         self.colors = colors
 
     def local_sdf(self, p):
-        return np.linalg.norm(p, axis=-1) - self.radius_m
+        return _norm(p) - self.radius_m
+
+    def normal(self, points_m):
+        q = points_m - self.center_m
+        return q / _norm(q)[:, None]
 
     def local_intersect(self, o, d, t0, t1):
         c = float(o @ o) - self.radius_m**2
         if c <= 0.0:
             return np.full(len(d), np.inf)
-        near, _ = _quadratic_near(_dot(d, d), d @ o, np.full(len(d), c))
+        near, _ = _quadratic_near(_dot(d, d), _dot(d, o), np.full(len(d), c))
         return np.where(near > 0.0, near, np.inf)
 
     def local_color(self, p):
         lon = np.arctan2(p[..., 1], p[..., 0])
-        lat = np.arcsin(np.clip(p[..., 2] / np.maximum(np.linalg.norm(p, axis=-1), _TINY), -1, 1))
+        lat = np.arcsin(np.clip(p[..., 2] / np.maximum(_norm(p), _TINY), -1, 1))
         return texture.checker2(lon / (np.pi / 6), lat / (np.pi / 8), *self.colors)
 
 
@@ -215,7 +234,7 @@ class Cylinder(Primitive):
         self.colors = colors
 
     def local_sdf(self, p):
-        dx = np.linalg.norm(p[..., :2], axis=-1) - self.radius_m
+        dx = np.hypot(p[..., 0], p[..., 1]) - self.radius_m
         dz = np.abs(p[..., 2]) - self.half_height_m
         outside = np.hypot(np.maximum(dx, 0.0), np.maximum(dz, 0.0))
         return outside + np.minimum(np.maximum(dx, dz), 0.0)
@@ -225,13 +244,14 @@ class Cylinder(Primitive):
         c = float(o[:2] @ o[:2]) - r * r
         t = np.full(len(d), np.inf)
         if c > 0.0:
-            near, _ = _quadratic_near(_dot(d[:, :2], d[:, :2]), d[:, :2] @ o[:2], np.full(len(d), c))
+            a = d[:, 0] ** 2 + d[:, 1] ** 2
+            near, _ = _quadratic_near(a, d[:, 0] * o[0] + d[:, 1] * o[1], np.full(len(d), c))
             z = o[2] + near * d[:, 2]
             t = np.where((near > 0.0) & (np.abs(z) <= h), near, t)
         if abs(o[2]) > h:
             tc = (np.copysign(h, o[2]) - o[2]) / _nonzero(d[:, 2])
             xy = o[:2] + tc[:, None] * d[:, :2]
-            on_cap = (tc > 0.0) & (_dot(xy, xy) <= r * r)
+            on_cap = (tc > 0.0) & (xy[:, 0] ** 2 + xy[:, 1] ** 2 <= r * r)
             t = np.where(on_cap, np.minimum(t, tc), t)
         return t
 
@@ -251,12 +271,12 @@ class Torus(Primitive):
         self.colors = colors
 
     def local_sdf(self, p):
-        ring = np.linalg.norm(p[..., :2], axis=-1) - self.major_m
+        ring = np.hypot(p[..., 0], p[..., 1]) - self.major_m
         return np.hypot(ring, p[..., 2]) - self.minor_m
 
     def local_color(self, p):
         u = np.arctan2(p[..., 1], p[..., 0])
-        v = np.arctan2(p[..., 2], np.linalg.norm(p[..., :2], axis=-1) - self.major_m)
+        v = np.arctan2(p[..., 2], np.hypot(p[..., 0], p[..., 1]) - self.major_m)
         return texture.checker2(u / (np.pi / 8), v / (np.pi / 3), *self.colors)
 
 
@@ -267,7 +287,7 @@ class Room(Primitive):
     """
 
     def __init__(self, center_m, half_m):
-        super().__init__("room", center_m, None, np.inf)
+        super().__init__("room", center_m, None, np.inf)  # axis-aligned: intersect skips rotation
         self.half_m = np.asarray(half_m, dtype=np.float64)
 
     def local_sdf(self, p):
@@ -277,13 +297,23 @@ class Room(Primitive):
         o = self.to_local(origin_m)
         if np.any(np.abs(o) >= self.half_m):
             raise ValueError(f"camera origin {origin_m.tolist()} is outside the room")
-        _, leave = slab(o, dirs @ self.rotation, self.half_m)
+        _, leave = slab(o, dirs, self.half_m)
         return leave
+
+    def normal(self, points_m):
+        """Unit inward (free-space facing) normal (N, 3) of the nearest face."""
+        face = self.face(self.to_local(points_m))
+        out = np.zeros((len(face), 3))
+        out[np.arange(len(face)), face // 2] = np.where(face % 2 == 0, 1.0, -1.0)
+        return out
 
     def face(self, p: np.ndarray) -> np.ndarray:
         """Index (...,) of the nearest face: 0/1 = -x/+x wall, 2/3 = -y/+y wall, 4 floor, 5 ceiling."""
-        gaps = np.concatenate([p + self.half_m, self.half_m - p], axis=-1)[..., [0, 3, 1, 4, 2, 5]]
-        return np.argmin(gaps, axis=-1)
+        g = self.half_m - np.abs(p)
+        axis = np.where((g[..., 0] <= g[..., 1]) & (g[..., 0] <= g[..., 2]), 0,
+                        np.where(g[..., 1] <= g[..., 2], 1, 2))
+        side = np.take_along_axis(p, axis[..., None], axis=-1)[..., 0] > 0.0
+        return 2 * axis + side
 
     def local_color(self, p):
         return texture.room_albedo(p + self.half_m, self.face(p))

@@ -84,7 +84,8 @@ class RoomScene:
         p = p.reshape(-1, 3)
         out = self.primitives[0].sdf(p)
         for prim in self.primitives[1:]:
-            lower = np.linalg.norm(p - prim.center_m, axis=1) - prim.bound_radius_m
+            q = p - prim.center_m
+            lower = np.sqrt(q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2) - prim.bound_radius_m
             sel = np.flatnonzero(lower < out)
             out[sel] = np.minimum(out[sel], prim.sdf(p[sel]))
         return out.reshape(shape)
@@ -127,11 +128,10 @@ class RoomScene:
     def intersect(self, origin_m: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First hit of rays origin_m (3,) + t dirs (N, 3): (t (N,) float64, label (N,) int16).
 
-        Every ray from inside the room hits (the room is closed), so t is finite everywhere.
+        The origin must be in free space (not checked here). Every ray from inside the room hits
+        (the room is closed), so t is finite everywhere.
         """
         origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
-        if self.sdf(origin) <= 0.0:
-            raise ValueError(f"ray origin {origin.tolist()} is not in free space")
         ts = np.stack([prim.intersect(origin, dirs) for prim in self.primitives])
         lab = np.argmin(ts, axis=0)
         return ts[lab, np.arange(len(dirs))], lab.astype(np.int16)

@@ -14,7 +14,7 @@ from skimage.measure import marching_cubes
 
 BLOCK_CELLS = 4
 SLAB_BLOCKS = 16
-_CHUNK = 1 << 19
+_CHUNK = 1 << 15
 # Grid offset (fraction of a cell) that keeps axis-aligned faces off the sample planes.
 _GRID_OFFSET = 0.3137
 

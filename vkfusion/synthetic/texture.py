@@ -12,6 +12,7 @@ ROOM_FACES = (
     ((205, 185, 150), (120, 90, 60), 0.3),
     ((240, 240, 235), (215, 215, 210), 1.0),
 )
+_CELL_OFFSET = 0.2371
 # Which two room coordinates span each face (x, y, z indices).
 _FACE_AXES = ((1, 2), (1, 2), (0, 2), (0, 2), (0, 1), (0, 1))
 
@@ -23,13 +24,15 @@ def _pick(parity: np.ndarray, color_a, color_b) -> np.ndarray:
 
 
 def checker2(u: np.ndarray, v: np.ndarray, color_a, color_b) -> np.ndarray:
-    """Checkerboard with unit cells in (u, v): color_a where floor(u) + floor(v) is even."""
-    return _pick((np.floor(u) + np.floor(v)) % 2 == 0, color_a, color_b)
+    """Checkerboard with unit cells in (u, v), offset by 0.2371 cell so that surfaces at integer
+    coordinates (room faces, box faces) do not flicker between colours."""
+    return _pick((np.floor(u + _CELL_OFFSET) + np.floor(v + _CELL_OFFSET)) % 2 == 0, color_a, color_b)
 
 
 def checker3(p: np.ndarray, color_a, color_b) -> np.ndarray:
-    """3-D checkerboard with unit cells in p (..., 3)."""
-    return _pick(np.floor(p).sum(axis=-1) % 2 == 0, color_a, color_b)
+    """3-D checkerboard with unit cells in p (..., 3), offset so faces at integer p stay one colour."""
+    q = np.floor(p + _CELL_OFFSET)
+    return _pick((q[..., 0] + q[..., 1] + q[..., 2]) % 2 == 0, color_a, color_b)
 
 
 def room_albedo(p_corner: np.ndarray, face: np.ndarray) -> np.ndarray:

@@ -1,0 +1,96 @@
+"""Camera paths in scene coordinates (z up), as (N, 4, 4) float64 camera-to-world poses.
+
+Camera frame: x right, y down, z forward (optical axis).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..se3 import exp_so3
+
+UP = np.array([0.0, 0.0, 1.0])
+ORBIT_TARGET_M = np.array([0.0, 0.0, 0.30])
+ORBIT_AXES_M = (1.6, 1.1)
+ORBIT_HEIGHT_M = 1.30
+ORBIT_RATE_RAD_S = 0.15
+ORBIT_START_RAD = -np.pi / 2
+
+
+def look_at(eye_m, target_m, up=UP) -> np.ndarray:
+    """(4, 4) camera-to-world pose at eye_m looking at target_m, image 'up' towards `up`."""
+    eye = np.asarray(eye_m, dtype=np.float64)
+    z = np.asarray(target_m, dtype=np.float64) - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = eye
+    return T
+
+
+class Jitter:
+    """Smooth hand-held shake: per axis, three sinusoids (0.5-2 Hz) with seeded phases/frequencies.
+
+    Translation amplitude 3 mm and rotation amplitude 0.25 deg per sinusoid.
+    """
+
+    def __init__(self, rng: np.random.Generator, trans_m: float = 0.003, rot_deg: float = 0.25):
+        self.freq_hz = rng.uniform(0.5, 2.0, size=(2, 3, 3))
+        self.phase = rng.uniform(0.0, 2 * np.pi, size=(2, 3, 3))
+        self.amp = np.array([trans_m, np.deg2rad(rot_deg)])
+
+    def __call__(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """(translation (3,) metres in world, rotation vector (3,) radians in camera frame) at t_s."""
+        s = np.sin(2 * np.pi * self.freq_hz * t_s + self.phase).sum(axis=2)
+        return self.amp[0] * s[0], self.amp[1] * s[1]
+
+
+def orbit_pose(t_s: float, jitter: Jitter) -> np.ndarray:
+    """Pose at time t_s on the default orbit: an ellipse about the objects with slow breathing.
+
+    The camera circles the objects (1.1-1.75 m horizontally from the room centre, 1.2-1.4 m high,
+    starting on the -y side looking towards +y) at about 0.26 m/s and 9 deg/s, aiming at a slowly
+    wandering point near the objects' centre, plus hand-held jitter.
+    """
+    phi = ORBIT_START_RAD + ORBIT_RATE_RAD_S * t_s
+    scale = 1.0 + 0.08 * np.sin(0.35 * t_s)
+    eye = np.array([ORBIT_AXES_M[0] * scale * np.cos(phi), ORBIT_AXES_M[1] * scale * np.sin(phi),
+                    ORBIT_HEIGHT_M + 0.10 * np.sin(0.5 * t_s)])
+    target = ORBIT_TARGET_M + 0.08 * np.array([np.sin(0.23 * t_s), np.sin(0.31 * t_s + 1.0), 0.0])
+    shake_m, shake_rad = jitter(t_s)
+    T = look_at(eye + shake_m, target)
+    T[:3, :3] = T[:3, :3] @ exp_so3(shake_rad)
+    return T
+
+
+def orbit(n_frames: int, fps: float, rng: np.random.Generator) -> np.ndarray:
+    """(n_frames, 4, 4) default hand-held orbit sampled at `fps`."""
+    jitter = Jitter(rng)
+    return np.stack([orbit_pose(i / fps, jitter) for i in range(n_frames)])
+
+
+def static(n_frames: int, fps: float, rng: np.random.Generator) -> np.ndarray:
+    """(n_frames, 4, 4) the orbit's first pose, without jitter, repeated (a tripod camera)."""
+    still = Jitter(rng, trans_m=0.0, rot_deg=0.0)
+    return np.repeat(orbit_pose(0.0, still)[None], n_frames, axis=0)
+
+
+TRAJECTORIES = {"orbit": orbit, "static": static}
+
+
+def jump_transform(T_world_cam: np.ndarray, jump_m: float, jump_deg: float, dir_cam=(1.0, 0.0, 0.0)) -> np.ndarray:
+    """World-frame rigid jump J (4, 4) about the camera centre of T_world_cam.
+
+    J translates by jump_m along the unit camera-frame direction dir_cam (expressed in the world
+    through T_world_cam's rotation) and rotates by jump_deg about the world up axis through the
+    camera centre, so J @ T_world_cam sits jump_m away, yawed by jump_deg.
+    """
+    c = T_world_cam[:3, 3]
+    d = T_world_cam[:3, :3] @ np.asarray(dir_cam, dtype=np.float64)
+    d /= np.linalg.norm(d)
+    R = exp_so3(np.deg2rad(jump_deg) * UP)
+    J = np.eye(4)
+    J[:3, :3] = R
+    J[:3, 3] = c + jump_m * d - R @ c
+    return J
