@@ -19,6 +19,7 @@ from . import texture
 
 TRACE_TOL_M = 1e-5
 TRACE_MAX_ITER = 160
+NEWTON_STEPS = 3
 _TINY = 1e-300
 
 
@@ -149,13 +150,17 @@ class Primitive:
         return out
 
     def newton(self, o, d, t) -> np.ndarray:
-        """Two Newton steps on sdf(o + t d) = 0 with a central-difference derivative along the ray."""
+        """Safeguarded Newton steps on sdf(o + t d) = 0 (central-difference derivative along the
+        ray); a step is kept only where it reduces |sdf|."""
         h = 1e-7
-        for _ in range(2):
-            f = self.local_sdf(o + t[:, None] * d)
+        f = self.local_sdf(o + t[:, None] * d)
+        for _ in range(NEWTON_STEPS):
             g = (self.local_sdf(o + (t + h)[:, None] * d) - self.local_sdf(o + (t - h)[:, None] * d)) / (2 * h)
-            step = np.where(np.abs(g) > 1e-3, f / np.where(np.abs(g) > 1e-3, g, 1.0), 0.0)
-            t = t - np.clip(step, -1e-4, 1e-4)
+            ok = np.abs(g) > 1e-9
+            t_new = t - np.where(ok, f / np.where(ok, g, 1.0), 0.0)
+            f_new = self.local_sdf(o + t_new[:, None] * d)
+            better = np.abs(f_new) < np.abs(f)
+            t, f = np.where(better, t_new, t), np.where(better, f_new, f)
         return t
 
     def local_sdf(self, p: np.ndarray) -> np.ndarray:
@@ -214,8 +219,11 @@ class Box(Primitive):
         hit = (enter <= leave) & (enter > 0.0)
         if self.rounding_m == 0.0:
             return np.where(hit, enter, np.inf)
-        out = np.full(len(d), np.inf)
-        idx = np.flatnonzero(hit)
+        out = np.where(hit, enter, np.inf)
+        # Entry points on a face's flat part (only the face axis beyond the inner box) are exact.
+        p = o + np.where(hit, enter, 0.0)[:, None] * d
+        beyond = np.abs(p) > self.half_m - self.rounding_m
+        idx = np.flatnonzero(hit & (beyond.sum(axis=1) > 1))
         out[idx] = self.sphere_trace(o, d[idx], enter[idx], leave[idx])
         return out
 
