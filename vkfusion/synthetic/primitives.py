@@ -20,6 +20,7 @@ from . import texture
 TRACE_TOL_M = 1e-5
 TRACE_MAX_ITER = 160
 NEWTON_STEPS = 3
+CHUNK_RAYS = 16384
 _TINY = 1e-300
 
 
@@ -104,27 +105,43 @@ class Primitive:
         return self.local_color(self.to_local(points_m))
 
     def normal(self, points_m: np.ndarray) -> np.ndarray:
-        """Unit SDF gradient (N, 3) at world points (N, 3): points into free space."""
-        p = self.to_local(points_m)
+        """Unit SDF gradient (N, 3) at world points (N, 3) on the surface: points into free space."""
+        g = self.local_normal(self.to_local(points_m))
+        return self.to_world_dir(g / np.maximum(_norm(g), _TINY)[:, None])
+
+    def local_normal(self, p: np.ndarray) -> np.ndarray:
+        """Unnormalised SDF gradient (N, 3) at local points; tetrahedral central differences."""
         h = 1e-6
         offsets = np.array([[1, -1, -1], [-1, -1, 1], [-1, 1, -1], [1, 1, 1]], dtype=np.float64)
-        g = sum(k * self.local_sdf(p + h * k)[:, None] for k in offsets)
-        return self.to_world_dir(g / np.maximum(_norm(g), _TINY)[:, None])
+        return sum(k * self.local_sdf(p + h * k)[:, None] for k in offsets)
 
     def to_world_dir(self, v: np.ndarray) -> np.ndarray:
         """Local directions (N, 3) -> world directions (N, 3)."""
-        return v @ self.rotation.T if self._rotated else v
+        return np.einsum("ij,nj->ni", self.rotation, v) if self._rotated else v
 
     def intersect(self, origin_m: np.ndarray, dirs: np.ndarray) -> np.ndarray:
-        """First entering hit t (N,) of rays origin_m + t dirs (world), np.inf where missed."""
-        o = self.to_local(origin_m)
-        d = dirs @ self.rotation if self._rotated else dirs
-        t = np.full(len(d), np.inf)
-        near, far = _quadratic_near(_dot(d, d), _dot(d, o), float(o @ o) - self.bound_radius_m**2)
-        cand = np.flatnonzero(far > 0.0)
+        """First entering hit t (N,) of rays origin_m + t dirs (world), np.inf where missed.
+
+        Rays are culled against the bounding sphere in chunks; the survivors are intersected
+        together (one sphere-tracing loop for the whole image).
+        """
+        oc = origin_m - self.center_m
+        c = float(oc @ oc) - self.bound_radius_m**2
+        parts = []
+        for i in range(0, len(dirs), CHUNK_RAYS):
+            d = dirs[i:i + CHUNK_RAYS]
+            near, far = _quadratic_near(_dot(d, d), _dot(d, oc), c)
+            keep = np.flatnonzero(far > 0.0)
+            parts.append((keep + i, np.maximum(near[keep], 0.0), far[keep]))
+        cand, t0, t1 = (np.concatenate(x) for x in zip(*parts))
+        t = np.full(len(dirs), np.inf)
         if cand.size:
-            t[cand] = self.local_intersect(o, d[cand], np.maximum(near[cand], 0.0), far[cand])
+            t[cand] = self.local_intersect(self.to_local(origin_m), self.to_local_dir(dirs[cand]), t0, t1)
         return t
+
+    def to_local_dir(self, v: np.ndarray) -> np.ndarray:
+        """World directions (N, 3) -> local directions (N, 3)."""
+        return np.einsum("ji,nj->ni", self.rotation, v) if self._rotated else v
 
     def local_intersect(self, o, d, t0, t1) -> np.ndarray:
         """Hits (M,) of local rays o + t d (M, 3) known to be within [t0, t1]; sphere traced."""
@@ -214,6 +231,18 @@ class Box(Primitive):
         r = self.rounding_m
         return box_sdf(p, self.half_m - r) - r
 
+    def local_normal(self, p):
+        """Exact gradient on the surface: nearest face axis (sharp) or from the inner box (rounded)."""
+        if self.rounding_m > 0.0:
+            q = np.maximum(np.abs(p) - (self.half_m - self.rounding_m), 0.0)
+            return np.copysign(q, p)
+        excess = np.abs(p) - self.half_m
+        axis = np.argmax(excess, axis=1)
+        out = np.zeros_like(p)
+        rows = np.arange(len(p))
+        out[rows, axis] = np.sign(p[rows, axis])
+        return out
+
     def local_intersect(self, o, d, t0, t1):
         enter, leave = slab(o, d, self.half_m)
         hit = (enter <= leave) & (enter > 0.0)
@@ -246,6 +275,14 @@ class Cylinder(Primitive):
         dz = np.abs(p[..., 2]) - self.half_height_m
         outside = np.hypot(np.maximum(dx, 0.0), np.maximum(dz, 0.0))
         return outside + np.minimum(np.maximum(dx, dz), 0.0)
+
+    def local_normal(self, p):
+        """Exact gradient on the surface: cap normal or radial side normal, whichever face is nearer."""
+        rho = np.maximum(np.hypot(p[:, 0], p[:, 1]), _TINY)
+        cap = np.abs(p[:, 2]) - self.half_height_m > rho - self.radius_m
+        side = np.stack([p[:, 0] / rho, p[:, 1] / rho, np.zeros(len(p))], axis=1)
+        top = np.stack([np.zeros(len(p)), np.zeros(len(p)), np.sign(p[:, 2])], axis=1)
+        return np.where(cap[:, None], top, side)
 
     def local_intersect(self, o, d, t0, t1):
         r, h = self.radius_m, self.half_height_m
@@ -282,6 +319,22 @@ class Torus(Primitive):
         ring = np.hypot(p[..., 0], p[..., 1]) - self.major_m
         return np.hypot(ring, p[..., 2]) - self.minor_m
 
+    def local_intersect(self, o, d, t0, t1):
+        """Sphere trace within the bounding sphere clipped to the tube's slab |z| <= minor_m."""
+        dz = _nonzero(d[:, 2])
+        za, zb = (-self.minor_m - o[2]) / dz, (self.minor_m - o[2]) / dz
+        t0, t1 = np.maximum(t0, np.minimum(za, zb)), np.minimum(t1, np.maximum(za, zb))
+        out = np.full(len(d), np.inf)
+        idx = np.flatnonzero(t0 <= t1)
+        out[idx] = self.sphere_trace(o, d[idx], t0[idx], t1[idx])
+        return out
+
+    def local_normal(self, p):
+        """Exact gradient: from the nearest point of the ring (radius major_m) to p."""
+        rho = np.maximum(np.hypot(p[:, 0], p[:, 1]), _TINY)
+        scale = self.major_m / rho
+        return p - np.stack([p[:, 0] * scale, p[:, 1] * scale, np.zeros(len(p))], axis=1)
+
     def local_color(self, p):
         u = np.arctan2(p[..., 1], p[..., 0])
         v = np.arctan2(p[..., 2], np.hypot(p[..., 0], p[..., 1]) - self.major_m)
@@ -305,8 +358,8 @@ class Room(Primitive):
         o = self.to_local(origin_m)
         if np.any(np.abs(o) >= self.half_m):
             raise ValueError(f"camera origin {origin_m.tolist()} is outside the room")
-        _, leave = slab(o, dirs, self.half_m)
-        return leave
+        return np.concatenate([slab(o, dirs[i:i + CHUNK_RAYS], self.half_m)[1]
+                               for i in range(0, len(dirs), CHUNK_RAYS)])
 
     def normal(self, points_m):
         """Unit inward (free-space facing) normal (N, 3) of the nearest face."""

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Optional
 
 import numpy as np
 
 from ..camera import Intrinsics
-from ..se3 import check_rigid
+from ..se3 import check_rigid, inverse
 from .scene import RoomScene
 
 
@@ -63,13 +64,12 @@ def render(scene: RoomScene, intrinsics: Intrinsics, T_world_cam: np.ndarray) ->
     T = check_rigid("T_world_cam", T_world_cam)
     if scene.sdf(T[:3, 3]) <= 0.0:
         raise ValueError(f"camera centre {T[:3, 3].tolist()} is not in free space")
+    R, origin = T[:3, :3], T[:3, 3]
     rays = camera_rays(intrinsics)
-    n = len(rays)
-    depth, label = np.empty(n), np.empty(n, dtype=np.int16)
-    color, normal = np.empty((n, 3), dtype=np.uint8), np.empty((n, 3), dtype=np.float32)
-    for i in range(0, n, CHUNK_RAYS):
-        s = slice(i, i + CHUNK_RAYS)
-        depth[s], label[s], normal[s], color[s] = _render_rays(scene, T, rays[s])
+    rays_world = np.einsum("ij,nj->ni", R, rays)
+    subsets = [screen_candidates(intrinsics, T, p.center_m, p.bound_radius_m) for p in scene.primitives]
+    depth, label = scene.intersect(origin, rays_world, subsets)
+    normal, color = _shade(scene, origin + depth[:, None] * rays_world, label, R)
     dot = normal[:, 0] * rays[:, 0] + normal[:, 1] * rays[:, 1] + normal[:, 2]
     cos = np.minimum(np.abs(dot) / _ray_lengths(intrinsics), 1.0)
     shape = (intrinsics.height, intrinsics.width)
@@ -78,17 +78,45 @@ def render(scene: RoomScene, intrinsics: Intrinsics, T_world_cam: np.ndarray) ->
                   cos_incidence=cos.astype(np.float32).reshape(shape), label=label.reshape(shape))
 
 
-def _render_rays(scene: RoomScene, T: np.ndarray, rays_cam: np.ndarray):
-    """Depth (M,), label (M,), camera-frame normal (M, 3) and albedo (M, 3) of camera rays (M, 3)."""
-    R, origin = T[:3, :3], T[:3, 3]
-    rays_world = rays_cam @ R.T
-    depth, label = scene.intersect(origin, rays_world)
-    points = origin + depth[:, None] * rays_world
-    normal_world = np.empty_like(points)
+def _shade(scene: RoomScene, points: np.ndarray, label: np.ndarray, R: np.ndarray):
+    """Camera-frame normals (N, 3) float32 and albedo (N, 3) uint8 of labelled world points (N, 3)."""
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(len(scene.primitives) + 1))
+    normal = np.empty(points.shape, dtype=np.float32)
     color = np.empty(points.shape, dtype=np.uint8)
-    for k in np.unique(label):
-        sel = label == k
-        prim = scene.primitives[k]
-        normal_world[sel] = prim.normal(points[sel])
-        color[sel] = prim.color(points[sel])
-    return depth, label, normal_world @ R, color
+    for k, prim in enumerate(scene.primitives):
+        idx = order[bounds[k]:bounds[k + 1]]
+        for i in range(0, len(idx), CHUNK_RAYS):
+            sub = idx[i:i + CHUNK_RAYS]
+            p = points[sub]
+            normal[sub] = np.einsum("ji,nj->ni", R, prim.normal(p))
+            color[sub] = prim.color(p)
+    return normal, color
+
+
+def screen_candidates(intrinsics: Intrinsics, T_world_cam: np.ndarray, center_m: np.ndarray,
+                      radius_m: float) -> Optional[np.ndarray]:
+    """Row-major pixel indices whose rays may hit the sphere (center_m, radius_m), or None (= all).
+
+    Uses the exact image-plane extent of the sphere's projection on each camera axis, widened by
+    one pixel; None when the camera is within the sphere or the sphere reaches behind it.
+    """
+    if not np.isfinite(radius_m):
+        return None
+    c = inverse(T_world_cam)[:3, :3] @ (center_m - T_world_cam[:3, 3])
+    lo_hi = []
+    for axis, f, pp, size in ((0, intrinsics.fx, intrinsics.cx, intrinsics.width),
+                              (1, intrinsics.fy, intrinsics.cy, intrinsics.height)):
+        dist = np.hypot(c[axis], c[2])
+        if dist <= radius_m * 1.001:
+            return None
+        half = np.arcsin(radius_m / dist)
+        mid = np.arctan2(c[axis], c[2])
+        if abs(mid) + half >= np.pi / 2 - 1e-3:
+            return None
+        ends = np.sort(f * np.tan([mid - half, mid + half]) + pp)
+        lo = int(np.clip(np.floor(ends[0]) - 1, 0, size))
+        hi = int(np.clip(np.ceil(ends[1]) + 2, 0, size))
+        lo_hi.append((lo, hi))
+    (u0, u1), (v0, v1) = lo_hi
+    return np.add.outer(np.arange(v0, v1) * intrinsics.width, np.arange(u0, u1)).ravel()

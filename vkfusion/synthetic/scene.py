@@ -125,16 +125,28 @@ class RoomScene:
                 self.sdf, self.room_min_m, self.room_max_m, key)
         return self._meshes[key].copy()
 
-    def intersect(self, origin_m: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def intersect(self, origin_m: np.ndarray, dirs: np.ndarray,
+                  subsets: Optional[Sequence[Optional[np.ndarray]]] = None) -> tuple[np.ndarray, np.ndarray]:
         """First hit of rays origin_m (3,) + t dirs (N, 3): (t (N,) float64, label (N,) int16).
 
-        The origin must be in free space (not checked here). Every ray from inside the room hits
-        (the room is closed), so t is finite everywhere.
+        subsets: optional per-primitive index arrays of the only rays that can hit it (None = all),
+        e.g. from screen-space bounds. The origin must be in free space (not checked here).
+        Every ray from inside the room hits (the room is closed), so t is finite everywhere.
         """
         origin = np.asarray(origin_m, dtype=np.float64).reshape(3)
-        ts = np.stack([prim.intersect(origin, dirs) for prim in self.primitives])
-        lab = np.argmin(ts, axis=0)
-        return ts[lab, np.arange(len(dirs))], lab.astype(np.int16)
+        subsets = subsets or [None] * len(self.primitives)
+        best = np.full(len(dirs), np.inf)
+        label = np.zeros(len(dirs), dtype=np.int16)
+        for k, (prim, idx) in enumerate(zip(self.primitives, subsets)):
+            if idx is None:
+                idx = np.arange(len(dirs))
+            if len(idx) == 0:
+                continue
+            t = prim.intersect(origin, dirs[idx])
+            closer = t < best[idx]
+            best[idx[closer]] = t[closer]
+            label[idx[closer]] = k
+        return best, label
 
 
 def _points(points_m) -> np.ndarray:
