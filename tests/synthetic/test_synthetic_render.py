@@ -132,3 +132,16 @@ def test_render_speed_report(scene, capsys):
         assert view.depth_m.shape == (h, w)
     with capsys.disabled():
         print("\n" + "\n".join(lines))
+
+
+def test_rounded_box_seen_from_inside_its_outer_box(scene):
+    box = next(p for p in scene.primitives if p.name == "rounded_box")
+    corner_local = box.half_m - 0.2 * box.rounding_m
+    origin = box.center_m + box.rotation @ corner_local
+    assert scene.sdf(origin) > 0.0
+    dirs = np.random.default_rng(0).normal(size=(2000, 3))
+    t = box.intersect(origin, dirs)
+    hit = np.isfinite(t)
+    assert hit.sum() > 200
+    assert np.abs(box.sdf(origin + t[hit, None] * dirs[hit])).max() < 1e-8
+    assert len(box.intersect(origin, np.zeros((0, 3)))) == 0

@@ -125,6 +125,9 @@ class Primitive:
         Rays are culled against the bounding sphere in chunks; the survivors are intersected
         together (one sphere-tracing loop for the whole image).
         """
+        t = np.full(len(dirs), np.inf)
+        if len(dirs) == 0:
+            return t
         oc = origin_m - self.center_m
         c = float(oc @ oc) - self.bound_radius_m**2
         parts = []
@@ -134,7 +137,6 @@ class Primitive:
             keep = np.flatnonzero(far > 0.0)
             parts.append((keep + i, np.maximum(near[keep], 0.0), far[keep]))
         cand, t0, t1 = (np.concatenate(x) for x in zip(*parts))
-        t = np.full(len(dirs), np.inf)
         if cand.size:
             t[cand] = self.local_intersect(self.to_local(origin_m), self.to_local_dir(dirs[cand]), t0, t1)
         return t
@@ -245,15 +247,17 @@ class Box(Primitive):
 
     def local_intersect(self, o, d, t0, t1):
         enter, leave = slab(o, d, self.half_m)
-        hit = (enter <= leave) & (enter > 0.0)
         if self.rounding_m == 0.0:
-            return np.where(hit, enter, np.inf)
-        out = np.where(hit, enter, np.inf)
-        # Entry points on a face's flat part (only the face axis beyond the inner box) are exact.
-        p = o + np.where(hit, enter, 0.0)[:, None] * d
+            return np.where((enter <= leave) & (enter > 0.0), enter, np.inf)
+        hit = (enter <= leave) & (leave > 0.0)
+        start = np.maximum(enter, 0.0)
+        out = np.where(hit, start, np.inf)
+        # Entry points on a face's flat part (only the face axis beyond the inner box) are exact;
+        # the rest (near rounded edges, or an origin inside the outer box) are sphere traced.
+        p = o + np.where(hit, start, 0.0)[:, None] * d
         beyond = np.abs(p) > self.half_m - self.rounding_m
-        idx = np.flatnonzero(hit & (beyond.sum(axis=1) > 1))
-        out[idx] = self.sphere_trace(o, d[idx], enter[idx], leave[idx])
+        idx = np.flatnonzero(hit & ((beyond.sum(axis=1) > 1) | (enter <= 0.0)))
+        out[idx] = self.sphere_trace(o, d[idx], start[idx], leave[idx])
         return out
 
     def local_color(self, p):

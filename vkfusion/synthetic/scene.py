@@ -4,10 +4,10 @@ Scene (world) axes: x along the room's 4 m length, y along its 3 m width, z up; 
 the floor at the room's centre, so the floor is the plane z = 0 (`floor_height_m`), the ceiling
 z = 2.6 and the walls x = +-2, y = +-1.5. All lengths are metres.
 
-The SDF is the minimum of exact primitive SDFs, positive in free space. It is the exact Euclidean
-distance to the surface everywhere in free space and inside the walls; inside an object it is
-exact where only that object contains the point and a lower bound on the distance where solids
-overlap (objects sink 1 cm into the floor so that no thin gaps form at contacts).
+The SDF is the minimum of exact primitive SDFs, positive in free space. In free space it is the
+exact Euclidean distance to the surface. Inside solids it is a lower bound on the distance, exact
+unless the nearest point of that solid's own surface lies inside another solid (near the contact
+lines: objects sink 1 cm into the floor so no thin gaps form, the ledge sinks 5 cm into its wall).
 """
 from __future__ import annotations
 
@@ -108,16 +108,17 @@ class RoomScene:
     def distance_to_surface(self, points_m: np.ndarray) -> np.ndarray:
         """(...,) unsigned distance in metres to the true surface, |sdf|.
 
-        Exact for points in free space, inside walls, or inside exactly one object; a lower bound
-        (within about 1 cm, the sink depth) for points inside overlapping solids.
+        Exact for points in free space; inside solids a lower bound, exact away from the contact
+        lines where solids overlap (see the module docstring).
         """
         return np.abs(self.sdf(points_m))
 
     def true_mesh(self, spacing_m: float = 0.01) -> trimesh.Trimesh:
         """Marching-cubes mesh of the zero level set on a grid of `spacing_m` (cached per spacing).
 
-        Closed, normals pointing into free space; vertices lie within ~1e-3 spacing of the
-        surface on planes and within spacing^2 * curvature / 8 on curved parts.
+        Closed (watertight), face normals pointing into free space, vertices in metres. Vertices
+        lie within 1e-3 spacing of the surface except along creases where solids meet (up to
+        0.4 spacing there). About 0.5 s at 2 cm and 3-5 s at 1 cm on one core.
         """
         key = float(spacing_m)
         if key not in self._meshes:
