@@ -68,7 +68,8 @@ class SyntheticSequence:
         30 fps, objects 1-3 m away), "static" (orbit's first pose, no jitter) or an
         (n_frames, 4, 4) array of camera-to-world poses in scene coordinates.
     noise: NoiseModel applied to rendered depth, or None for exact depth.
-    intrinsics: default fx = fy = 525 * width / 640, principal point ((width-1)/2, (height-1)/2).
+    intrinsics: default fx = fy = 525 * width / 640, principal point ((width-1)/2, (height-1)/2);
+        when given, width and height are taken from it.
     Frame i is a pure function of (constructor arguments, i): its noise generator is seeded with
     (seed, 0, i), the burst mask with (seed, 2, i), the trajectory jitter with (seed, 1).
     """
@@ -123,6 +124,11 @@ class SyntheticSequence:
 
     def __len__(self) -> int:
         return self.n_frames
+
+    def __repr__(self) -> str:
+        K = self.intrinsics
+        return (f"SyntheticSequence(n_frames={self.n_frames}, {K.width}x{K.height}, seed={self.seed}, "
+                f"fps={self.fps}, noise={'on' if self.noise else 'off'}, failure={self.failure})")
 
     @property
     def poses(self) -> np.ndarray:
