@@ -1,0 +1,54 @@
+// vertex_normal_maps: camera-frame vertex and normal maps of one pyramid level.
+// V(u,v) = backproject(intr, (u,v), d(u,v)) with w = 1 where d > 0, else (0,0,0,0).
+// N(u,v) = normalize((V(u+1,v) - V(u,v)) x (V(u,v+1) - V(u,v))), negated when N.V > 0 so that it
+// faces the camera; (0,0,0,0) when u or v is the last column/row, any of the three vertices is
+// invalid, or the cross product is zero.
+// Bindings: 0 depth_m (float[], read), 1 vertex_map (vec4[], write), 2 normal_map (vec4[], write);
+//           each width*height.
+// Push constants: vec4 intr (fx, fy, cx, cy in pixels of this level); uint width, height;
+//                 uint pad[2] (32 bytes).
+// Local size: 16 x 8 x 1; one invocation per pixel, out-of-image invocations return.
+// Reference: vkfusion.reference.surface_measurement.vertex_map / normal_map
+#version 450
+#extension GL_GOOGLE_include_directive : require
+
+#include "camera.glsl"
+#include "maps.glsl"
+
+layout(local_size_x = 16, local_size_y = 8) in;
+
+layout(std430, binding = 0) readonly buffer Depth { float depth_m[]; };
+layout(std430, binding = 1) writeonly buffer Vertices { vec4 vertex_map[]; };
+layout(std430, binding = 2) writeonly buffer Normals { vec4 normal_map[]; };
+
+layout(push_constant) uniform Push {
+    vec4 intr;
+    uint width;
+    uint height;
+    uint pad0;
+    uint pad1;
+} pc;
+
+vec4 vertex_at(uvec2 p) {
+    float d = depth_m[p.y * pc.width + p.x];
+    return d > 0.0 ? vec4(backproject(pc.intr, vec2(p), d), 1.0) : INVALID_VEC4;
+}
+
+vec4 normal_from(vec4 v, vec4 right, vec4 down) {
+    if (!is_valid(v) || !is_valid(right) || !is_valid(down)) return INVALID_VEC4;
+    vec3 n = cross(right.xyz - v.xyz, down.xyz - v.xyz);
+    float len2 = dot(n, n);
+    if (!(len2 > 0.0)) return INVALID_VEC4;
+    n *= inversesqrt(len2);
+    return vec4(dot(n, v.xyz) > 0.0 ? -n : n, 1.0);
+}
+
+void main() {
+    uvec2 p = gl_GlobalInvocationID.xy;
+    if (p.x >= pc.width || p.y >= pc.height) return;
+    uint i = p.y * pc.width + p.x;
+    vec4 v = vertex_at(p);
+    vertex_map[i] = v;
+    bool interior = p.x + 1u < pc.width && p.y + 1u < pc.height;
+    normal_map[i] = interior ? normal_from(v, vertex_at(p + uvec2(1, 0)), vertex_at(p + uvec2(0, 1))) : INVALID_VEC4;
+}
