@@ -45,6 +45,7 @@ struct VertexNormalPush {
 static_assert(sizeof(VertexNormalPush) == 32);
 
 constexpr uint32_t kMaxRadiusPx = 15;
+constexpr uint32_t kBilateralPixelsPerInvocation = 4;  // PIXELS_PER_INVOCATION in bilateral_filter.comp
 
 void check_params(uint32_t width, uint32_t height, uint32_t levels, const BilateralParams& p) {
     if (width == 0 || height == 0) throw std::invalid_argument("SurfaceMeasurement: width and height must be > 0");
@@ -133,8 +134,9 @@ void SurfaceMeasurement::record_bilateral(CommandStream& stream) const {
     float ss = params_.sigma_space_px, sd = params_.sigma_depth_m;
     BilateralPush push{sizes_[0].first, sizes_[0].second, int32_t(params_.radius_px), 0,
                        1.0f / (2.0f * ss * ss), 1.0f / (2.0f * sd * sd), 0.0f, 0.0f};
-    stream.dispatch_threads(*bilateral_, {raw_depth_m_.get(), depth_[0].get()}, &push, sizeof(push),
-                            sizes_[0].first, sizes_[0].second);
+    uint32_t threads_x = (sizes_[0].first + kBilateralPixelsPerInvocation - 1) / kBilateralPixelsPerInvocation;
+    stream.dispatch_threads(*bilateral_, {raw_depth_m_.get(), depth_[0].get()}, &push, sizeof(push), threads_x,
+                            sizes_[0].second);
 }
 
 void SurfaceMeasurement::record_pyramid_step(CommandStream& stream, uint32_t coarse_level) const {
