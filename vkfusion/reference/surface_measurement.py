@@ -107,3 +107,16 @@ def surface_measurement(depth_m: np.ndarray, intrinsics: Intrinsics, levels: int
         vertices = vertex_map(depth, intrinsics.scaled(level))
         out.append({"depth_m": depth, "vertex_map": vertices, "normal_map": normal_map(vertices)})
     return out
+
+
+def smooth_scene_depth_m(height: int, width: int, seed: int = 0, hole_fraction: float = 0.05,
+                         noise_m: float = 0.004) -> np.ndarray:
+    """A test scene: (height, width) float32 metres, smooth waves between ~0.6 and ~2.6 m, a 0.5 m
+    step (a depth discontinuity) right of 60 % of the width, Gaussian noise and random holes (0)."""
+    rng = np.random.default_rng(seed)
+    v, u = np.mgrid[0:height, 0:width].astype(np.float64)
+    x, y = u / max(width, 1), v / max(height, 1)
+    d = 1.3 + 0.4 * np.sin(2.0 * np.pi * 1.3 * x) + 0.3 * np.cos(2.0 * np.pi * 0.9 * y) + 0.5 * (x > 0.6)
+    d += rng.normal(0.0, noise_m, d.shape)
+    d[rng.random(d.shape) < hole_fraction] = 0.0
+    return d.astype(np.float32)
