@@ -1,5 +1,5 @@
 // depth_convert: raw 16-bit depth (two per uint, element 2k in the low half) to metres.
-// depth_m[i] = raw[i] * inv_scale if raw[i] != 0 and depth_min_m <= that <= depth_max_m, else 0.
+// depth_m[i] = raw[i] * inv_scale if depth_min_m <= that <= depth_max_m, else 0 (raw 0 gives 0).
 // Bindings: 0 raw (uint[], read, ceil(count/2) words), 1 depth_m (float[], write, count).
 // Push constants: float inv_scale (metres per raw unit); float depth_min_m; float depth_max_m;
 //                 uint count (16 bytes).
@@ -25,6 +25,6 @@ void main() {
     uint word = raw[i >> 1];
     uint value = (i & 1u) == 0u ? (word & 0xFFFFu) : (word >> 16);
     float d = float(value) * pc.inv_scale;
-    bool valid = value != 0u && d >= pc.depth_min_m && d <= pc.depth_max_m;
+    bool valid = d >= pc.depth_min_m && d <= pc.depth_max_m;
     depth_m[i] = valid ? d : 0.0;
 }

@@ -29,9 +29,10 @@ def test_matches_reference(ctx, width, height):
     np.testing.assert_array_equal(out == 0, depth == 0)  # invalid stays invalid, valid stays valid
 
 
-@pytest.mark.parametrize("radius_px,sigma_space_px,sigma_depth_m", [(0, 1.0, 0.01), (1, 0.7, 0.1), (6, 3.0, 0.02)])
+@pytest.mark.parametrize("radius_px,sigma_space_px,sigma_depth_m", [(0, 1.0, 0.01), (1, 0.7, 0.1), (6, 3.0, 0.02), (3, 4.5, 2.0)])
 def test_parameters(ctx, radius_px, sigma_space_px, sigma_depth_m):
-    depth = ref.smooth_scene_depth_m(23, 31, seed=radius_px, noise_m=0.02)
+    """sigma_depth_m = 2 m: holes (0 m) would get weights ~0.8 if they were not skipped."""
+    depth = ref.smooth_scene_depth_m(23, 31, seed=radius_px, noise_m=0.02, hole_fraction=0.2)
     out = _filtered(ctx, depth, radius_px=radius_px, sigma_space_px=sigma_space_px, sigma_depth_m=sigma_depth_m)
     expected = ref.bilateral_filter(depth, sigma_space_px, sigma_depth_m, radius_px)
     np.testing.assert_allclose(out, expected, rtol=0, atol=TOL_M)

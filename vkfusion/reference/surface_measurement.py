@@ -11,10 +11,10 @@ from ..camera import Intrinsics
 
 def depth_convert(raw: np.ndarray, depth_scale: float, depth_min_m: float, depth_max_m: float) -> np.ndarray:
     """(H, W) uint16 raw units -> (H, W) float32 metres: raw * float32(1 / depth_scale), set to 0
-    where raw == 0 or the result lies outside [depth_min_m, depth_max_m]."""
+    where the result lies outside [depth_min_m, depth_max_m] (raw 0 gives 0 either way)."""
     inv_scale = np.float32(1.0) / np.float32(depth_scale)
     d = raw.astype(np.float32) * inv_scale
-    valid = (raw != 0) & (d >= np.float32(depth_min_m)) & (d <= np.float32(depth_max_m))
+    valid = (d >= np.float32(depth_min_m)) & (d <= np.float32(depth_max_m))
     return np.where(valid, d, np.float32(0.0)).astype(np.float32)
 
 
