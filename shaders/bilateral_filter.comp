@@ -2,7 +2,7 @@
 // out(p) = sum_q w(p,q) d(q) / sum_q w(p,q) over valid q (d > 0) in the (2r+1)^2 window inside the
 // image, w = exp(-|p-q|^2 * inv_two_sigma_space2 - (d(p)-d(q))^2 * inv_two_sigma_depth2).
 // Invalid centres (d = 0) stay 0. exp is evaluated by exp2_neg (polynomial, relative error
-// < 3e-8 above 2^-126), which is far cheaper on lavapipe than the built-in.
+// < 3e-7 in float32 above 2^-126), which is far cheaper on lavapipe than the built-in.
 // Bindings: 0 depth_in_m (float[], read), 1 depth_out_m (float[], write); both width*height.
 // Push constants: uint width, height; int radius_px; uint pad; float inv_two_sigma_space2 (1/px^2);
 //                 float inv_two_sigma_depth2 (1/m^2); float pad[2] (32 bytes).
