@@ -1,0 +1,82 @@
+// KinectFusion surface reconstruction (§3.3, TSDF integration) and surface prediction (§3.4,
+// raycast) on a VoxelGrid, plus a graphics render of the volume. Work is recorded into a caller's
+// CommandStream; nothing here waits.
+//
+// Poses are rigid 4x4 transforms given as 16 floats in row-major order (numpy's T.ravel()):
+// p_world = T_world_cam * p_cam. Intrinsics are (fx, fy, cx, cy) in pixels, pixel centres at
+// integer coordinates (shaders/include/camera.glsl).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+
+#include "raycast_targets.hpp"
+#include "voxel_grid.hpp"
+
+namespace vkf {
+
+class Buffer;
+class CommandStream;
+class Context;
+class Kernel;
+
+// Per-observation weight: 1, or |cos θ| / depth_m (θ between the viewing ray and the normal of the
+// depth image; border pixels and pixels next to invalid depth give 0 and are skipped).
+enum class Weighting : uint32_t { Constant = 0, CosDepth = 1 };
+
+enum class RenderMode : uint32_t { Shaded = 0, Normals = 1, Color = 2 };
+
+// A graphics look-at camera: x right, y up (towards `up`), looking from eye_m at target_m.
+struct LookAtCamera {
+    std::array<float, 3> eye_m{0.0f, 0.0f, 0.0f};
+    std::array<float, 3> target_m{0.0f, 0.0f, 1.0f};
+    std::array<float, 3> up{0.0f, 1.0f, 0.0f};
+    float fov_y_deg = 60.0f;
+    float near_m = 0.1f;
+    float far_m = 10.0f;
+};
+
+struct Pinhole {
+    std::array<float, 4> intrinsics;   // fx, fy, cx, cy
+    std::array<float, 16> T_world_cam;  // row-major, vision camera (x right, y down, z forward)
+};
+
+// The vision pinhole camera whose rays are those of `camera` at width x height pixels.
+// Throws std::invalid_argument for a degenerate camera (eye == target, up parallel, bad fov/clip).
+Pinhole look_at_pinhole(const LookAtCamera& camera, uint32_t width, uint32_t height);
+
+class TsdfVolume {
+public:
+    TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc);
+    ~TsdfVolume();
+
+    const GridDesc& desc() const { return grid_->desc(); }
+    std::shared_ptr<VoxelGrid> grid() const { return grid_; }
+
+    void record_reset(CommandStream& stream) const;
+    // depth_m: float[width * height] metres, 0 invalid (the raw depth of surface measurement).
+    // color: uint[width * height] packed RGBA8 or nullptr; used only when the grid has colour.
+    void record_integrate(CommandStream& stream, const Buffer& depth_m, const Buffer* color, uint32_t width,
+                          uint32_t height, const std::array<float, 4>& intrinsics,
+                          const std::array<float, 16>& T_world_cam, Weighting weighting) const;
+    // Fills targets (sized for the image) with the predicted surface seen by the pinhole camera,
+    // hits limited to camera z in [min_depth_m, max_depth_m].
+    void record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
+                        const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m) const;
+    // Raycasts the look-at camera (z in [near, far]) and shades it into targets.image/gl_depth.
+    // light_dir: unit direction towards the light (world); headlight = light from the eye instead.
+    void record_render(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera, RenderMode mode,
+                       const std::array<float, 3>& light_dir, bool headlight) const;
+
+private:
+    std::shared_ptr<Context> context_;
+    std::shared_ptr<VoxelGrid> grid_;
+    std::shared_ptr<Kernel> depth_range_;
+    std::shared_ptr<Kernel> integrate_;
+    std::shared_ptr<Kernel> raycast_;
+    std::shared_ptr<Kernel> render_;
+    std::shared_ptr<Buffer> max_depth_;  // one uint: float bits of the largest depth of the frame
+};
+
+}  // namespace vkf
