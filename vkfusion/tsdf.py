@@ -218,7 +218,7 @@ class TSDFVolume:
         """(X, Y, Z, 3) uint8 RGB (0 where never coloured); ValueError without colour."""
         if not self.has_color:
             raise ValueError("this volume was created with color=False")
-        return to_grid(unpack_colors(self.grid.download_color()), self.resolution)
+        return unpack_colors(to_grid(self.grid.download_color(), self.resolution))
 
     def color_weight(self) -> np.ndarray:
         """(X, Y, Z) float32 colour weights (alpha byte / 8, capped at min(max_weight, 31.875))."""

@@ -71,7 +71,7 @@ def _project(p_c: np.ndarray, intr: Intrinsics, depth_m: np.ndarray):
     ui = np.where(inside, ui, 0).astype(np.int64)
     vi = np.where(inside, vi, 0).astype(np.int64)
     near_edge = lambda x: np.abs(x + 0.5 - np.round(x + 0.5)) < AMBIGUOUS_PIXEL  # noqa: E731
-    ambiguous = (near_edge(u) | near_edge(v) | (np.abs(z) < 1e-6)) & (np.abs(z) < 1e6)
+    ambiguous = near_edge(u) | near_edge(v) | (np.abs(z) < 1e-6)
     return inside, vi, ui, ambiguous
 
 
