@@ -12,7 +12,7 @@ WEIGHT_TOL = MAX_WEIGHT / 65535 + 1e-6  # one unorm16 step
 
 
 def _scene(resolution, image, seed):
-    """Volume of 2 cm voxels, a camera 1.2 m from its centre looking at it, random depth."""
+    """Volume of 2 cm voxels, a camera ~1.2 m from its centre looking at it, random depth around it."""
     rng = np.random.default_rng(seed)
     res = np.array(resolution)
     voxel = 0.02
@@ -24,8 +24,10 @@ def _scene(resolution, image, seed):
     intr, T = look_at_pinhole(eye, centre, (0, 1, 0), 50.0, w, h)
     intr = Intrinsics(w, h, focal, focal * 0.9, intr.cx + 0.3, intr.cy - 0.2)
     extent = float(np.linalg.norm(res * voxel)) / 2
-    depth = rng.uniform(1.2 - extent, 1.2 + extent, (h, w)).astype(np.float32)
-    depth[rng.random((h, w)) < 0.1] = 0.0
+    dist = float(np.linalg.norm(eye - centre))
+    depth = rng.uniform(dist - extent, dist + extent, (h, w)).astype(np.float32)
+    if w * h > 1:
+        depth[rng.random((h, w)) < 0.1] = 0.0  # some invalid pixels
     return dict(origin=tuple(origin), voxel=voxel, intr=intr, T=T, depth=depth, rng=rng)
 
 
