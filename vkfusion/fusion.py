@@ -1,0 +1,188 @@
+"""KinectFusion: measure -> track -> integrate -> predict, the paper's four stages, on the GPU."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from . import _native
+from .camera import Intrinsics
+from .config import FusionConfig
+from .engine import Buffer, CommandStream, default_context
+from .frame import Frame
+from .icp import ICP, IcpResult
+from .surface_measurement import SurfaceMeasurement
+from .tracking_health import assess
+from .tsdf import TSDFVolume
+from .voxel_grid import pack_colors
+
+
+@dataclass
+class TrackingResult:
+    """Outcome of `KinectFusion.process` for one frame.
+
+    T_world_cam: (4, 4) float64 camera-to-world pose (world = first camera); the last good pose
+        when the frame was lost. tracked: the frame was tracked and integrated.
+    state: "initialised" (first frame), "tracked", "reacquired" (tracked after lost frames) or "lost".
+    reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
+    condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
+    first frame). stage_ms: GPU milliseconds per stage.
+    """
+
+    frame_index: int
+    timestamp_s: float
+    T_world_cam: np.ndarray
+    tracked: bool
+    state: str
+    reason: Optional[str] = None
+    inliers: int = 0
+    inlier_ratio: float = float("nan")
+    rms_residual_m: float = float("nan")
+    condition_number: float = float("nan")
+    update_norm: float = float("nan")
+    icp_iterations: int = 0
+    stage_ms: dict[str, float] = field(default_factory=dict)
+
+
+class KinectFusion:
+    """Dense RGB-D fusion with frame-to-model ICP tracking (Newcombe et al., ISMAR 2011).
+
+    intrinsics: depth camera; config: FusionConfig; device: Vulkan device index, name substring,
+    Context or None. The first frame defines the world frame (T_world_cam = identity); the volume
+    is placed in front of it as `config` says. Lost frames are reported, not integrated, and
+    re-acquired against the model from the last good pose with widened ICP thresholds.
+    """
+
+    def __init__(self, intrinsics: Intrinsics, config: FusionConfig = FusionConfig(), device=None) -> None:
+        if not isinstance(intrinsics, Intrinsics):
+            raise ValueError(f"intrinsics must be a vkfusion.Intrinsics, got {type(intrinsics).__name__}")
+        if not isinstance(config, FusionConfig):
+            raise ValueError(f"config must be a FusionConfig, got {type(config).__name__}")
+        self.intrinsics = intrinsics
+        self.config = config
+        self.context = default_context(device)
+        c = config
+        self.volume = TSDFVolume(c.volume_resolution, c.voxel_size_m, c.origin_m(), c.effective_truncation_m,
+                                 c.max_weight, color=c.color, device=self.context)
+        self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
+                                           c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
+        self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
+                        c.icp_angle_threshold_deg, max_condition_number=c.health.max_condition_number,
+                        device=self.context)
+        w, h = intrinsics.width, intrinsics.height
+        self._stream = CommandStream(self.context)
+        self._model = _native.RaycastTargets(self.context, w, h)
+        self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
+        self._prev_v = Buffer(self.context, w * h * 16, "device", "previous live vertex map")
+        self._prev_n = Buffer(self.context, w * h * 16, "device", "previous live normal map")
+        self._intr = intrinsics.as_array()
+        self.reset()
+
+    @property
+    def device_name(self) -> str:
+        return self.context.selected["name"]
+
+    def reset(self) -> None:
+        """Forget the trajectory and empty the volume; the next frame starts a new world."""
+        self.volume.reset()
+        self.trajectory: list[tuple[float, np.ndarray]] = []
+        self._T_good: Optional[np.ndarray] = None
+        self._since_good = 0
+
+    # -- the four stages --------------------------------------------------------------------
+    def _check_frame(self, frame: Frame) -> np.ndarray:
+        depth = frame.depth_m
+        if not isinstance(depth, np.ndarray) or depth.dtype != np.float32 or depth.ndim != 2:
+            raise ValueError(f"frame.depth_m must be a 2-D float32 array in metres, got "
+                             f"{getattr(depth, 'dtype', type(depth))} {getattr(depth, 'shape', '')}")
+        self.intrinsics.check_image("frame.depth_m", depth)
+        c = self.config
+        depth = np.where(np.isfinite(depth) & (depth >= c.depth_min_m) & (depth <= c.depth_max_m), depth, 0.0)
+        return depth.astype(np.float32)
+
+    def _upload_color(self, frame: Frame) -> bool:
+        if self._color is None or frame.color is None:
+            return False
+        color = frame.color
+        if color.dtype != np.uint8 or color.shape != (self.intrinsics.height, self.intrinsics.width, 3):
+            raise ValueError(f"frame.color must be ({self.intrinsics.height}, {self.intrinsics.width}, 3) uint8, "
+                             f"got {color.dtype} {color.shape}")
+        self._color.upload(pack_colors(color))
+        return True
+
+    def _measure_frame(self, depth_m: np.ndarray) -> dict[str, float]:
+        self._measure.upload_depth_m(depth_m)
+        s = self._stream
+        s.begin()
+        self._measure.record(s)
+        s.submit()
+        s.wait()
+        return dict(s.stage_ms)
+
+    def _track(self, wide: bool) -> IcpResult:
+        icp, c = self._icp, self.config
+        scale = c.reacquire_threshold_scale if wide else 1.0
+        icp.distance_threshold_m = c.icp_distance_threshold_m * scale
+        icp.angle_threshold_deg = min(89.0, c.icp_angle_threshold_deg * scale)
+        native = self._measure.native
+        live_v = [native.vertex_map(l) for l in range(c.pyramid_levels)]
+        live_n = [native.normal_map(l) for l in range(c.pyramid_levels)]
+        if c.tracking == "model":
+            return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, self._T_good, self._T_good)
+        return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, self._T_good)
+
+    def _integrate_and_predict(self, T: np.ndarray, has_color: bool) -> dict[str, float]:
+        s, c = self._stream, self.config
+        w, h = self.intrinsics.width, self.intrinsics.height
+        T32 = T.astype(np.float32).ravel()
+        weighting = getattr(_native.Weighting, c.weighting)
+        s.begin()
+        self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(), self._color if has_color else None,
+                                            w, h, self._intr, T32, weighting)
+        if c.tracking == "model":
+            self.volume.native.record_raycast(s, self._model, self._intr, T32, c.depth_min_m, np.inf)
+        else:
+            s.begin_stage("copy_live_maps")
+            s.copy(self._measure.native.vertex_map(0), self._prev_v, w * h * 16)
+            s.copy(self._measure.native.normal_map(0), self._prev_n, w * h * 16)
+            s.end_stage()
+        s.submit()
+        s.wait()
+        return dict(s.stage_ms)
+
+    def process(self, frame: Frame) -> TrackingResult:
+        """Fuse one frame: measure, track (except on the first frame), integrate, predict.
+
+        frame.depth_m: (H, W) float32 metres matching the intrinsics, 0 = invalid (depth outside
+        [depth_min_m, depth_max_m] is ignored); frame.color: optional (H, W, 3) uint8 RGB.
+        """
+        depth = self._check_frame(frame)
+        has_color = self._upload_color(frame)
+        stage_ms = self._measure_frame(depth)
+        if self._T_good is None:
+            T = np.eye(4)
+            result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")
+        else:
+            icp = self._track(wide=self._since_good > 1)
+            stage_ms["icp"] = icp.stage_ms
+            reason = assess(icp, self._T_good, self.config.health, self._since_good)
+            tracked = reason is None
+            T = icp.T_world_cam if tracked else self._T_good.copy()
+            state = ("reacquired" if self._since_good > 1 else "tracked") if tracked else "lost"
+            result = TrackingResult(frame.index, frame.timestamp_s, T, tracked, state, reason, icp.inliers,
+                                    icp.inlier_ratio, icp.rms_residual_m, icp.condition_number, icp.update_norm,
+                                    icp.iterations)
+        if result.tracked:
+            stage_ms.update(self._integrate_and_predict(T, has_color))
+            self._T_good = T
+            self._since_good = 1
+        else:
+            self._since_good += 1
+        result.stage_ms = stage_ms
+        self.trajectory.append((frame.timestamp_s, result.T_world_cam))
+        return result
+
+    def extract_mesh(self):
+        """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU)."""
+        return self.volume.extract_mesh()
