@@ -1,0 +1,175 @@
+#include "icp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "buffer.hpp"
+#include "command_stream.hpp"
+#include "context.hpp"
+#include "kernel.hpp"
+
+namespace vkf {
+namespace {
+
+constexpr uint64_t kVec4Bytes = 16;
+constexpr double kPi = 3.14159265358979323846;
+
+struct DownsamplePush {
+    uint32_t src_width;
+    uint32_t src_height;
+    float max_spread_m;
+    uint32_t pad;
+};
+static_assert(sizeof(DownsamplePush) == 16, "DownsamplePush must match map_downsample.comp");
+
+struct TransformPush {
+    float rows[12];
+    uint32_t n;
+    uint32_t pad[3];
+};
+static_assert(sizeof(TransformPush) == 64, "TransformPush must match map_transform.comp");
+
+struct FinalPush {
+    uint32_t groups;
+};
+static_assert(sizeof(FinalPush) == 4, "FinalPush must match icp_reduce_final.comp");
+
+void rows_3x4(const std::array<double, 16>& T, float* out) {
+    for (int i = 0; i < 12; ++i) out[i] = static_cast<float>(T[i]);
+}
+
+// Inverse of a row-major rigid transform: [R^T | -R^T t].
+std::array<double, 16> rigid_inverse(const std::array<double, 16>& T) {
+    std::array<double, 16> inv{};
+    for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) inv[4 * i + j] = T[4 * j + i];
+        inv[4 * i + 3] = -(T[i] * T[3] + T[4 + i] * T[7] + T[8 + i] * T[11]);
+    }
+    inv[15] = 1.0;
+    return inv;
+}
+
+void require_bytes(const Buffer& buffer, uint64_t bytes, const char* what) {
+    if (buffer.size() < bytes)
+        throw std::invalid_argument(std::string(what) + " buffer '" + buffer.label() + "' has " +
+                                    std::to_string(buffer.size()) + " bytes, needs " + std::to_string(bytes));
+}
+
+}  // namespace
+
+IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) {
+    IcpPush push{};
+    rows_3x4(params.T_world_cam_est, push.cam_to_world);
+    rows_3x4(rigid_inverse(params.T_world_cam_model), push.world_to_model);
+    for (int i = 0; i < 4; ++i) push.intrinsics[i] = params.intrinsics[i];
+    push.width = width;
+    push.height = height;
+    push.max_distance_m = params.distance_threshold_m;
+    push.min_cos_angle = static_cast<float>(std::cos(params.angle_threshold_deg * kPi / 180.0));
+    return push;
+}
+
+Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups)
+    : context_(std::move(context)) {
+    if (width == 0 || height == 0) throw std::invalid_argument("Icp: width and height must be > 0");
+    if (levels == 0 || levels > 16) throw std::invalid_argument("Icp: levels must be in 1..16");
+    for (uint32_t l = 0; l < levels; ++l) sizes_.push_back({std::max(1u, width >> l), std::max(1u, height >> l)});
+    uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
+    reduce_ = load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush));
+    reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
+    downsample_ = load_kernel(context_, "map_downsample", sizeof(DownsamplePush));
+    transform_ = load_kernel(context_, "map_transform", sizeof(TransformPush));
+    partial_ = std::make_shared<Buffer>(context_, uint64_t(kIcpGroups) * kIcpTerms * 4, MemoryKind::Device,
+                                        "icp partial sums");
+    result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
+    model_vertex_.resize(levels);
+    model_normal_.resize(levels);
+    for (uint32_t l = 1; l < levels; ++l) {
+        std::string tag = " level " + std::to_string(l);
+        model_vertex_[l] = std::make_shared<Buffer>(context_, map_bytes(l), MemoryKind::Device, "icp model vertex" + tag);
+        model_normal_[l] = std::make_shared<Buffer>(context_, map_bytes(l), MemoryKind::Device, "icp model normal" + tag);
+    }
+}
+
+std::array<uint32_t, 2> Icp::level_size(uint32_t level) const {
+    if (level >= sizes_.size()) throw std::invalid_argument("Icp: level " + std::to_string(level) + " out of range");
+    return sizes_[level];
+}
+
+uint64_t Icp::map_bytes(uint32_t level) const {
+    auto s = level_size(level);
+    return uint64_t(s[0]) * s[1] * kVec4Bytes;
+}
+
+void Icp::record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex_l0,
+                               std::shared_ptr<Buffer> model_normal_l0, float max_spread_m) {
+    if (!model_vertex_l0 || !model_normal_l0) throw std::invalid_argument("Icp: model maps must not be null");
+    require_bytes(*model_vertex_l0, map_bytes(0), "model vertex");
+    require_bytes(*model_normal_l0, map_bytes(0), "model normal");
+    model_vertex_[0] = std::move(model_vertex_l0);
+    model_normal_[0] = std::move(model_normal_l0);
+    stream.begin_stage("icp_pyramid");
+    for (uint32_t l = 1; l < levels(); ++l) {
+        if (l > 1) stream.barrier();
+        auto s = sizes_[l - 1];
+        record_downsample(stream, *model_vertex_[l - 1], *model_normal_[l - 1], s[0], s[1], *model_vertex_[l],
+                          *model_normal_[l], max_spread_m);
+    }
+    stream.end_stage();
+}
+
+void Icp::record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
+                        const IcpParams& params) {
+    auto s = level_size(level);
+    if (!model_vertex_[0]) throw std::logic_error("Icp::record_reduce before record_model_pyramid");
+    require_bytes(live_vertex, map_bytes(level), "live vertex");
+    require_bytes(live_normal, map_bytes(level), "live normal");
+    IcpPush push = make_icp_push(params, s[0], s[1]);
+    FinalPush final_push{kIcpGroups};
+    stream.begin_stage("icp");
+    stream.dispatch(*reduce_, {&live_vertex, &live_normal, model_vertex_[level].get(), model_normal_[level].get(),
+                               partial_.get()},
+                    &push, sizeof(push), kIcpGroups);
+    stream.barrier();
+    stream.dispatch(*reduce_final_, {partial_.get(), result_.get()}, &final_push, sizeof(final_push), 1);
+    stream.end_stage();
+}
+
+std::array<float, kIcpTerms> Icp::read_result() const {
+    std::array<float, kIcpTerms> out{};
+    result_->download(out.data(), sizeof(out));
+    return out;
+}
+
+void Icp::record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
+                            uint32_t src_width, uint32_t src_height, const Buffer& dst_vertex,
+                            const Buffer& dst_normal, float max_spread_m) const {
+    if (src_width == 0 || src_height == 0) throw std::invalid_argument("Icp: downsample source size must be > 0");
+    uint32_t dw = std::max(1u, src_width / 2), dh = std::max(1u, src_height / 2);
+    require_bytes(src_vertex, uint64_t(src_width) * src_height * kVec4Bytes, "downsample source vertex");
+    require_bytes(src_normal, uint64_t(src_width) * src_height * kVec4Bytes, "downsample source normal");
+    require_bytes(dst_vertex, uint64_t(dw) * dh * kVec4Bytes, "downsample output vertex");
+    require_bytes(dst_normal, uint64_t(dw) * dh * kVec4Bytes, "downsample output normal");
+    DownsamplePush push{src_width, src_height, max_spread_m, 0};
+    stream.dispatch_threads(*downsample_, {&src_vertex, &src_normal, &dst_vertex, &dst_normal}, &push, sizeof(push),
+                            dw, dh);
+}
+
+void Icp::record_transform(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
+                           const std::array<double, 16>& T, uint32_t pixels, const Buffer& dst_vertex,
+                           const Buffer& dst_normal) const {
+    uint64_t bytes = uint64_t(pixels) * kVec4Bytes;
+    require_bytes(src_vertex, bytes, "transform source vertex");
+    require_bytes(src_normal, bytes, "transform source normal");
+    require_bytes(dst_vertex, bytes, "transform output vertex");
+    require_bytes(dst_normal, bytes, "transform output normal");
+    TransformPush push{};
+    rows_3x4(T, push.rows);
+    push.n = pixels;
+    stream.dispatch_threads(*transform_, {&src_vertex, &src_normal, &dst_vertex, &dst_normal}, &push, sizeof(push),
+                            pixels);
+}
+
+}  // namespace vkf

@@ -1,0 +1,96 @@
+// Pose estimation (KinectFusion §3.5): projective data association of a live vertex/normal map
+// against a world-frame model map and one GPU reduction of the point-to-plane normal equations per
+// call (two dispatches: per-workgroup partial sums, then a Kahan sum into a host-readable result).
+// The host (vkfusion.icp) solves the 6x6 system and drives the iterations.
+//
+// Result layout (kIcpTerms floats, see shaders/include/icp_terms.glsl): 0..20 upper triangle of
+// J^T J row by row, 21..26 J^T r, 27 sum r^2, 28 inlier count, 29 valid live pixels. The rotation
+// part of J is taken about the model camera centre c (world): the increment x = (w, t) solves
+// (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
+//
+// Also records the model pyramid (map_downsample) and rigid map transforms (map_transform).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace vkf {
+
+class Buffer;
+class CommandStream;
+class Context;
+class Kernel;
+
+constexpr uint32_t kIcpTerms = 30;
+constexpr uint32_t kIcpGroups = 64;  // workgroups of the first reduction pass
+
+// What the host supplies for one reduction. Poses are row-major 4x4 rigid transforms.
+struct IcpParams {
+    std::array<double, 16> T_world_cam_est{};    // current estimate of the live camera pose
+    std::array<double, 16> T_world_cam_model{};  // pose the model maps were rendered from
+    std::array<float, 4> intrinsics{};           // fx, fy, cx, cy of the level (pixels)
+    float distance_threshold_m = 0.1f;
+    float angle_threshold_deg = 20.0f;
+};
+
+// Mirrors the push block of shaders/include/icp_terms.glsl.
+struct IcpPush {
+    float cam_to_world[12];    // rows of T_est (3x4)
+    float world_to_model[12];  // rows of T_model^-1 (3x4)
+    float intrinsics[4];
+    uint32_t width;
+    uint32_t height;
+    float max_distance_m;
+    float min_cos_angle;
+};
+static_assert(sizeof(IcpPush) == 128, "IcpPush must match the GLSL push block");
+
+IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height);
+
+class Icp {
+public:
+    // width, height: level-0 map size; level l is max(1, width >> l) x max(1, height >> l).
+    // use_subgroups: use subgroup arithmetic when the device has it (false forces the fallback).
+    Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
+        bool use_subgroups = true);
+
+    uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
+    std::array<uint32_t, 2> level_size(uint32_t level) const;
+    bool uses_subgroups() const { return uses_subgroups_; }
+
+    // Keeps the level-0 model maps (world frame) and records their downsampling into levels 1..
+    void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex_l0,
+                              std::shared_ptr<Buffer> model_normal_l0, float max_spread_m = 0.05f);
+    // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
+    void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
+                       const IcpParams& params);
+    std::array<float, kIcpTerms> read_result() const;
+
+    // Halves a vertex/normal map pair of src_width x src_height into dst (map_downsample).
+    void record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
+                           uint32_t src_width, uint32_t src_height, const Buffer& dst_vertex,
+                           const Buffer& dst_normal, float max_spread_m) const;
+    // dst = T * src for `pixels` entries (map_transform); T row-major 4x4 rigid.
+    void record_transform(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
+                          const std::array<double, 16>& T, uint32_t pixels, const Buffer& dst_vertex,
+                          const Buffer& dst_normal) const;
+
+private:
+    std::shared_ptr<Context> context_;
+    std::vector<std::array<uint32_t, 2>> sizes_;
+    bool uses_subgroups_ = false;
+    std::shared_ptr<Kernel> reduce_;
+    std::shared_ptr<Kernel> reduce_final_;
+    std::shared_ptr<Kernel> downsample_;
+    std::shared_ptr<Kernel> transform_;
+    std::shared_ptr<Buffer> partial_;
+    std::shared_ptr<Buffer> result_;
+    std::vector<std::shared_ptr<Buffer>> model_vertex_;  // per level; level 0 is the caller's
+    std::vector<std::shared_ptr<Buffer>> model_normal_;
+
+    uint64_t map_bytes(uint32_t level) const;
+};
+
+}  // namespace vkf

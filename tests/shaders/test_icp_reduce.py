@@ -1,0 +1,166 @@
+"""icp_reduce(+_shared) + icp_reduce_final against vkfusion.reference.icp.icp_reduce."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vkfusion import _native
+from vkfusion.engine import Buffer, CommandStream
+from vkfusion.reference.icp import associate, icp_reduce
+from vkfusion.se3 import exp_so3
+
+SIZES = [(1, 1), (7, 5), (33, 17), (160, 120), (640, 480)]
+
+
+def _pose(rng, angle_rad: float, shift_m: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = exp_so3(rng.standard_normal(3) * angle_rad)
+    T[:3, 3] = rng.standard_normal(3) * shift_m
+    return T
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _gpu_map(points: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    out = np.zeros((*points.shape[:2], 4), np.float32)
+    out[valid, :3] = points[valid]
+    out[valid, 3] = 1.0
+    return out
+
+
+def random_pair(w: int, h: int, seed: int):
+    """Random model maps (world, random depth and roughly camera-facing normals) seen from T_model,
+    and live maps (camera frame of a nearby T_est) of the same points moved along their model ray
+    by -7..12 cm (some beyond the 0.1 m distance threshold; the mean shift keeps J^T r from
+    cancelling to ~0, where float32 per-pixel rounding would dominate it), with tilted normals (some beyond
+    20 degrees). 4 % of the live points move 1..3 pixels to a neighbour's ray (mostly rejected by
+    distance; a few leave the image). Every projection stays >= 0.2 px from a rounding boundary,
+    so float32 and float64 associate the same pixels."""
+    rng = np.random.default_rng(seed)
+    intr = np.array([0.8 * w + 1.0, 0.8 * w + 1.0, (w - 1) / 2, (h - 1) / 2], np.float32)
+    T_model = _pose(rng, 0.5, 0.5)
+    T_model[:3, 3] += (0.5, -0.3, 1.0)
+    # T_est as the GPU receives it (float32), so both sides linearise at the same pose: J^T r is a
+    # cancelling sum (|sum J r| ~ 1e-3 sum |J r|) and a 1e-7 pose change would move it by ~1e-4.
+    T_est = (T_model @ _pose(rng, 0.02, 0.02)).astype(np.float32).astype(np.float64)
+    u, v = np.meshgrid(np.arange(w), np.arange(h))
+    z = rng.uniform(0.8, 3.0, (h, w))
+
+    def ray_points(du, dv, depth):
+        x = (u + du - intr[2]) * depth / intr[0]
+        y = (v + dv - intr[3]) * depth / intr[1]
+        return np.stack([x, y, depth], axis=-1) @ T_model[:3, :3].T + T_model[:3, 3]
+
+    p_world = ray_points(0.0, 0.0, z)
+    n_world = _unit(T_model[:3, 3] - p_world + rng.standard_normal((h, w, 3)) * 0.5 * z[..., None])
+    hop = (rng.random((h, w)) < 0.04) * rng.integers(1, 4, (2, h, w)) * rng.choice([-1, 1], (2, h, w))
+    jitter = rng.uniform(-0.3, 0.3, (2, h, w))
+    live_world = ray_points(hop[0] + jitter[0], hop[1] + jitter[1], z + rng.uniform(-0.07, 0.12, (h, w)))
+    live_cam = (live_world - T_est[:3, 3]) @ T_est[:3, :3]
+    live_n_cam = _unit(n_world + rng.standard_normal((h, w, 3)) * 0.25) @ T_est[:3, :3]
+    maps = [
+        _gpu_map(live_cam.astype(np.float32), rng.random((h, w)) > 0.1),
+        _gpu_map(live_n_cam.astype(np.float32), rng.random((h, w)) > 0.05),
+        _gpu_map(p_world.astype(np.float32), rng.random((h, w)) > 0.1),
+        _gpu_map(n_world.astype(np.float32), rng.random((h, w)) > 0.05),
+    ]
+    _drop_borderline(maps, T_est, T_model, intr)
+    return maps, T_est, T_model, intr
+
+
+def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5):
+    """Invalidate live pixels whose squared distance (m^2) or normal cosine lies within `margin`
+    of its threshold, where float32 rounding may decide differently from float64."""
+    _, ok, v_w, n_w, vm, nm = associate(*maps, T_est, T_model, intr, 1e9, 180.0)
+    d2 = np.sum((v_w - vm) ** 2, axis=1)
+    cos = np.sum(n_w * nm, axis=1)
+    near = ok & ((np.abs(d2 - 0.1**2) < margin) | (np.abs(cos - np.cos(np.deg2rad(20.0))) < margin))
+    maps[0][near.reshape(maps[0].shape[:2])] = 0.0
+
+
+def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True):
+    """One reduction on the GPU; returns the 30 result floats (as float64) and the stream."""
+    h, w = maps[0].shape[:2]
+    icp = _native.Icp(ctx, w, h, 1, use_subgroups)
+    assert icp.uses_subgroups == (use_subgroups and ctx.selected["subgroup_arithmetic"])
+    bufs = []
+    for m in maps:
+        b = Buffer(ctx, m.nbytes, "device", "test map")
+        b.upload(np.ascontiguousarray(m))
+        bufs.append(b)
+    stream = CommandStream(ctx)
+    stream.begin()
+    icp.record_model_pyramid(stream, bufs[2], bufs[3])
+    icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, intr, 0.1, 20.0)
+    stream.submit()
+    stream.wait()
+    return icp.read_result().astype(np.float64), stream
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-30))
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+@pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
+def test_reduce_matches_reference(ctx, size, use_subgroups):
+    w, h = size
+    maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h)
+    gpu, stream = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    assert gpu[29] == ref[29]  # valid live pixels: exact integer count
+    assert gpu[28] == ref[28]  # inliers: exact (borderline pixels are dropped from the inputs)
+    if ref[28] == 0:
+        assert np.all(gpu[:28] == 0.0)
+        return
+    assert _rel(gpu[:21], ref[:21]) <= 1e-4  # J^T J, Frobenius over the 21 unique entries
+    assert _rel(gpu[21:27], ref[21:27]) <= 1e-4  # J^T r
+    assert _rel(gpu[27:28], ref[27:28]) <= 1e-4  # sum r^2
+    assert stream.stage_ms["icp"] > 0.0
+
+
+def test_reduce_associates_real_fraction(ctx):
+    """Guards the random inputs: a good share of pixels must associate, and some must be rejected."""
+    maps, T_est, T_model, intr = random_pair(160, 120, seed=3)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    assert 0.2 * ref[29] < ref[28] < 0.9 * ref[29]
+
+
+@pytest.mark.parametrize("size", [(1, 1), (33, 17)], ids=["1x1", "33x17"])
+@pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
+def test_all_invalid_gives_zero(ctx, size, use_subgroups):
+    w, h = size
+    maps, T_est, T_model, intr = random_pair(w, h, seed=7)
+    maps = [np.zeros_like(m) for m in maps]
+    gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups)
+    assert np.all(gpu == 0.0)
+
+
+def test_invalid_model_only_counts_live(ctx):
+    maps, T_est, T_model, intr = random_pair(33, 17, seed=8)
+    maps[2] = np.zeros_like(maps[2])
+    gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    assert gpu[29] == ref[29] > 0
+    assert np.all(gpu[:29] == 0.0)
+
+
+def test_reduce_rejects_small_buffers(ctx):
+    icp = _native.Icp(ctx, 8, 8, 1)
+    small = Buffer(ctx, 16 * 63)
+    good = Buffer(ctx, 16 * 64)
+    stream = CommandStream(ctx)
+    stream.begin()
+    with pytest.raises(RuntimeError, match="before record_model_pyramid"):
+        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+    with pytest.raises(ValueError, match="needs 1024"):
+        icp.record_model_pyramid(stream, small, good)
+    icp.record_model_pyramid(stream, good, good)
+    with pytest.raises(ValueError, match="live vertex"):
+        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+    with pytest.raises(ValueError, match="out of range"):
+        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+    stream.submit()
+    stream.wait()

@@ -1,0 +1,366 @@
+"""Pose estimation (KinectFusion §3.5): coarse-to-fine point-to-plane ICP, frame-to-model.
+
+One GPU reduction per iteration (vkf::Icp, shaders/icp_reduce*.comp) yields the normal equations
+of the linearised point-to-plane error; the host solves them in float64 and updates the pose.
+
+Conventions: the increment x = (wx, wy, wz, tx, ty, tz) (rad, m) is taken about the model camera
+centre c (world): T_new = Tr(c) exp(x) Tr(-c) T_est, with r = n_model . (v_w - v_model),
+J = [((v_w - c) x n_model), n_model] and (J^T J) x = -(J^T r). Rotating about c rather than the
+world origin keeps the float32 sums well scaled wherever the world origin is.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .camera import Intrinsics
+from .se3 import check_rigid, exp_so3, orthonormalize
+
+UPPER = np.triu_indices(6)
+ICP_TERMS = 30
+
+
+@dataclass(frozen=True)
+class NormalEquations:
+    """One reduction: A = J^T J (6, 6), b = J^T r (6,), float64; sum_r2 in m^2; counts of pixels."""
+
+    A: np.ndarray
+    b: np.ndarray
+    sum_r2: float
+    inliers: int
+    valid_live: int
+
+
+@dataclass(frozen=True)
+class IcpResult:
+    """Outcome and health of one `ICP.track` call.
+
+    T_world_cam: (4, 4) float64 estimated live camera pose.
+    inliers: associated pixels at level 0 in the last evaluated iteration.
+    inlier_ratio: inliers / valid live pixels at level 0 (0 when there are none).
+    rms_residual_m: RMS point-to-plane residual of those inliers (0 when there are none).
+    condition_number: 2-norm condition number of J^T J in that iteration (inf when singular).
+    update_norm: Euclidean norm of the last increment (wx, wy, wz, tx, ty, tz) in rad and m.
+    iterations: reductions run over all levels.
+    degenerate: a solve was singular, non-finite or worse conditioned than max_condition_number;
+        tracking stopped there and T_world_cam is the estimate before that solve. The health
+        fields then come from that (possibly coarser) level.
+    stage_ms: GPU milliseconds of the ICP stages (pyramid and reductions) summed over iterations.
+    """
+
+    T_world_cam: np.ndarray
+    inliers: int
+    inlier_ratio: float
+    rms_residual_m: float
+    condition_number: float
+    update_norm: float
+    iterations: int
+    degenerate: bool
+    stage_ms: float
+
+
+def unpack_terms(terms: np.ndarray) -> NormalEquations:
+    """Normal equations from the 30-float reduction result (layout in shaders/include/icp_terms.glsl)."""
+    t = np.asarray(terms, np.float64)
+    if t.shape != (ICP_TERMS,):
+        raise ValueError(f"terms must have shape ({ICP_TERMS},), got {t.shape}")
+    A = np.zeros((6, 6))
+    A[UPPER] = t[:21]
+    A = A + np.triu(A, 1).T
+    return NormalEquations(A, t[21:27].copy(), float(t[27]), int(round(t[28])), int(round(t[29])))
+
+
+def solve_increment(eq: NormalEquations, max_condition_number: float) -> tuple[Optional[np.ndarray], float]:
+    """(x, condition number) solving A x = -b in float64; x is None when the system is degenerate
+    (fewer than 6 inliers, non-finite, singular, or condition number above max_condition_number)."""
+    if eq.inliers < 6 or not (np.all(np.isfinite(eq.A)) and np.all(np.isfinite(eq.b))):
+        return None, float("inf")
+    cond = float(np.linalg.cond(eq.A))
+    if not np.isfinite(cond) or cond > max_condition_number:
+        return None, cond
+    try:
+        x = np.linalg.solve(eq.A, -eq.b)
+    except np.linalg.LinAlgError:
+        return None, float("inf")
+    return (x if np.all(np.isfinite(x)) else None), cond
+
+
+def exp_se3(x: np.ndarray) -> np.ndarray:
+    """(4, 4) exact SE(3) exponential of the twist x = (w, v): R = exp_so3(w), t = V(w) v."""
+    x = np.asarray(x, np.float64)
+    w, v = x[:3], x[3:]
+    theta = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if theta < 1e-8:
+        V = np.eye(3) + 0.5 * K
+    else:
+        V = np.eye(3) + (1.0 - np.cos(theta)) / theta**2 * K + (theta - np.sin(theta)) / theta**3 * (K @ K)
+    T = np.eye(4)
+    T[:3, :3] = exp_so3(w)
+    T[:3, 3] = V @ v
+    return T
+
+
+def apply_increment(T_est: np.ndarray, x: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Tr(centre) exp_se3(x) Tr(-centre) T_est, rotation re-orthonormalised."""
+    shift = np.eye(4)
+    shift[:3, 3] = centre
+    unshift = np.eye(4)
+    unshift[:3, 3] = -np.asarray(centre, np.float64)
+    T = shift @ exp_se3(x) @ unshift @ T_est
+    T[:3, :3] = orthonormalize(T[:3, :3])
+    return T
+
+
+def pack_map(name: str, points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """(H, W, 3) float32 NaN-invalid map -> (H, W, 4) float32 GPU layout (w = 1 valid, all 0 invalid)."""
+    points = np.asarray(points)
+    if points.shape != (*shape, 3):
+        raise ValueError(f"{name} must have shape {(*shape, 3)}, got {points.shape}")
+    if points.dtype != np.float32:
+        raise ValueError(f"{name} must be float32, got {points.dtype}")
+    ok = np.all(np.isfinite(points), axis=-1)
+    out = np.zeros((*shape, 4), np.float32)
+    out[ok, :3] = points[ok]
+    out[ok, 3] = 1.0
+    return out
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+@dataclass
+class _Health:
+    eq: Optional[NormalEquations] = None
+    cond: float = float("inf")
+    update_norm: float = 0.0
+
+
+class ICP:
+    """Coarse-to-fine frame-to-model ICP on the GPU.
+
+    intrinsics: level-0 camera of the live and model maps; level l uses intrinsics.scaled(l) and
+        maps of max(1, W >> l) x max(1, H >> l) pixels.
+    iterations: per level, finest first (KinectFusion: (10, 5, 4)); the coarsest level runs first.
+    distance_threshold_m / angle_threshold_deg: association rejects |v_w - v_model| above the
+        distance or an angle between n_w and n_model above the angle.
+    min_rotation_rad / min_translation_m: a level stops once an increment is below both.
+    max_condition_number: solves whose J^T J is worse conditioned are degenerate (a single plane
+        leaves 3 DoF unconstrained and gives > 1e6; well-posed scenes stay far below).
+    downsample_max_spread_m: model (and track_arrays live) pyramid rule, see map_downsample.comp.
+    device: index, name, Context or None (vkfusion.engine.default_context).
+    use_subgroups: False forces the shared-memory reduction even where subgroups are available.
+    """
+
+    def __init__(self, intrinsics: Intrinsics, levels: int = 3, iterations: Sequence[int] = (10, 5, 4),
+                 distance_threshold_m: float = 0.1, angle_threshold_deg: float = 20.0,
+                 min_rotation_rad: float = 1e-5, min_translation_m: float = 1e-5,
+                 max_condition_number: float = 1e6, downsample_max_spread_m: float = 0.05,
+                 device=None, use_subgroups: bool = True) -> None:
+        from . import _native
+        from .engine import Buffer, CommandStream, default_context
+
+        if not isinstance(intrinsics, Intrinsics):
+            raise ValueError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
+        if int(levels) != levels or not 1 <= levels <= 8:
+            raise ValueError(f"levels must be an integer in 1..8, got {levels!r}")
+        iterations = tuple(iterations)
+        if len(iterations) != levels or any(int(i) != i or i < 0 for i in iterations) or sum(iterations) == 0:
+            raise ValueError(f"iterations must be {levels} non-negative integers, not all 0, got {iterations!r}")
+        angle = _positive("angle_threshold_deg", angle_threshold_deg)
+        if angle > 180.0:
+            raise ValueError(f"angle_threshold_deg must be <= 180, got {angle!r}")
+        self.intrinsics = intrinsics
+        self.levels = int(levels)
+        self.iterations = tuple(int(i) for i in iterations)
+        self.distance_threshold_m = _positive("distance_threshold_m", distance_threshold_m)
+        self.angle_threshold_deg = angle
+        self.min_rotation_rad = _positive("min_rotation_rad", min_rotation_rad)
+        self.min_translation_m = _positive("min_translation_m", min_translation_m)
+        self.max_condition_number = _positive("max_condition_number", max_condition_number)
+        self.downsample_max_spread_m = _positive("downsample_max_spread_m", downsample_max_spread_m)
+        self.context = default_context(device)
+        self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups)
+        self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
+        self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
+        self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]
+        new = lambda l, what: Buffer(self.context, self._bytes(l), "device", f"ICP {what} level {l}")  # noqa: E731
+        self._live_v = [new(l, "live vertex") for l in range(self.levels)]
+        self._live_n = [new(l, "live normal") for l in range(self.levels)]
+        self._model_v, self._model_n = new(0, "model vertex"), new(0, "model normal")
+        self._prev_v, self._prev_n = new(0, "previous-frame world vertex"), new(0, "previous-frame world normal")
+
+    @property
+    def uses_subgroups(self) -> bool:
+        return self._native.uses_subgroups
+
+    def level_size(self, level: int) -> tuple[int, int]:
+        """(width, height) of pyramid level `level`."""
+        return self._sizes[level]
+
+    def _bytes(self, level: int) -> int:
+        w, h = self._native.level_size(level)
+        return w * h * 16
+
+    # -- public tracking entry points -------------------------------------------------------------
+
+    def track(self, live_vertex_maps, live_normal_maps, model_vertex_map, model_normal_map,
+              T_world_cam_init: np.ndarray, T_world_cam_model: np.ndarray) -> IcpResult:
+        """Estimate the live camera pose against a world-frame model prediction.
+
+        live_vertex_maps / live_normal_maps: `levels` Buffers each (level l: max(1, W >> l) x
+            max(1, H >> l) vec4, camera frame of the live frame, w = 1 valid / w = 0 invalid).
+        model_vertex_map / model_normal_map: level-0 Buffers (W x H vec4, world frame, same rule),
+            e.g. the raycast from T_world_cam_model; levels 1.. are downsampled here.
+        T_world_cam_init: (4, 4) rigid start estimate; T_world_cam_model: (4, 4) rigid pose the
+            model maps were rendered from.
+        """
+        self._check_buffers(live_vertex_maps, live_normal_maps, model_vertex_map, model_normal_map)
+        T_init = check_rigid("T_world_cam_init", T_world_cam_init)
+        T_model = check_rigid("T_world_cam_model", T_world_cam_model)
+        pyramid = lambda s: self._native.record_model_pyramid(  # noqa: E731
+            s, model_vertex_map, model_normal_map, self.downsample_max_spread_m)
+        return self._run(list(live_vertex_maps), list(live_normal_maps), T_init, T_model, pyramid)
+
+    def track_frame_to_frame(self, live_vertex_maps, live_normal_maps, previous_vertex_map,
+                             previous_normal_map, T_world_cam_previous: np.ndarray,
+                             T_world_cam_init: Optional[np.ndarray] = None) -> IcpResult:
+        """Frame-to-frame ICP: associate against the previous frame's level-0 camera-frame maps.
+
+        previous_vertex_map / previous_normal_map: level-0 Buffers (camera frame of the previous
+            frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (map_transform) into
+            buffers owned here. T_world_cam_init defaults to T_world_cam_previous.
+        """
+        self._check_buffers(live_vertex_maps, live_normal_maps, previous_vertex_map, previous_normal_map)
+        T_prev = check_rigid("T_world_cam_previous", T_world_cam_previous)
+        T_init = T_prev if T_world_cam_init is None else check_rigid("T_world_cam_init", T_world_cam_init)
+        w, h = self._sizes[0]
+
+        def prefix(stream):
+            stream.begin_stage("icp_pyramid")
+            self._native.record_transform(stream, previous_vertex_map, previous_normal_map, T_prev, w * h,
+                                          self._prev_v, self._prev_n)
+            stream.barrier()
+            self._native.record_model_pyramid(stream, self._prev_v, self._prev_n, self.downsample_max_spread_m)
+
+        return self._run(list(live_vertex_maps), list(live_normal_maps), T_init, T_prev, prefix)
+
+    def track_arrays(self, live_vertex, live_normal, model_vertex: np.ndarray, model_normal: np.ndarray,
+                     T_world_cam_init: np.ndarray, T_world_cam_model: np.ndarray) -> IcpResult:
+        """`track` on numpy maps (uploaded into buffers owned here).
+
+        live_vertex / live_normal: (H, W, 3) float32 camera-frame level-0 maps (the pyramid is then
+            built with map_downsample), or a list of `levels` such arrays, one per level.
+        model_vertex / model_normal: (H, W, 3) float32 world-frame level-0 maps.
+        Invalid pixels are NaN (any non-finite component).
+        """
+        self._upload(self._model_v, "model_vertex", model_vertex, 0)
+        self._upload(self._model_n, "model_normal", model_normal, 0)
+        if isinstance(live_vertex, (list, tuple)) != isinstance(live_normal, (list, tuple)):
+            raise ValueError("live_vertex and live_normal must both be arrays or both be lists")
+        if isinstance(live_vertex, (list, tuple)):
+            self._upload_pyramid(live_vertex, live_normal)
+        else:
+            self._upload(self._live_v[0], "live_vertex", live_vertex, 0)
+            self._upload(self._live_n[0], "live_normal", live_normal, 0)
+            self._downsample_live()
+        return self.track(self._live_v, self._live_n, self._model_v, self._model_n,
+                          T_world_cam_init, T_world_cam_model)
+
+    # -- validation and uploads ---------------------------------------------------------------------
+
+    def _check_buffers(self, live_v, live_n, model_v, model_n) -> None:
+        from .engine import Buffer
+
+        for name, maps in (("live_vertex_maps", live_v), ("live_normal_maps", live_n)):
+            if not isinstance(maps, (list, tuple)) or len(maps) != self.levels:
+                raise ValueError(f"{name} must be a list of {self.levels} Buffers")
+            for l, buf in enumerate(maps):
+                self._check_buffer(f"{name}[{l}]", buf, l, Buffer)
+        self._check_buffer("model vertex map", model_v, 0, Buffer)
+        self._check_buffer("model normal map", model_n, 0, Buffer)
+
+    def _check_buffer(self, name: str, buf, level: int, buffer_type) -> None:
+        if not isinstance(buf, buffer_type):
+            raise ValueError(f"{name} must be a vkfusion Buffer, got {type(buf).__name__}")
+        if buf.size < self._bytes(level):
+            raise ValueError(f"{name} has {buf.size} bytes, level {level} needs {self._bytes(level)}")
+
+    def _upload(self, buf, name: str, points: np.ndarray, level: int) -> None:
+        w, h = self._sizes[level]
+        buf.upload(pack_map(name, points, (h, w)))
+
+    def _upload_pyramid(self, live_vertex, live_normal) -> None:
+        if len(live_vertex) != self.levels or len(live_normal) != self.levels:
+            raise ValueError(f"live_vertex and live_normal lists must have {self.levels} levels")
+        for l in range(self.levels):
+            self._upload(self._live_v[l], f"live_vertex[{l}]", live_vertex[l], l)
+            self._upload(self._live_n[l], f"live_normal[{l}]", live_normal[l], l)
+
+    def _downsample_live(self) -> None:
+        s = self._stream
+        s.begin()
+        for l in range(1, self.levels):
+            w, h = self._sizes[l - 1]
+            s.barrier()
+            self._native.record_downsample(s, self._live_v[l - 1], self._live_n[l - 1], w, h, self._live_v[l],
+                                           self._live_n[l], self.downsample_max_spread_m)
+        s.submit()
+        s.wait()
+
+    # -- iterations -----------------------------------------------------------------------------------
+
+    def _reduce(self, level: int, live_v, live_n, T_est, T_model, prefix) -> NormalEquations:
+        s = self._stream
+        s.begin()
+        if prefix is not None:
+            prefix(s)
+            s.barrier()
+        self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, self._level_intr[level].as_array(),
+                                   self.distance_threshold_m, self.angle_threshold_deg)
+        s.submit()
+        s.wait()
+        self._gpu_ms += sum(s.stage_ms.values())
+        return unpack_terms(self._native.read_result())
+
+    def _run(self, live_v, live_n, T_init, T_model, prefix) -> IcpResult:
+        self._gpu_ms = 0.0
+        T, health, count, degenerate = T_init.copy(), _Health(), 0, False
+        centre = T_model[:3, 3]
+        for level in reversed(range(self.levels)):
+            for _ in range(self.iterations[level]):
+                eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
+                prefix, count = None, count + 1
+                x, cond = solve_increment(eq, self.max_condition_number)
+                health = _Health(eq, cond, health.update_norm if x is None else float(np.linalg.norm(x)))
+                if x is None:
+                    degenerate = True
+                    break
+                T = apply_increment(T, x, centre)
+                if np.linalg.norm(x[:3]) < self.min_rotation_rad and np.linalg.norm(x[3:]) < self.min_translation_m:
+                    break
+            if degenerate:
+                break
+        return self._result(T, health, count, degenerate)
+
+    def _result(self, T, health: _Health, count: int, degenerate: bool) -> IcpResult:
+        eq = health.eq
+        inliers = eq.inliers if eq else 0
+        valid = eq.valid_live if eq else 0
+        return IcpResult(
+            T_world_cam=T,
+            inliers=inliers,
+            inlier_ratio=inliers / valid if valid else 0.0,
+            rms_residual_m=float(np.sqrt(max(eq.sum_r2, 0.0) / inliers)) if inliers else 0.0,
+            condition_number=health.cond,
+            update_norm=health.update_norm,
+            iterations=count,
+            degenerate=degenerate,
+            stage_ms=self._gpu_ms,
+        )

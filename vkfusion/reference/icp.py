@@ -1,0 +1,111 @@
+"""References for the ICP kernels (shaders/icp_reduce*.comp, map_downsample.comp, map_transform.comp).
+
+Maps are (H, W, 4) float32 in the GPU layout: xyz plus w = 1 valid, w = 0 (and xyz = 0) invalid.
+Sums are computed in float64; the term layout is that of shaders/include/icp_terms.glsl.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+ICP_TERMS = 30
+UPPER = np.triu_indices(6)
+
+
+def _valid(m: np.ndarray) -> np.ndarray:
+    return m[..., 3] == 1.0
+
+
+def _apply(T: np.ndarray, p: np.ndarray, w: float) -> np.ndarray:
+    return p @ T[:3, :3].T + (w * T[:3, 3] if w else 0.0)
+
+
+def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
+              intrinsics, distance_threshold_m, angle_threshold_deg):
+    """Projective association. Returns (valid_live, inlier, v_w, n_w, v_model, n_model), all flattened
+    to (N,) / (N, 3) float64; the model arrays hold the associated model pixel (zeros where none)."""
+    h, w = model_vertex.shape[:2]
+    vc = live_vertex.reshape(-1, 4).astype(np.float64)
+    nc = live_normal.reshape(-1, 4).astype(np.float64)
+    valid_live = _valid(vc) & _valid(nc)
+    v_w = _apply(T_world_cam_est, vc[:, :3], 1.0)
+    n_w = _apply(T_world_cam_est, nc[:, :3], 0.0)
+    T_model_inv = np.linalg.inv(T_world_cam_model)
+    p = _apply(T_model_inv, v_w, 1.0)
+    fx, fy, cx, cy = (float(x) for x in intrinsics)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        px = fx * p[:, 0] / p[:, 2] + cx
+        py = fy * p[:, 1] / p[:, 2] + cy
+        inside = valid_live & (p[:, 2] > 0) & (px >= -0.5) & (py >= -0.5) & (px < w - 0.5) & (py < h - 0.5)
+    u = np.where(inside, np.floor(np.where(inside, px, 0) + 0.5), 0).astype(np.int64)
+    v = np.where(inside, np.floor(np.where(inside, py, 0) + 0.5), 0).astype(np.int64)
+    inside &= (u < w) & (v < h)
+    j = np.where(inside, v * w + u, 0)
+    vm = model_vertex.reshape(-1, 4)[j].astype(np.float64)
+    nm = model_normal.reshape(-1, 4)[j].astype(np.float64)
+    ok = inside & _valid(vm) & _valid(nm)
+    d = v_w - vm[:, :3]
+    cos_min = np.cos(np.deg2rad(angle_threshold_deg))
+    ok &= (np.sum(d * d, axis=1) <= distance_threshold_m**2) & (np.sum(n_w * nm[:, :3], axis=1) >= cos_min)
+    return valid_live, ok, v_w, n_w, vm[:, :3], nm[:, :3]
+
+
+def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
+               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0) -> np.ndarray:
+    """The 30 reduction terms (float64): J^T J upper triangle (21), J^T r (6), sum r^2, inliers, valid live.
+
+    live_*: (H, W, 4) camera frame; model_*: (H, W, 4) world frame; poses (4, 4); intrinsics
+    (fx, fy, cx, cy) of this level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
+    with c the model camera centre (world).
+    """
+    valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
+                                               T_world_cam_est, T_world_cam_model, intrinsics,
+                                               distance_threshold_m, angle_threshold_deg)
+    c = np.asarray(T_world_cam_model, np.float64)[:3, 3]
+    v_w, vm, nm = v_w[ok], vm[ok], nm[ok]
+    r = np.sum(nm * (v_w - vm), axis=1)
+    J = np.concatenate([np.cross(v_w - c, nm), nm], axis=1)
+    out = np.zeros(ICP_TERMS)
+    out[:21] = (J.T @ J)[UPPER]
+    out[21:27] = J.T @ r
+    out[27] = r @ r
+    out[28] = ok.sum()
+    out[29] = valid_live.sum()
+    return out
+
+
+def map_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float = 0.05):
+    """Halve a (H, W, 4) vertex/normal pair to (max(1, H//2), max(1, W//2), 4) float32.
+
+    Output (u, v) takes source pixels (2u..2u+1, 2v..2v+1) clamped to the image; valid iff all four
+    are valid, each vertex is within max_spread_m of their mean and |sum of normals| >= 0.5; then
+    vertex = mean, normal = sum / |sum|.
+    """
+    h, w = vertex.shape[:2]
+    dh, dw = max(1, h // 2), max(1, w // 2)
+    ys = [np.minimum(2 * np.arange(dh) + k // 2, h - 1)[:, None] for k in range(4)]
+    xs = [np.minimum(2 * np.arange(dw) + k % 2, w - 1)[None, :] for k in range(4)]
+    vs = np.stack([vertex[y, x] for y, x in zip(ys, xs)]).astype(np.float64)
+    ns = np.stack([normal[y, x] for y, x in zip(ys, xs)]).astype(np.float64)
+    mean = vs[..., :3].mean(axis=0)
+    n_sum = ns[..., :3].sum(axis=0)
+    n_len = np.linalg.norm(n_sum, axis=-1)
+    ok = np.all(vs[..., 3] == 1.0, axis=0) & np.all(ns[..., 3] == 1.0, axis=0)
+    ok &= np.all(np.linalg.norm(vs[..., :3] - mean, axis=-1) <= max_spread_m, axis=0) & (n_len >= 0.5)
+    out_v = np.zeros((dh, dw, 4), np.float32)
+    out_n = np.zeros((dh, dw, 4), np.float32)
+    out_v[ok] = np.concatenate([mean[ok], np.ones((ok.sum(), 1))], axis=1)
+    out_n[ok] = np.concatenate([n_sum[ok] / n_len[ok, None], np.ones((ok.sum(), 1))], axis=1)
+    return out_v, out_n
+
+
+def map_transform(vertex: np.ndarray, normal: np.ndarray, T: np.ndarray):
+    """Apply the rigid (4, 4) T to a (..., 4) vertex/normal pair; invalid pixels (either) become 0."""
+    T = np.asarray(T, np.float64)
+    ok = _valid(vertex) & _valid(normal)
+    out_v = np.zeros(vertex.shape, np.float32)
+    out_n = np.zeros(normal.shape, np.float32)
+    out_v[ok, :3] = _apply(T, vertex[ok, :3].astype(np.float64), 1.0)
+    out_n[ok, :3] = _apply(T, normal[ok, :3].astype(np.float64), 0.0)
+    out_v[ok, 3] = 1.0
+    out_n[ok, 3] = 1.0
+    return out_v, out_n
