@@ -253,15 +253,19 @@ class ICP:
 
     def track_arrays(self, live_vertex, live_normal, model_vertex: np.ndarray, model_normal: np.ndarray,
                      T_world_cam_init: np.ndarray, T_world_cam_model: np.ndarray) -> IcpResult:
-        """`track` on numpy maps (uploaded into buffers owned here).
+        """`track` on numpy maps: `upload_live(live_vertex, live_normal)` and
+        `upload_model(model_vertex, model_normal)`, then `track`."""
+        live = self.upload_live(live_vertex, live_normal)
+        model = self.upload_model(model_vertex, model_normal)
+        return self.track(*live, *model, T_world_cam_init, T_world_cam_model)
+
+    def upload_live(self, live_vertex, live_normal):
+        """Upload a live pyramid into buffers owned here; returns (vertex Buffers, normal Buffers).
 
         live_vertex / live_normal: (H, W, 3) float32 camera-frame level-0 maps (the pyramid is then
-            built with map_downsample), or a list of `levels` such arrays, one per level.
-        model_vertex / model_normal: (H, W, 3) float32 world-frame level-0 maps.
-        Invalid pixels are NaN (any non-finite component).
+            built with map_downsample), or lists of `levels` such arrays (level l: max(1, H >> l) x
+            max(1, W >> l)). Invalid pixels are NaN (any non-finite component).
         """
-        self._upload(self._model_v, "model_vertex", model_vertex, 0)
-        self._upload(self._model_n, "model_normal", model_normal, 0)
         if isinstance(live_vertex, (list, tuple)) != isinstance(live_normal, (list, tuple)):
             raise ValueError("live_vertex and live_normal must both be arrays or both be lists")
         if isinstance(live_vertex, (list, tuple)):
@@ -270,8 +274,14 @@ class ICP:
             self._upload(self._live_v[0], "live_vertex", live_vertex, 0)
             self._upload(self._live_n[0], "live_normal", live_normal, 0)
             self._downsample_live()
-        return self.track(self._live_v, self._live_n, self._model_v, self._model_n,
-                          T_world_cam_init, T_world_cam_model)
+        return list(self._live_v), list(self._live_n)
+
+    def upload_model(self, model_vertex: np.ndarray, model_normal: np.ndarray):
+        """Upload (H, W, 3) float32 world-frame level-0 model maps (NaN invalid) into buffers owned
+        here; returns (vertex Buffer, normal Buffer)."""
+        self._upload(self._model_v, "model_vertex", model_vertex, 0)
+        self._upload(self._model_n, "model_normal", model_normal, 0)
+        return self._model_v, self._model_n
 
     # -- validation and uploads ---------------------------------------------------------------------
 

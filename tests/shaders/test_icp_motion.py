@@ -1,0 +1,191 @@
+"""Full coarse-to-fine ICP (vkfusion.icp.ICP) on analytically ray-cast scenes with known motion."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from vkfusion.camera import Intrinsics
+from vkfusion.engine import Buffer
+from vkfusion.icp import ICP, pack_map
+from vkfusion.se3 import exp_so3
+
+# A box corner seen from inside along its diagonal (three planes x, y, z = 0.8 with inward normals,
+# ~55 degrees incidence, 1.1..1.6 m away) with a sphere in front of it.
+CORNER = [((-1, 0, 0), -0.8), ((0, -1, 0), -0.8), ((0, 0, -1), -0.8)]
+SPHERE = (np.array([0.45, 0.5, 0.5]), 0.15)
+WALL = [((0, 0, -1), -0.8)]
+
+
+def looking_at_corner(t) -> np.ndarray:
+    z = np.ones(3) / np.sqrt(3.0)
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+    T[:3, 3] = t
+    return T
+
+
+def intrinsics(w: int) -> Intrinsics:
+    s = w / 640
+    return Intrinsics(w, w * 3 // 4, 525.0 * s, 525.0 * s, 319.5 * s, 239.5 * s)
+
+
+def pose(rot_deg, trans_m) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = exp_so3(np.deg2rad(rot_deg))
+    T[:3, 3] = trans_m
+    return T
+
+
+def render(intr: Intrinsics, T_world_cam: np.ndarray, planes=CORNER, sphere=SPHERE):
+    """Ray-cast the scene: (H, W, 3) float32 vertex and normal maps in world, NaN where no hit."""
+    u, v = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    d_cam = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones(u.shape)], axis=-1)
+    d = d_cam @ T_world_cam[:3, :3].T
+    o = T_world_cam[:3, 3]
+    t_best = np.full(u.shape, np.inf)
+    n_best = np.full((*u.shape, 3), np.nan)
+    for n, k in planes:
+        n = np.asarray(n, np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (k - n @ o) / (d @ n)
+        hit = (t > 0) & (t < t_best)
+        t_best[hit], n_best[hit] = t[hit], n
+    if sphere is not None:
+        c, r = sphere
+        b = d @ (o - c)
+        a = np.sum(d * d, axis=-1)
+        disc = b * b - a * (np.sum((o - c) ** 2) - r * r)
+        t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
+        hit = (disc > 0) & (t > 0) & (t < t_best)
+        t_best[hit] = t[hit]
+        n_best[hit] = (o + t[hit, None] * d[hit] - c) / r
+    vert = np.where(np.isfinite(t_best)[..., None], o + t_best[..., None] * d, np.nan)
+    return vert.astype(np.float32), n_best.astype(np.float32)
+
+
+def to_camera(vert, nrm, T_world_cam):
+    R, t = T_world_cam[:3, :3], T_world_cam[:3, 3]
+    return ((vert - t) @ R).astype(np.float32), (nrm @ R).astype(np.float32)
+
+
+def pose_error(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
+    """(translation error m, rotation error deg)."""
+    dR = T[:3, :3].T @ T_true[:3, :3]
+    angle = np.degrees(np.arccos(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
+    return float(np.linalg.norm(T[:3, 3] - T_true[:3, 3])), float(angle)
+
+
+A = looking_at_corner((0.05, -0.03, 0.02))
+# (rotation vector in degrees, translation in m) in A's camera frame; norms up to 5 degrees / 5 cm
+MOTIONS = [((3.0, -2.0, 2.5), (0.03, -0.02, 0.035)), ((-2.5, 3.5, -1.0), (-0.03, 0.025, -0.02)),
+           ((1.0, 1.0, -4.8), (0.01, 0.045, 0.0))]
+
+
+def track_motion(icp: ICP, intr: Intrinsics, motion):
+    B = A @ pose(*motion)
+    model_v, model_n = render(intr, A)
+    live_v, live_n = to_camera(*render(intr, B), B)
+    return icp.track_arrays(live_v, live_n, model_v, model_n, A, A), B
+
+
+@pytest.fixture(scope="module")
+def icp_320(ctx):
+    return ICP(intrinsics(320), device=ctx)
+
+
+@pytest.mark.parametrize("motion", MOTIONS, ids=["m0", "m1", "m2"])
+def test_recovers_known_motion(icp_320, motion):
+    result, B = track_motion(icp_320, intrinsics(320), motion)
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1  # brief: 1 mm / 0.1 degree
+    assert not result.degenerate
+    assert result.inlier_ratio > 0.8 and result.rms_residual_m < 1e-3
+    assert result.condition_number < 1e4  # well-posed corner + sphere
+    assert 3 < result.iterations <= 19
+    assert result.stage_ms > 0.0
+
+
+def test_shared_reduction_path_recovers_motion(ctx):
+    icp = ICP(intrinsics(160), device=ctx, use_subgroups=False)
+    assert not icp.uses_subgroups
+    result, B = track_motion(icp, intrinsics(160), MOTIONS[0])
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1
+
+
+def test_single_plane_is_degenerate(icp_320):
+    intr = intrinsics(320)
+    B = A @ pose((1.0, 0.0, 0.0), (0.01, 0.0, 0.0))
+    model_v, model_n = render(intr, A, planes=WALL, sphere=None)
+    live_v, live_n = to_camera(*render(intr, B, planes=WALL, sphere=None), B)
+    result = icp_320.track_arrays(live_v, live_n, model_v, model_n, A, A)
+    assert result.condition_number > 1e6  # 3 DoF unconstrained (ICP.max_condition_number)
+    assert result.degenerate
+    assert np.all(np.isfinite(result.T_world_cam))
+    np.testing.assert_allclose(result.T_world_cam, A, atol=1e-12)  # stopped at the first solve
+
+
+def test_frame_to_frame(ctx, icp_320):
+    intr = intrinsics(320)
+    B = A @ pose(*MOTIONS[1])
+    prev = [pack_map(name, m, (intr.height, intr.width)) for name, m in zip("vn", to_camera(*render(intr, A), A))]
+    prev_bufs = [Buffer(ctx, p.nbytes, "device", "previous frame") for p in prev]
+    for b, p in zip(prev_bufs, prev):
+        b.upload(p)
+    live = icp_320.upload_live(*to_camera(*render(intr, B), B))
+    result = icp_320.track_frame_to_frame(*live, *prev_bufs, A)
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1
+
+
+def test_all_invalid_live_is_degenerate(icp_320):
+    intr = intrinsics(320)
+    nan = np.full((intr.height, intr.width, 3), np.nan, np.float32)
+    model_v, model_n = render(intr, A)
+    result = icp_320.track_arrays(nan, nan, model_v, model_n, A, A)
+    assert result.degenerate and result.inliers == 0 and result.inlier_ratio == 0.0
+    np.testing.assert_array_equal(result.T_world_cam, A)
+
+
+def test_bad_arguments_name_the_argument(icp_320, ctx):
+    intr = intrinsics(320)
+    good = np.zeros((intr.height, intr.width, 3), np.float32)
+    with pytest.raises(ValueError, match="T_world_cam_init"):
+        icp_320.track_arrays(good, good, good, good, np.ones((4, 4)), A)
+    with pytest.raises(ValueError, match="model_vertex must have shape"):
+        icp_320.track_arrays(good, good, good[:-1], good, A, A)
+    with pytest.raises(ValueError, match="live_vertex must be float32"):
+        icp_320.track_arrays(good.astype(np.float64), good, good, good, A, A)
+    with pytest.raises(ValueError, match="live_vertex_maps"):
+        icp_320.track([Buffer(ctx, 16)] * 3, [Buffer(ctx, 16)] * 3, *icp_320.upload_model(good, good), A, A)
+    with pytest.raises(ValueError, match="iterations"):
+        ICP(intr, iterations=(10, 5), device=ctx)
+    with pytest.raises(ValueError, match="distance_threshold_m"):
+        ICP(intr, distance_threshold_m=-1.0, device=ctx)
+
+
+def test_timing_640x480(ctx, output_dir):
+    """Measures (and records) GPU ms per level-0 iteration and the wall time of one track()."""
+    intr = intrinsics(640)
+    icp = ICP(intr, device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
+    B = A @ pose(*MOTIONS[0])
+    model_v, model_n = render(intr, A)
+    live_v, live_n = to_camera(*render(intr, B), B)
+    live, model = icp.upload_live(live_v, live_n), icp.upload_model(model_v, model_n)
+    icp.track(*live, *model, A, A)
+    start = time.perf_counter()
+    result = icp.track(*live, *model, A, A)
+    wall_ms = (time.perf_counter() - start) * 1e3
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert result.iterations == 19 and dt <= 1e-3 and dr <= 0.1
+    level0 = ICP(intr, levels=1, iterations=(10,), device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
+    level0_result = level0.track_arrays(live_v, live_n, model_v, model_n, B, A)
+    per_iter = level0_result.stage_ms / level0_result.iterations
+    (output_dir / "timing.txt").write_text(
+        f"level-0 GPU ms/iteration {per_iter:.2f}\ntrack() wall ms {wall_ms:.1f} ({result.iterations} iterations, "
+        f"GPU {result.stage_ms:.1f} ms)\n")
+    assert per_iter < 50.0  # generous bound for lavapipe on 2 cores; the measured value is reported
