@@ -53,49 +53,65 @@ vec3 model_centre() {
 // Index of the model pixel that world point v_w projects to, or -1.
 int associate(vec3 v_w) {
     vec3 p = affine(pc.world_to_model, v_w);
-    if (!(p.z > 0.0)) return -1;
     vec2 px = project(pc.intr, p);
     vec2 hi = vec2(pc.size) - 0.5;
-    if (!(px.x >= -0.5 && px.y >= -0.5 && px.x < hi.x && px.y < hi.y)) return -1;
-    ivec2 q = ivec2(floor(px + 0.5));
-    if (q.x >= int(pc.size.x) || q.y >= int(pc.size.y)) return -1;
-    return q.y * int(pc.size.x) + q.x;
+    bool inside = p.z > 0.0 && px.x >= -0.5 && px.y >= -0.5 && px.x < hi.x && px.y < hi.y;
+    ivec2 q = min(ivec2(floor(inside ? px + 0.5 : vec2(0.0))), ivec2(pc.size) - 1);
+    return inside ? q.y * int(pc.size.x) + q.x : -1;
 }
 
-void add_pixel(inout float acc[ICP_TERMS], uint i, vec3 centre) {
+// Running sums of one invocation: J^T J as three 3x3 blocks (rotation/translation), J^T r, counts.
+struct Sums {
+    mat3 rr;
+    mat3 rt;
+    mat3 tt;
+    vec3 br;
+    vec3 bt;
+    vec3 r2_inliers_valid;
+};
+
+// Branch-free: every lane computes the terms, rejected lanes add zeros (SIMD-friendly on CPUs).
+void add_pixel(inout Sums s, uint i, vec3 centre) {
     vec4 vc = live_vertex[i];
     vec4 nc = live_normal[i];
-    if (!is_valid(vc) || !is_valid(nc)) return;
-    acc[29] += 1.0;
+    bool live_ok = is_valid(vc) && is_valid(nc);
     vec3 v_w = affine(pc.cam_to_world, vc.xyz);
-    int j = associate(v_w);
-    if (j < 0) return;
-    vec4 vm = model_vertex[j];
-    vec4 nm = model_normal[j];
-    if (!is_valid(vm) || !is_valid(nm)) return;
-    vec3 d = v_w - vm.xyz;
     vec3 n_w = linear(pc.cam_to_world, nc.xyz);
-    if (!(dot(d, d) <= pc.max_distance_m * pc.max_distance_m) || !(dot(n_w, nm.xyz) >= pc.min_cos_angle)) return;
-    float r = dot(nm.xyz, d);
-    float J[6];
-    vec3 jr = cross(v_w - centre, nm.xyz);
-    J[0] = jr.x; J[1] = jr.y; J[2] = jr.z;
-    J[3] = nm.x; J[4] = nm.y; J[5] = nm.z;
-    int k = 0;
-    for (int a = 0; a < 6; ++a)
-        for (int b = a; b < 6; ++b) acc[k++] += J[a] * J[b];
-    for (int a = 0; a < 6; ++a) acc[21 + a] += J[a] * r;
-    acc[27] += r * r;
-    acc[28] += 1.0;
+    int j = associate(v_w);
+    vec4 vm = model_vertex[max(j, 0)];
+    vec4 nm = model_normal[max(j, 0)];
+    vec3 d = v_w - vm.xyz;
+    bool ok = live_ok && j >= 0 && is_valid(vm) && is_valid(nm) &&
+              dot(d, d) <= pc.max_distance_m * pc.max_distance_m && dot(n_w, nm.xyz) >= pc.min_cos_angle;
+    vec3 n = ok ? nm.xyz : vec3(0.0);
+    vec3 jr = ok ? cross(v_w - centre, n) : vec3(0.0);
+    float r = ok ? dot(n, d) : 0.0;
+    s.rr += outerProduct(jr, jr);
+    s.rt += outerProduct(jr, n);
+    s.tt += outerProduct(n, n);
+    s.br += jr * r;
+    s.bt += n * r;
+    s.r2_inliers_valid += vec3(r * r, ok ? 1.0 : 0.0, live_ok ? 1.0 : 0.0);
 }
 
-// This invocation's sums over pixels gid, gid + stride, ... (grid-stride over the whole map).
+// This invocation's sums over pixels gid, gid + stride, ... (grid-stride over the whole map),
+// packed in the term layout above.
 void accumulate_invocation(out float acc[ICP_TERMS]) {
-    for (int k = 0; k < ICP_TERMS; ++k) acc[k] = 0.0;
+    Sums s = Sums(mat3(0.0), mat3(0.0), mat3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
     vec3 centre = model_centre();
     uint n = pc.size.x * pc.size.y;
     uint stride = gl_NumWorkGroups.x * ICP_LOCAL_SIZE;
-    for (uint i = gl_GlobalInvocationID.x; i < n; i += stride) add_pixel(acc, i, centre);
+    for (uint i = gl_GlobalInvocationID.x; i < n; i += stride) add_pixel(s, i, centre);
+    // outerProduct(a, b)[col][row] = a[row] * b[col]: rr[b][a] = jr_a jr_b, rt[b][a] = jr_a n_b.
+    acc = float[ICP_TERMS](
+        s.rr[0][0], s.rr[1][0], s.rr[2][0], s.rt[0][0], s.rt[1][0], s.rt[2][0],
+        s.rr[1][1], s.rr[2][1], s.rt[0][1], s.rt[1][1], s.rt[2][1],
+        s.rr[2][2], s.rt[0][2], s.rt[1][2], s.rt[2][2],
+        s.tt[0][0], s.tt[1][0], s.tt[2][0],
+        s.tt[1][1], s.tt[2][1],
+        s.tt[2][2],
+        s.br.x, s.br.y, s.br.z, s.bt.x, s.bt.y, s.bt.z,
+        s.r2_inliers_valid.x, s.r2_inliers_valid.y, s.r2_inliers_valid.z);
 }
 
 #endif
