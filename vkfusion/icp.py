@@ -190,7 +190,11 @@ class ICP:
         self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
         self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
         self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]
-        new = lambda l, what: Buffer(self.context, self._bytes(l), "device", f"ICP {what} level {l}")  # noqa: E731
+        self._gpu_ms = 0.0
+
+        def new(level: int, what: str):
+            return Buffer(self.context, self._bytes(level), "device", f"ICP {what} level {level}")
+
         self._live_v = [new(l, "live vertex") for l in range(self.levels)]
         self._live_n = [new(l, "live normal") for l in range(self.levels)]
         self._model_v, self._model_n = new(0, "model vertex"), new(0, "model normal")
@@ -224,9 +228,12 @@ class ICP:
         self._check_buffers(live_vertex_maps, live_normal_maps, model_vertex_map, model_normal_map)
         T_init = check_rigid("T_world_cam_init", T_world_cam_init)
         T_model = check_rigid("T_world_cam_model", T_world_cam_model)
-        pyramid = lambda s: self._native.record_model_pyramid(  # noqa: E731
-            s, model_vertex_map, model_normal_map, self.downsample_max_spread_m)
-        return self._run(list(live_vertex_maps), list(live_normal_maps), T_init, T_model, pyramid)
+
+        def prefix(stream):
+            self._native.record_model_pyramid(stream, model_vertex_map, model_normal_map,
+                                              self.downsample_max_spread_m)
+
+        return self._run(list(live_vertex_maps), list(live_normal_maps), T_init, T_model, prefix)
 
     def track_frame_to_frame(self, live_vertex_maps, live_normal_maps, previous_vertex_map,
                              previous_normal_map, T_world_cam_previous: np.ndarray,

@@ -24,7 +24,7 @@ class Context;
 class Kernel;
 
 constexpr uint32_t kIcpTerms = 30;
-constexpr uint32_t kIcpGroups = 64;  // workgroups of the first reduction pass
+constexpr uint32_t kIcpGroups = 128;  // workgroups of the first pass (64 and 128 are equally fast on lavapipe)
 
 // What the host supplies for one reduction. Poses are row-major 4x4 rigid transforms.
 struct IcpParams {

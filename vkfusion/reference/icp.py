@@ -21,7 +21,8 @@ def _apply(T: np.ndarray, p: np.ndarray, w: float) -> np.ndarray:
 
 def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
               intrinsics, distance_threshold_m, angle_threshold_deg):
-    """Projective association. Returns (valid_live, inlier, v_w, n_w, v_model, n_model), all flattened
+    """Projective association: nearest model pixel floor(project(T_model^-1 v_w) + 0.5) (clamped to
+    the image) of live points inside [-0.5, W - 0.5) x [-0.5, H - 0.5) with z > 0. Returns (valid_live, inlier, v_w, n_w, v_model, n_model), all flattened
     to (N,) / (N, 3) float64; the model arrays hold the associated model pixel (zeros where none)."""
     h, w = model_vertex.shape[:2]
     vc = live_vertex.reshape(-1, 4).astype(np.float64)
@@ -36,9 +37,8 @@ def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_
         px = fx * p[:, 0] / p[:, 2] + cx
         py = fy * p[:, 1] / p[:, 2] + cy
         inside = valid_live & (p[:, 2] > 0) & (px >= -0.5) & (py >= -0.5) & (px < w - 0.5) & (py < h - 0.5)
-    u = np.where(inside, np.floor(np.where(inside, px, 0) + 0.5), 0).astype(np.int64)
-    v = np.where(inside, np.floor(np.where(inside, py, 0) + 0.5), 0).astype(np.int64)
-    inside &= (u < w) & (v < h)
+    u = np.minimum(np.floor(np.where(inside, px, 0) + 0.5), w - 1).astype(np.int64)
+    v = np.minimum(np.floor(np.where(inside, py, 0) + 0.5), h - 1).astype(np.int64)
     j = np.where(inside, v * w + u, 0)
     vm = model_vertex.reshape(-1, 4)[j].astype(np.float64)
     nm = model_normal.reshape(-1, 4)[j].astype(np.float64)
