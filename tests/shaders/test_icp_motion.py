@@ -81,7 +81,7 @@ def pose_error(T: np.ndarray, T_true: np.ndarray) -> tuple[float, float]:
 
 A = looking_at_corner((0.05, -0.03, 0.02))
 # (rotation vector in degrees, translation in m) in A's camera frame; norms up to 5 degrees / 5 cm
-MOTIONS = [((3.0, -2.0, 2.5), (0.03, -0.02, 0.035)), ((-2.5, 3.5, -1.0), (-0.03, 0.025, -0.02)),
+MOTIONS = [((3.0, -2.0, 2.5), (0.03, -0.02, 0.034)), ((-2.5, 3.5, -1.0), (-0.03, 0.025, -0.02)),
            ((1.0, 1.0, -4.8), (0.01, 0.045, 0.0))]
 
 
@@ -107,6 +107,18 @@ def test_recovers_known_motion(icp_320, motion):
     assert result.condition_number < 1e4  # well-posed corner + sphere
     assert 3 < result.iterations <= 19
     assert result.stage_ms > 0.0
+
+
+def test_per_level_live_arrays(icp_320):
+    """Live pyramid rendered independently at each level's scaled intrinsics (not downsampled)."""
+    intr = intrinsics(320)
+    B = A @ pose(*MOTIONS[2])
+    levels = [to_camera(*render(intr.scaled(l), B), B) for l in range(3)]
+    assert [lv[0].shape[:2] for lv in levels] == [(240, 320), (120, 160), (60, 80)]
+    model_v, model_n = render(intr, A)
+    result = icp_320.track_arrays([lv[0] for lv in levels], [lv[1] for lv in levels], model_v, model_n, A, A)
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1
 
 
 def test_shared_reduction_path_recovers_motion(ctx):
