@@ -1,0 +1,117 @@
+// Shared body of icp_reduce.comp and icp_reduce_shared.comp: bindings, push constants and the
+// per-invocation accumulation of the point-to-plane normal equations (KinectFusion §3.5).
+//
+// Terms (ICP_TERMS = 30 floats per partial sum, the same layout as the final result):
+//   0..20  J^T J, upper triangle row by row (00 01 02 03 04 05 11 12 .. 55)
+//   21..26 J^T r
+//   27     sum r^2 (m^2)
+//   28     inlier count
+//   29     valid live pixels (vertex and normal valid)
+// with r = n_model . (v_w - v_model) and J = [((v_w - c) x n_model)^T, n_model^T], c the model
+// camera centre in world (-R^T t of world_to_model). The host solves (J^T J) x = -(J^T r).
+#ifndef VKF_ICP_TERMS_GLSL
+#define VKF_ICP_TERMS_GLSL
+
+#include "camera.glsl"
+#include "maps.glsl"
+
+#define ICP_TERMS 30
+#define ICP_LOCAL_SIZE 64
+
+layout(local_size_x = ICP_LOCAL_SIZE) in;
+
+layout(std430, binding = 0) readonly buffer LiveVertex { vec4 live_vertex[]; };
+layout(std430, binding = 1) readonly buffer LiveNormal { vec4 live_normal[]; };
+layout(std430, binding = 2) readonly buffer ModelVertex { vec4 model_vertex[]; };
+layout(std430, binding = 3) readonly buffer ModelNormal { vec4 model_normal[]; };
+layout(std430, binding = 4) writeonly buffer Partial { float partial[]; };
+
+layout(push_constant) uniform Push {
+    vec4 cam_to_world[3];    // rows of T_est (live camera -> world)
+    vec4 world_to_model[3];  // rows of T_model^-1 (world -> model camera)
+    vec4 intr;               // fx, fy, cx, cy of the level
+    uvec2 size;              // level width, height (live and model maps)
+    float max_distance_m;
+    float min_cos_angle;
+} pc;
+
+vec3 affine(vec4 rows[3], vec3 p) {
+    vec4 h = vec4(p, 1.0);
+    return vec3(dot(rows[0], h), dot(rows[1], h), dot(rows[2], h));
+}
+
+vec3 linear(vec4 rows[3], vec3 v) {
+    return vec3(dot(rows[0].xyz, v), dot(rows[1].xyz, v), dot(rows[2].xyz, v));
+}
+
+// Model camera centre in world: -R^T t.
+vec3 model_centre() {
+    vec4 r[3] = pc.world_to_model;
+    return -(r[0].w * r[0].xyz + r[1].w * r[1].xyz + r[2].w * r[2].xyz);
+}
+
+// Index of the model pixel that world point v_w projects to, or -1.
+int associate(vec3 v_w) {
+    vec3 p = affine(pc.world_to_model, v_w);
+    vec2 px = project(pc.intr, p);
+    vec2 hi = vec2(pc.size) - 0.5;
+    bool inside = p.z > 0.0 && px.x >= -0.5 && px.y >= -0.5 && px.x < hi.x && px.y < hi.y;
+    ivec2 q = min(ivec2(floor(inside ? px + 0.5 : vec2(0.0))), ivec2(pc.size) - 1);
+    return inside ? q.y * int(pc.size.x) + q.x : -1;
+}
+
+// Running sums of one invocation: J^T J as three 3x3 blocks (rotation/translation), J^T r, counts.
+struct Sums {
+    mat3 rr;
+    mat3 rt;
+    mat3 tt;
+    vec3 br;
+    vec3 bt;
+    vec3 r2_inliers_valid;
+};
+
+// Branch-free: every lane computes the terms, rejected lanes add zeros (SIMD-friendly on CPUs).
+void add_pixel(inout Sums s, uint i, vec3 centre) {
+    vec4 vc = live_vertex[i];
+    vec4 nc = live_normal[i];
+    bool live_ok = is_valid(vc) && is_valid(nc);
+    vec3 v_w = affine(pc.cam_to_world, vc.xyz);
+    vec3 n_w = linear(pc.cam_to_world, nc.xyz);
+    int j = associate(v_w);
+    vec4 vm = model_vertex[max(j, 0)];
+    vec4 nm = model_normal[max(j, 0)];
+    vec3 d = v_w - vm.xyz;
+    bool ok = live_ok && j >= 0 && is_valid(vm) && is_valid(nm) &&
+              dot(d, d) <= pc.max_distance_m * pc.max_distance_m && dot(n_w, nm.xyz) >= pc.min_cos_angle;
+    vec3 n = ok ? nm.xyz : vec3(0.0);
+    vec3 jr = ok ? cross(v_w - centre, n) : vec3(0.0);
+    float r = ok ? dot(n, d) : 0.0;
+    s.rr += outerProduct(jr, jr);
+    s.rt += outerProduct(jr, n);
+    s.tt += outerProduct(n, n);
+    s.br += jr * r;
+    s.bt += n * r;
+    s.r2_inliers_valid += vec3(r * r, ok ? 1.0 : 0.0, live_ok ? 1.0 : 0.0);
+}
+
+// This invocation's sums over pixels gid, gid + stride, ... (grid-stride over the whole map),
+// packed in the term layout above.
+void accumulate_invocation(out float acc[ICP_TERMS]) {
+    Sums s = Sums(mat3(0.0), mat3(0.0), mat3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
+    vec3 centre = model_centre();
+    uint n = pc.size.x * pc.size.y;
+    uint stride = gl_NumWorkGroups.x * ICP_LOCAL_SIZE;
+    for (uint i = gl_GlobalInvocationID.x; i < n; i += stride) add_pixel(s, i, centre);
+    // outerProduct(a, b)[col][row] = a[row] * b[col]: rr[b][a] = jr_a jr_b, rt[b][a] = jr_a n_b.
+    acc = float[ICP_TERMS](
+        s.rr[0][0], s.rr[1][0], s.rr[2][0], s.rt[0][0], s.rt[1][0], s.rt[2][0],
+        s.rr[1][1], s.rr[2][1], s.rt[0][1], s.rt[1][1], s.rt[2][1],
+        s.rr[2][2], s.rt[0][2], s.rt[1][2], s.rt[2][2],
+        s.tt[0][0], s.tt[1][0], s.tt[2][0],
+        s.tt[1][1], s.tt[2][1],
+        s.tt[2][2],
+        s.br.x, s.br.y, s.br.z, s.bt.x, s.bt.y, s.bt.z,
+        s.r2_inliers_valid.x, s.r2_inliers_valid.y, s.r2_inliers_valid.z);
+}
+
+#endif
