@@ -1,7 +1,6 @@
 """Full coarse-to-fine ICP (vkfusion.icp.ICP) on analytically ray-cast scenes with known motion."""
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -180,24 +179,14 @@ def test_bad_arguments_name_the_argument(icp_320, ctx):
         ICP(intr, distance_threshold_m=-1.0, device=ctx)
 
 
-def test_timing_640x480(ctx, output_dir):
-    """Measures (and records) GPU ms per level-0 iteration and the wall time of one track()."""
+def test_track_640x480_recovers_motion(ctx):
+    """Full-resolution coarse-to-fine tracking (timings live in tools/bench_mapping.py, not in tests)."""
     intr = intrinsics(640)
     icp = ICP(intr, device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
     B = A @ pose(*MOTIONS[0])
     model_v, model_n = render(intr, A)
     live_v, live_n = to_camera(*render(intr, B), B)
     live, model = icp.upload_live(live_v, live_n), icp.upload_model(model_v, model_n)
-    icp.track(*live, *model, A, A)
-    start = time.perf_counter()
     result = icp.track(*live, *model, A, A)
-    wall_ms = (time.perf_counter() - start) * 1e3
     dt, dr = pose_error(result.T_world_cam, B)
-    assert result.iterations == 19 and dt <= 1e-3 and dr <= 0.1
-    level0 = ICP(intr, levels=1, iterations=(10,), device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
-    level0_result = level0.track_arrays(live_v, live_n, model_v, model_n, B, A)
-    per_iter = level0_result.stage_ms / level0_result.iterations
-    (output_dir / "timing.txt").write_text(
-        f"level-0 GPU ms/iteration {per_iter:.2f}\ntrack() wall ms {wall_ms:.1f} ({result.iterations} iterations, "
-        f"GPU {result.stage_ms:.1f} ms)\n")
-    assert per_iter < 50.0  # generous bound for lavapipe on 2 cores; the measured value is reported
+    assert result.iterations == 19 and dt <= 1e-3 and dr <= 0.1  # 1 mm / 0.1 degree
