@@ -1,6 +1,7 @@
 """KinectFusion: measure -> track -> integrate -> predict, the paper's four stages, on the GPU."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -120,7 +121,7 @@ class KinectFusion:
         s.wait()
         return dict(s.stage_ms)
 
-    def _track(self, wide: bool) -> IcpResult:
+    def _track(self, wide: bool, T_init: Optional[np.ndarray] = None) -> IcpResult:
         icp, c = self._icp, self.config
         scale = c.reacquire_threshold_scale if wide else 1.0
         icp.distance_threshold_m = c.icp_distance_threshold_m * scale
@@ -128,9 +129,19 @@ class KinectFusion:
         native = self._measure.native
         live_v = [native.vertex_map(l) for l in range(c.pyramid_levels)]
         live_n = [native.normal_map(l) for l in range(c.pyramid_levels)]
+        T_init = self._T_good if T_init is None else T_init
         if c.tracking == "model":
-            return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, self._T_good, self._T_good)
-        return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, self._T_good)
+            return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, T_init, self._T_good)
+        return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, T_init)
+
+    def _reacquire(self) -> IcpResult:
+        """Wide-threshold ICP from the last good pose, refined with the normal thresholds."""
+        wide = self._track(wide=True)
+        if assess(wide, self._T_good, self.config.health, self._since_good) is not None:
+            return wide
+        fine = self._track(wide=False, T_init=wide.T_world_cam)
+        return dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
+                                   iterations=fine.iterations + wide.iterations)
 
     def _integrate_and_predict(self, T: np.ndarray, has_color: bool) -> dict[str, float]:
         s, c = self._stream, self.config
@@ -164,7 +175,7 @@ class KinectFusion:
             T = np.eye(4)
             result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")
         else:
-            icp = self._track(wide=self._since_good > 1)
+            icp = self._reacquire() if self._since_good > 1 else self._track(wide=False)
             stage_ms["icp"] = icp.stage_ms
             reason = assess(icp, self._T_good, self.config.health, self._since_good)
             tracked = reason is None

@@ -27,6 +27,7 @@ class RunResult:
     trajectory_path: Path
     summary_path: Path
     summary: dict[str, Any] = field(default_factory=dict)
+    fusion: Any = None  # the KinectFusion object when keep_fusion=True
 
 
 def _stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
@@ -53,7 +54,7 @@ def _accuracy(gt_stamps: list[float], gt_poses: list[np.ndarray], stamps: list[f
 
 
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
-                 device: Optional[str] = None, progress: bool = True) -> RunResult:
+                 device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False) -> RunResult:
     """Fuse every frame of `loader` with `config`; write mesh.ply, trajectory.txt, summary.json.
 
     The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
@@ -113,4 +114,4 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         summary["validation_messages"] = len(engine.validation_messages())
     summary.update(_accuracy(gt_stamps, gt_poses, gt_stamps, gt_est))
     summary_path.write_text(json.dumps(summary, indent=2, default=float))
-    return RunResult(out, mesh_path, traj_path, summary_path, summary)
+    return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)

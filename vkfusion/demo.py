@@ -1,0 +1,55 @@
+"""`vkfusion demo`: fuse the built-in synthetic room and render a picture of the result."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .config import FusionConfig
+from .se3 import inverse
+
+
+def room_volume_in_first_camera(sequence, resolution: int = 256, margin_m: float = 0.1) -> FusionConfig:
+    """A FusionConfig whose cubic volume covers the synthetic room, in the first camera's frame."""
+    lo, hi = sequence.scene.bounds_m
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    in_cam0 = (inverse(sequence.T_scene_cam0) @ corners.T).T[:, :3]
+    box_lo, box_hi = in_cam0.min(axis=0) - margin_m, in_cam0.max(axis=0) + margin_m
+    size = float(np.max(box_hi - box_lo))
+    centre = (box_lo + box_hi) / 2.0
+    return FusionConfig(volume_resolution=resolution, volume_size_m=size,
+                        volume_origin_m=tuple(centre - size / 2.0))
+
+
+def render_overview(fusion, sequence, path: Path, width: int = 800, height: int = 600) -> Path:
+    """A shaded picture of the fused model seen from above and behind the first camera."""
+    from PIL import Image
+
+    up = inverse(sequence.T_scene_cam0)[:3, :3] @ np.array([0.0, 0.0, 1.0])
+    target = np.array([0.0, 0.0, 2.0])
+    eye = -0.8 * np.array([0.0, 0.0, 1.0]) + 1.2 * up
+    image, _ = fusion.volume.render(eye, target, up=up, fov_y_deg=70.0, width=width, height=height,
+                                    near_m=0.05, far_m=15.0, mode="color" if fusion.config.color else "shaded")
+    Image.fromarray(image).save(path)
+    return path
+
+
+def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int = 640,
+             height: int = 480) -> dict[str, Path]:
+    """Fuse `frames` synthetic frames (tracking on, ground truth only for evaluation) into `out_dir`.
+
+    Returns the paths of the mesh, trajectory, summary and rendered picture.
+    """
+    from .loaders import SyntheticLoader
+    from .run import run_sequence
+
+    if int(frames) != frames or frames < 2:
+        raise ValueError(f"--frames must be an integer >= 2, got {frames!r}")
+    out = Path(out_dir)
+    loader = SyntheticLoader(n_frames=int(frames), width=width, height=height, seed=0)
+    config = room_volume_in_first_camera(loader.sequence)
+    result = run_sequence(loader, config, out, device=device, keep_fusion=True)
+    picture = render_overview(result.fusion, loader.sequence, out / "render.png")
+    return {"mesh": result.mesh_path, "trajectory": result.trajectory_path, "summary": result.summary_path,
+            "picture": picture}
