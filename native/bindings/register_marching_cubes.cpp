@@ -1,7 +1,51 @@
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include "../engine/context.hpp"
+#include "../stages/marching_cubes.hpp"
 #include "stages.hpp"
 
-namespace vkf::bindings {
+namespace py = pybind11;
 
-void register_marching_cubes(pybind11::module_&) {}
+namespace vkf::bindings {
+namespace {
+
+template <typename T>
+py::array_t<T> rows(std::vector<T>&& v, py::ssize_t width) {
+    auto* owned = new std::vector<T>(std::move(v));
+    py::capsule free_when_done(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    py::ssize_t n = static_cast<py::ssize_t>(owned->size()) / width;
+    if (width == 1) return py::array_t<T>({n}, owned->data(), free_when_done);
+    return py::array_t<T>({n, width}, owned->data(), free_when_done);
+}
+
+py::dict to_dict(HostMesh&& m) {
+    py::dict out;
+    out["positions"] = rows(std::move(m.positions), 3);
+    out["normals"] = rows(std::move(m.normals), 3);
+    out["triangles"] = rows(std::move(m.triangles), 3);
+    out["colors"] = m.colors.empty() ? py::object(py::none()) : py::object(rows(std::move(m.colors), 1));
+    return out;
+}
+
+}  // namespace
+
+void register_marching_cubes(py::module_& m) {
+    py::class_<MarchingCubes, std::shared_ptr<MarchingCubes>>(m, "MarchingCubes")
+        .def(py::init<std::shared_ptr<Context>, const GridDesc&>(), py::arg("context"), py::arg("desc"))
+        .def(
+            "extract",
+            [](MarchingCubes& mc, const VoxelGrid& grid, float min_weight) {
+                HostMesh mesh;
+                {
+                    py::gil_scoped_release release;
+                    mesh = mc.extract(grid, min_weight);
+                }
+                return to_dict(std::move(mesh));
+            },
+            py::arg("grid"), py::arg("min_weight") = 0.0f)
+        .def_property_readonly("stage_ms", &MarchingCubes::stage_ms)
+        .def_static("min_weight_raw", &MarchingCubes::min_weight_raw, py::arg("min_weight"), py::arg("max_weight"));
+}
 
 }  // namespace vkf::bindings
