@@ -21,8 +21,8 @@ _cache: dict[tuple, _native.MarchingCubes] = {}
 
 
 def _extractor(context: Context, desc: _native.GridDesc) -> _native.MarchingCubes:
-    """One MarchingCubes per (context, resolution); only the latest is kept (its work buffers are
-    about 7 bytes per voxel)."""
+    """One MarchingCubes per (context, resolution); only the latest is kept (its work buffers take
+    about 1 byte per voxel, plus the output arrays)."""
     key = (id(context), tuple(desc.resolution))
     if key not in _cache:
         _cache.clear()
@@ -63,8 +63,9 @@ def extract_mesh(grid: _native.VoxelGrid, min_weight: float = 0.0,
     )
 
 
-def last_stage_ms(context: Optional[Context] = None) -> dict[str, float]:
-    """GPU milliseconds per stage ("mc_count", "mc_emit") of the latest extract_mesh call."""
+def last_stage_ms() -> dict[str, float]:
+    """GPU milliseconds per stage (mc_classify, mc_edges, mc_scan, mc_vertices, mc_triangles) of
+    the latest extract_mesh call."""
     for mc in _cache.values():
         return dict(mc.stage_ms)
     return {}
