@@ -28,8 +28,8 @@ def render_overview(fusion, sequence, path: Path, width: int = 800, height: int 
 
     up = inverse(sequence.T_scene_cam0)[:3, :3] @ np.array([0.0, 0.0, 1.0])
     target = np.array([0.0, 0.0, 2.0])
-    eye = -0.8 * np.array([0.0, 0.0, 1.0]) + 1.2 * up
-    image, _ = fusion.volume.render(eye, target, up=up, fov_y_deg=70.0, width=width, height=height,
+    eye = -0.2 * np.array([0.0, 0.0, 1.0]) + 1.0 * up
+    image, _ = fusion.volume.render(eye, target, up=up, fov_y_deg=60.0, width=width, height=height,
                                     near_m=0.05, far_m=15.0, mode="color" if fusion.config.color else "shaded")
     Image.fromarray(image).save(path)
     return path
