@@ -1,0 +1,64 @@
+"""Mapping with known poses: the fused mesh is accurate (issue: mapping stages)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from data_paths import dataset
+from mapping_helpers import backprojected_points, covering_volume, fuse_with_ground_truth, save_picture
+
+from vkfusion import TSDFVolume
+from vkfusion.io.mesh import save_mesh
+from vkfusion.loaders import ReplicaLoader, SevenScenesLoader, SyntheticLoader
+
+
+def test_synthetic_room_at_1cm_is_within_3mm(output_dir):
+    loader = SyntheticLoader(n_frames=20, width=640, height=480, seed=3)
+    scene = loader.sequence.scene
+    lo, hi = scene.bounds_m
+    voxel = 0.01
+    resolution = tuple(int(np.ceil(e / voxel)) + 4 for e in hi - lo)
+    volume = TSDFVolume(resolution, voxel, tuple(lo - 2 * voxel), 4 * voxel, 128.0, color=True)
+    frames = list(loader)
+    fuse_with_ground_truth(volume, frames, loader.intrinsics)
+    mesh = volume.extract_mesh()
+    save_mesh(mesh, output_dir / "synthetic_room.ply")
+    distance = scene.distance_to_surface(np.asarray(mesh.vertices))
+    assert len(mesh.vertices) > 50_000  # 20 views cover a good part of the room
+    assert np.median(distance) <= 0.003  # issue: median distance to the true surface <= 3 mm at 1 cm voxels
+    (output_dir / "accuracy.txt").write_text(f"median {np.median(distance) * 1000:.2f} mm, "
+                                             f"90th percentile {np.percentile(distance, 90) * 1000:.2f} mm\n")
+
+
+def test_replica_office_at_1cm_is_within_1_5cm(output_dir):
+    root = dataset("replica-office0-4")
+    loader = ReplicaLoader(root)
+    frames = list(loader)
+    volume = covering_volume(backprojected_points(frames, loader.intrinsics), 0.01, color=True)
+    fuse_with_ground_truth(volume, frames, loader.intrinsics)
+    mesh = volume.extract_mesh()
+    save_mesh(mesh, output_dir / "replica_office0.ply")
+    reference = trimesh.load(root / "office0_mesh.ply", force="mesh")
+    vertices = np.asarray(mesh.vertices)
+    _, distance, _ = trimesh.proximity.closest_point(reference, vertices[:: max(1, len(vertices) // 20000)])
+    assert np.median(distance) <= 0.015  # issue: <= 1.5 cm (the decimated reference alone is ~1.2 cm off)
+    (output_dir / "accuracy.txt").write_text(f"median {np.median(distance) * 100:.2f} cm\n")
+
+
+def test_7scenes_redkitchen_all_frames_gives_a_clean_mesh(output_dir):
+    loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
+    assert len(loader) == 1000
+    sample = [f for i, f in enumerate(loader) if i % 50 == 0]
+    volume = covering_volume(backprojected_points(sample, loader.intrinsics), 0.01, max_weight=64.0)
+    assert max(volume.resolution) <= 512
+    fuse_with_ground_truth(volume, loader, loader.intrinsics)
+    mesh = volume.extract_mesh()
+    save_mesh(mesh, output_dir / "redkitchen.ply")
+    components = mesh.split(only_watertight=False)
+    biggest = max(len(c.faces) for c in components)
+    assert biggest > 0.8 * len(mesh.faces)  # one connected kitchen, not fragments
+    first = sample[0].T_world_cam_gt
+    centre = np.asarray(volume.origin_m) + np.asarray(volume.resolution) * volume.voxel_size_m / 2
+    eye = first[:3, 3] - 0.5 * first[:3, 2] - 0.5 * first[:3, 1]
+    image = save_picture(volume, eye, centre, -first[:3, 1], output_dir / "redkitchen.png")
+    assert (image.sum(axis=2) > 0).mean() > 0.5  # the model fills most of the picture
