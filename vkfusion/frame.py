@@ -15,7 +15,8 @@ class Frame:
     timestamp_s: capture time in seconds (source clock; frame index / fps where unknown).
     depth_m: (H, W) float32 depth in metres along the optical axis, 0 = invalid.
     color: (H, W, 3) uint8 RGB registered to depth, or None.
-    T_world_cam_gt: (4, 4) float64 camera-to-world ground truth, or None.
+    T_world_cam_gt: (4, 4) float64 camera-to-world ground truth (rotation re-orthonormalised by the
+        loaders, so it passes the API's rigid-transform check), or None.
     """
 
     index: int

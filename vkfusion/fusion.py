@@ -24,7 +24,9 @@ class TrackingResult:
     """Outcome of `KinectFusion.process` for one frame.
 
     T_world_cam: (4, 4) float64 camera-to-world pose (world = first camera); the last good pose
-        when the frame was lost. tracked: the frame was tracked and integrated.
+        when the frame was lost. tracked: the pose was estimated (not lost). integrated: the frame
+        was fused into the volume (a re-acquired frame only moves the model prediction to its
+        pose; the next frame, tracked against that prediction, is integrated again).
     state: "initialised" (first frame), "tracked", "reacquired" (tracked after lost frames) or "lost".
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
     condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
@@ -37,6 +39,7 @@ class TrackingResult:
     tracked: bool
     state: str
     reason: Optional[str] = None
+    integrated: bool = False
     inliers: int = 0
     inlier_ratio: float = float("nan")
     rms_residual_m: float = float("nan")
@@ -143,14 +146,15 @@ class KinectFusion:
         return dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
                                    iterations=fine.iterations + wide.iterations)
 
-    def _integrate_and_predict(self, T: np.ndarray, has_color: bool) -> dict[str, float]:
+    def _integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool = True) -> dict[str, float]:
         s, c = self._stream, self.config
         w, h = self.intrinsics.width, self.intrinsics.height
         T32 = T.astype(np.float32).ravel()
         weighting = getattr(_native.Weighting, c.weighting)
         s.begin()
-        self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(), self._color if has_color else None,
-                                            w, h, self._intr, T32, weighting)
+        if integrate:
+            self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(),
+                                                self._color if has_color else None, w, h, self._intr, T32, weighting)
         if c.tracking == "model":
             self.volume.native.record_raycast(s, self._model, self._intr, T32, c.depth_min_m, np.inf)
         else:
@@ -185,7 +189,8 @@ class KinectFusion:
                                     icp.inlier_ratio, icp.rms_residual_m, icp.condition_number, icp.update_norm,
                                     icp.iterations)
         if result.tracked:
-            stage_ms.update(self._integrate_and_predict(T, has_color))
+            result.integrated = result.state != "reacquired"
+            stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
             self._T_good = T
             self._since_good = 1
         else:

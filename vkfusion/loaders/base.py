@@ -14,7 +14,7 @@ import numpy as np
 from ..camera import Intrinsics
 from ..errors import DataError, DataWarning
 from ..frame import Frame
-from ..se3 import check_rigid
+from ..se3 import check_rigid, orthonormalize
 
 log = logging.getLogger("vkfusion.loaders")
 IntrinsicsLike = Union[Intrinsics, Sequence[float]]
@@ -218,9 +218,10 @@ class DataLoader(ABC):
         T = raw.T_world_cam_gt
         if T is not None:
             try:
-                T = check_rigid("ground-truth pose", T, tol=1e-3)
+                T = check_rigid("ground-truth pose", T, tol=1e-3).copy()
             except ValueError as e:
                 raise DataError(raw.source, str(e)) from None
+            T[:3, :3] = orthonormalize(T[:3, :3])
         return Frame(index, float(raw.timestamp_s), self._clamp(depth), color, T)
 
     def _clamp(self, depth_m: np.ndarray) -> np.ndarray:
