@@ -1,10 +1,14 @@
 // raycast: surface prediction (KinectFusion §3.4). Marches each pixel's ray through the TSDF from
-// the grid's entry (or min depth) to its exit (or max depth), stepping max(voxel, 0.8 tsdf
-// truncation) while the trilinear TSDF is positive and one voxel where it is unknown, finds the
-// first + to - zero crossing (linear interpolation plus one secant refinement; a - to + crossing
-// ends the ray), normal = normalised central-difference TSDF gradient.
+// the grid's entry (or min depth) to its exit (or max depth). Where the brick (8^3 voxels,
+// tsdf_voxel.glsl) holding the sample's lowest trilinear corner voxel is unoccupied, no sample in
+// it can be defined, and the ray jumps to 0.01 voxel past that brick's exit (the brick's box is
+// shifted by half a voxel: it holds the points whose lowest corner lies in the brick). Elsewhere it
+// steps max(voxel, 0.8 tsdf truncation) while the trilinear TSDF is positive and one voxel where it
+// is unknown, finds the first + to - zero crossing (linear interpolation plus one secant
+// refinement; a - to + crossing ends the ray), normal = normalised central-difference gradient.
 // Bindings: 0 vertex (vec4[W*H], world, w = 1 hit / all 0 miss), 1 normal (vec4[W*H], world, same
-//   rule), 2 depth_m (float[W*H], camera z, 0 = miss), 3..6 TSDF slabs (read only).
+//   rule), 2 depth_m (float[W*H], camera z, 0 = miss), 3..6 TSDF slabs (read only), 7 brick
+//   occupancy flags (uint[brick count], read only).
 // Push constants: mat4 T_world_cam; vec4 intr (fx, fy, cx, cy); vec4 grid (origin_m xyz, voxel_m);
 //   uvec4 res_width (X, Y, Z, W); uint height; float truncation_m; float min_depth_m;
 //   float max_depth_m (128 bytes).
@@ -16,6 +20,7 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 
 #define TSDF_BINDING 3
+#define BRICK_BINDING 7
 #define TSDF_READONLY
 #include "tsdf_voxel.glsl"
 #include "tsdf_sample.glsl"
@@ -62,23 +67,62 @@ float refine(Grid g, vec3 c, vec3 d, float z0, float f0, float z1, float f1) {
     return z0 + (z_hit - z0) * f0 / (f0 - f_hit);
 }
 
-// Camera z of the first + to - crossing along c + z d, or 0.
+const float BRICK_EXIT_MARGIN = 0.01;  // voxels past the exit of an empty brick
+
+// A ray in voxel index coordinates of the lowest trilinear corner: o + z dv, with the per-axis
+// reciprocal of dv (1e30 where dv is 0) and the brick face it leaves through (0 or BRICK_SIZE).
+struct BrickRay {
+    vec3 o;
+    vec3 dv;
+    vec3 inv_dv;
+    vec3 exit_face;
+};
+
+// Camera z where the ray leaves the (half-voxel shifted) brick holding the lowest trilinear
+// corner of its point at z (never less than z); occupied: that brick's flag.
+float brick_exit(Grid g, BrickRay r, float z, out bool occupied) {
+    uvec3 b = uvec3(clamp(floor(r.o + z * r.dv), vec3(0.0), vec3(g.res - 1u))) >> BRICK_SHIFT;
+    uvec3 bres = brick_res(g.res);
+    occupied = brick_flag[b.x + bres.x * (b.y + bres.y * b.z)] != 0u;
+    vec3 t = (vec3(b * BRICK_SIZE) + r.exit_face - r.o) * r.inv_dv;
+    return max(min(min(t.x, t.y), t.z), z);
+}
+
+// Camera z of the first + to - crossing along c + z d, or 0. On a SIMD CPU (lavapipe) every loop
+// body runs with all lanes, masked, until the last lane is done, so skipping empty bricks (one flag
+// load) and sampling occupied ones (8 voxel loads) are separate inner loops: a lane that skips
+// does not pay for samples, and the outer loop runs once per occupied stretch of the ray.
 float march(Grid g, vec3 c, vec3 d) {
     vec2 range = box_interval(g, c, d);
     float per_metre = 1.0 / length(d);
+    vec3 dv = d / g.voxel_m;
+    BrickRay r = BrickRay((c - g.origin_m) / g.voxel_m - 0.5, dv,
+                          mix(vec3(1.0e30), 1.0 / dv, notEqual(dv, vec3(0.0))),
+                          mix(vec3(0.0), vec3(BRICK_SIZE), greaterThan(dv, vec3(0.0))));
+    float margin = BRICK_EXIT_MARGIN / length(dv);
     float z = range.x, z_prev = 0.0, f_prev = 0.0, f;
     bool prev_ok = false;
-    for (; z <= range.y; ) {
-        bool ok = sample_tsdf(g, c + z * d, f);
-        if (ok && prev_ok && f_prev > 0.0 && f <= 0.0) break;
-        if (ok && prev_ok && f_prev < 0.0 && f > 0.0) return 0.0;
-        prev_ok = ok;
-        f_prev = f;
-        z_prev = z;
-        z += (ok && f > 0.0 ? max(g.voxel_m, 0.8 * f * pc.truncation_m) : g.voxel_m) * per_metre;
+    while (z <= range.y) {
+        bool occupied;
+        while (z <= range.y) {
+            float z_exit = brick_exit(g, r, z, occupied);
+            if (occupied) break;
+            z = z_exit + margin;
+            prev_ok = false;
+        }
+        while (z <= range.y) {
+            brick_exit(g, r, z, occupied);
+            if (!occupied) break;
+            bool ok = sample_tsdf(g, c + z * d, f);
+            if (ok && prev_ok && f_prev > 0.0 && f <= 0.0) return refine(g, c, d, z_prev, f_prev, z, f);
+            if (ok && prev_ok && f_prev < 0.0 && f > 0.0) return 0.0;
+            prev_ok = ok;
+            f_prev = f;
+            z_prev = z;
+            z += (ok && f > 0.0 ? max(g.voxel_m, 0.8 * f * pc.truncation_m) : g.voxel_m) * per_metre;
+        }
     }
-    if (z > range.y) return 0.0;
-    return refine(g, c, d, z_prev, f_prev, z, f);
+    return 0.0;
 }
 
 void main() {

@@ -69,6 +69,8 @@ void register_tsdf_volume(py::module_& m) {
         .def("record_raycast", &TsdfVolume::record_raycast, py::arg("stream"), py::arg("targets"),
              py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("min_depth_m") = 0.0f,
              py::arg("max_depth_m") = std::numeric_limits<float>::infinity())
+        .def("download_integrated_bricks", &TsdfVolume::download_integrated_bricks,
+             py::call_guard<py::gil_scoped_release>())
         .def("record_render", &TsdfVolume::record_render, py::arg("stream"), py::arg("targets"), py::arg("camera"),
              py::arg("mode"), py::arg("light_dir"), py::arg("headlight"));
 }

@@ -41,6 +41,12 @@ void register_voxel_grid(py::module_& m) {
             g.download_tsdf(out.mutable_data());
             return out;
         })
+        .def_property_readonly("brick_resolution", &VoxelGrid::brick_resolution)
+        .def("download_brick_flags", [](const VoxelGrid& g) {
+            Packed out(static_cast<py::ssize_t>(g.brick_count()));
+            g.download_brick_flags(out.mutable_data());
+            return out;
+        })
         .def("upload_color", [](VoxelGrid& g, const Packed& a) { check_count(g, a, "packed colour"); g.upload_color(a.data()); })
         .def("download_color", [](const VoxelGrid& g) {
             Packed out(static_cast<py::ssize_t>(g.voxel_count()));

@@ -1,5 +1,6 @@
 #include "tsdf_volume.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -12,10 +13,21 @@
 namespace vkf {
 namespace {
 
-struct DepthRangePush {
-    uint32_t pixel_count;
+struct BrickMarkPush {
+    float T_world_cam[16];
+    float intr[4];
+    float grid[4];
+    uint32_t res_width[4];
+    uint32_t height;
+    float truncation_m;
+    float pad[2];
 };
-static_assert(sizeof(DepthRangePush) == 4);
+static_assert(sizeof(BrickMarkPush) == 128);
+
+struct BrickCompactPush {
+    uint32_t brick_count;
+};
+static_assert(sizeof(BrickCompactPush) == 4);
 
 struct IntegratePush {
     float T_cam_world[16];
@@ -52,6 +64,8 @@ static_assert(sizeof(RenderPush) == 80);
 constexpr uint32_t kFlagCosDepth = 1;
 constexpr uint32_t kFlagColor = 2;
 constexpr uint64_t kMaxPixels = uint64_t(65535) * 64;  // one-dimensional dispatches of 64 threads
+// Workgroups of tsdf_integrate; each loops over the listed bricks with this stride.
+constexpr uint64_t kIntegrateGroups = 1024;
 
 using Vec3 = std::array<float, 3>;
 
@@ -127,11 +141,16 @@ Pinhole look_at_pinhole(const LookAtCamera& cam, uint32_t width, uint32_t height
 TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
     : context_(std::move(context)),
       grid_(std::make_shared<VoxelGrid>(context_, desc)),
-      depth_range_(load_kernel(context_, "tsdf_depth_range", sizeof(DepthRangePush))),
+      brick_mark_(load_kernel(context_, "tsdf_brick_mark", sizeof(BrickMarkPush))),
+      brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush))),
       integrate_(load_kernel(context_, "tsdf_integrate", sizeof(IntegratePush))),
       raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush))),
       render_(load_kernel(context_, "render", sizeof(RenderPush))),
-      max_depth_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "tsdf max depth")) {}
+      brick_marks_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
+                                            "tsdf brick marks")),
+      brick_list_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
+                                           "tsdf brick list")),
+      brick_count_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "tsdf brick count")) {}
 
 TsdfVolume::~TsdfVolume() = default;
 
@@ -154,19 +173,41 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     p.image[1] = height;
     p.truncation_m = d.truncation_m;
     p.max_weight = d.max_weight;
-    DepthRangePush range{static_cast<uint32_t>(pixels)};
+    BrickMarkPush mark{};
+    to_column_major(T_world_cam, mark.T_world_cam);
+    std::copy(intrinsics.begin(), intrinsics.end(), mark.intr);
+    grid_push(d, mark.grid, mark.res_width);
+    mark.res_width[3] = width;
+    mark.height = height;
+    mark.truncation_m = d.truncation_m;
+    const uint64_t bricks = grid_->brick_count();
+    BrickCompactPush compact{static_cast<uint32_t>(bricks)};
 
-    std::vector<const Buffer*> buffers{&depth_m, color ? color : &depth_m, max_depth_.get()};
+    std::vector<const Buffer*> buffers{&depth_m, color ? color : &depth_m, brick_list_.get(), brick_count_.get()};
     for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
     for (const Buffer* b : grid_->color_bindings()) buffers.push_back(b);
+    buffers.push_back(&grid_->brick_flags());
     stream.begin_stage("tsdf_integrate");
     stream.barrier();
-    stream.fill(*max_depth_, 0);
+    stream.fill(*brick_marks_, 0);
+    stream.fill(*brick_count_, 0);
     stream.barrier();
-    stream.dispatch_threads(*depth_range_, {&depth_m, max_depth_.get()}, &range, sizeof(range), range.pixel_count);
+    stream.dispatch_threads(*brick_mark_, {&depth_m, brick_marks_.get()}, &mark, sizeof(mark), width, height);
     stream.barrier();
-    stream.dispatch_threads(*integrate_, buffers, &p, sizeof(p), d.resolution[0], d.resolution[1]);
+    stream.dispatch_threads(*brick_compact_, {brick_marks_.get(), brick_list_.get(), brick_count_.get()}, &compact,
+                            sizeof(compact), compact.brick_count);
+    stream.barrier();
+    stream.dispatch(*integrate_, buffers, &p, sizeof(p), static_cast<uint32_t>(std::min(bricks, kIntegrateGroups)));
     stream.end_stage();
+}
+
+std::vector<uint32_t> TsdfVolume::download_integrated_bricks() const {
+    uint32_t count = 0;
+    brick_count_->download(&count, 4);
+    std::vector<uint32_t> out(count);
+    if (count) brick_list_->download(out.data(), uint64_t(count) * 4);
+    std::sort(out.begin(), out.end());
+    return out;
 }
 
 void TsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
@@ -184,6 +225,7 @@ void TsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets, 
     p.max_depth_m = max_depth_m;
     std::vector<const Buffer*> buffers{targets.vertex_w.get(), targets.normal_w.get(), targets.depth_m.get()};
     for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
+    buffers.push_back(&grid_->brick_flags());
     stream.begin_stage("raycast");
     stream.barrier();
     stream.dispatch_threads(*raycast_, buffers, &p, sizeof(p), targets.width, targets.height);

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "raycast_targets.hpp"
 #include "voxel_grid.hpp"
@@ -55,6 +56,8 @@ public:
     std::shared_ptr<VoxelGrid> grid() const { return grid_; }
 
     void record_reset(CommandStream& stream) const;
+    // Narrow-band integration: marks the bricks the depth image can reach, lists them and updates
+    // their voxels with -truncation <= sdf <= truncation (shaders/tsdf_integrate.comp).
     // depth_m: float[width * height] metres, 0 invalid (the raw depth of surface measurement).
     // color: uint[width * height] packed RGBA8 or nullptr; used only when the grid has colour.
     void record_integrate(CommandStream& stream, const Buffer& depth_m, const Buffer* color, uint32_t width,
@@ -68,15 +71,20 @@ public:
     // light_dir: unit direction towards the light (world); headlight = light from the eye instead.
     void record_render(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera, RenderMode mode,
                        const std::array<float, 3>& light_dir, bool headlight) const;
+    // Readback (waits): linear indices of the bricks the last integration visited, sorted.
+    std::vector<uint32_t> download_integrated_bricks() const;
 
 private:
     std::shared_ptr<Context> context_;
     std::shared_ptr<VoxelGrid> grid_;
-    std::shared_ptr<Kernel> depth_range_;
+    std::shared_ptr<Kernel> brick_mark_;
+    std::shared_ptr<Kernel> brick_compact_;
     std::shared_ptr<Kernel> integrate_;
     std::shared_ptr<Kernel> raycast_;
     std::shared_ptr<Kernel> render_;
-    std::shared_ptr<Buffer> max_depth_;  // one uint: float bits of the largest depth of the frame
+    std::shared_ptr<Buffer> brick_marks_;  // uint per brick: 1 = the frame may change it
+    std::shared_ptr<Buffer> brick_list_;   // uint per brick: linear indices of the marked bricks
+    std::shared_ptr<Buffer> brick_count_;  // one uint: number of listed bricks
 };
 
 }  // namespace vkf

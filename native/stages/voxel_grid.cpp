@@ -55,6 +55,8 @@ VoxelGrid::VoxelGrid(std::shared_ptr<Context> context, const GridDesc& desc)
                                     std::to_string(kMaxSlabs * kSlabVoxels) + " (512^3)");
     tsdf_ = make_slabs(context_, count_, "tsdf");
     if (desc_.color) color_ = make_slabs(context_, count_, "color");
+    for (int a = 0; a < 3; ++a) bricks_res_[a] = (desc_.resolution[a] + (1u << kBrickShift) - 1) >> kBrickShift;
+    bricks_ = std::make_shared<Buffer>(context_, brick_count() * 4, MemoryKind::Device, "tsdf brick flags");
     clear();
 }
 
@@ -71,18 +73,32 @@ std::vector<const Buffer*> VoxelGrid::color_bindings() const { return four(desc_
 void VoxelGrid::record_clear(CommandStream& stream) const {
     for (const auto& slab : tsdf_) stream.fill(*slab, kEmptyVoxel);
     for (const auto& slab : color_) stream.fill(*slab, kEmptyColor);
+    stream.fill(*bricks_, 0);
 }
 
 void VoxelGrid::clear() {
     context_->run_now([&](VkCommandBuffer cmd) {
         for (const auto& slab : tsdf_) vkCmdFillBuffer(cmd, slab->handle(), 0, VK_WHOLE_SIZE, kEmptyVoxel);
         for (const auto& slab : color_) vkCmdFillBuffer(cmd, slab->handle(), 0, VK_WHOLE_SIZE, kEmptyColor);
+        vkCmdFillBuffer(cmd, bricks_->handle(), 0, VK_WHOLE_SIZE, 0);
     });
 }
 
 void VoxelGrid::upload_tsdf(const uint32_t* packed) {
     for_each_slab(tsdf_, [&](Buffer& slab, uint64_t first) { slab.upload(packed + first, slab.size()); });
+    std::vector<uint32_t> flags(brick_count(), 0);
+    const auto& r = desc_.resolution;
+    uint64_t index = 0;
+    for (uint32_t k = 0; k < r[2]; ++k)
+        for (uint32_t j = 0; j < r[1]; ++j) {
+            uint32_t* row = flags.data() + bricks_res_[0] * ((j >> kBrickShift) + bricks_res_[1] * (k >> kBrickShift));
+            for (uint32_t i = 0; i < r[0]; ++i, ++index)
+                if (packed[index] >> 16) row[i >> kBrickShift] = 1;
+        }
+    bricks_->upload(flags.data(), flags.size() * 4);
 }
+
+void VoxelGrid::download_brick_flags(uint32_t* flags) const { bricks_->download(flags, brick_count() * 4); }
 
 void VoxelGrid::download_tsdf(uint32_t* packed) const {
     for_each_slab(tsdf_, [&](Buffer& slab, uint64_t first) { slab.download(packed + first, slab.size()); });

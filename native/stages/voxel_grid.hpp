@@ -1,5 +1,7 @@
 // Dense TSDF voxel storage split into slabs that each fit maxStorageBufferRange (layout in
-// shaders/include/tsdf_voxel.glsl). Shared by integration, raycast, render and marching cubes.
+// shaders/include/tsdf_voxel.glsl), plus one occupancy flag per brick of 8^3 voxels (non-zero once
+// a voxel of the brick has weight > 0; integration sets them, clear resets them, an upload
+// recomputes them). Shared by integration, raycast, render and marching cubes.
 #pragma once
 
 #include <array>
@@ -29,6 +31,7 @@ public:
     static constexpr uint32_t kMaxSlabs = 4;
     static constexpr uint32_t kEmptyVoxel = 0x00007fff;
     static constexpr uint32_t kEmptyColor = 0;
+    static constexpr uint32_t kBrickShift = 3;  // bricks of 8^3 voxels
 
     // Throws std::invalid_argument for a non-positive size, truncation or weight, or a volume of
     // more than kMaxSlabs * kSlabVoxels voxels (512^3).
@@ -42,6 +45,11 @@ public:
     // Four buffers for the colour bindings (the TSDF slabs stand in when colour is off).
     std::vector<const Buffer*> color_bindings() const;
 
+    // Bricks per axis ((resolution + 7) / 8) and in all; the flags buffer holds one uint per brick.
+    std::array<uint32_t, 3> brick_resolution() const { return bricks_res_; }
+    uint64_t brick_count() const { return uint64_t(bricks_res_[0]) * bricks_res_[1] * bricks_res_[2]; }
+    const Buffer& brick_flags() const { return *bricks_; }
+
     void record_clear(CommandStream& stream) const;
     // Immediate clear, upload and download of all voxels in linear order (setup and readback).
     void clear();
@@ -49,6 +57,8 @@ public:
     void download_tsdf(uint32_t* packed) const;
     void upload_color(const uint32_t* packed);
     void download_color(uint32_t* packed) const;
+    // brick_count() flags in linear brick order (bx fastest).
+    void download_brick_flags(uint32_t* flags) const;
 
 private:
     std::shared_ptr<Context> context_;
@@ -56,6 +66,8 @@ private:
     uint64_t count_ = 0;
     std::vector<std::shared_ptr<Buffer>> tsdf_;
     std::vector<std::shared_ptr<Buffer>> color_;
+    std::array<uint32_t, 3> bricks_res_{};
+    std::shared_ptr<Buffer> bricks_;
 
     std::vector<const Buffer*> four(const std::vector<std::shared_ptr<Buffer>>& slabs) const;
 };

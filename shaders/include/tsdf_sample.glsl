@@ -23,7 +23,9 @@ bool sample_tsdf(Grid g, vec3 p_w, out float f) {
     uint sy = g.res.x;
     uint sz = g.res.x * g.res.y;
     uint b = i.x + sy * i.y + sz * i.z;
-    uint v000 = load_voxel(b), v100 = load_voxel(b + 1u);
+    uint v000 = load_voxel(b);
+    if ((v000 >> 16) == 0u) return false;  // one load decides most samples in unobserved space
+    uint v100 = load_voxel(b + 1u);
     uint v010 = load_voxel(b + sy), v110 = load_voxel(b + sy + 1u);
     uint v001 = load_voxel(b + sz), v101 = load_voxel(b + sz + 1u);
     uint v011 = load_voxel(b + sz + sy), v111 = load_voxel(b + sz + sy + 1u);

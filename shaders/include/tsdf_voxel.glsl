@@ -8,8 +8,15 @@
 // high 16 bits the weight as unorm16 of weight / max_weight. An untouched voxel is 0x00007fff
 // (TSDF +1, weight 0). Colour, when enabled, is a parallel set of slabs of packed RGBA8.
 //
-// Define TSDF_BINDING (first of 4 consecutive bindings) before including; define
+// Bricks: the grid is also split into bricks of 8^3 voxels, brick (bx, by, bz) =
+// (i, j, k) >> 3 at linear index bx + BX * (by + BY * bz), (BX, BY, BZ) = (res + 7) >> 3 (the last
+// brick on an axis may be partial). The VoxelGrid keeps one uint occupancy flag per brick: non-zero
+// once any of its voxels has been written with weight > 0 (weights never decrease, so the flag is
+// exact; cleared with the voxels, recomputed after an upload).
+//
+// Define TSDF_BINDING (first of 4 consecutive bindings) before including to get the slabs; define
 // COLOR_BINDING as well to get the colour slabs. Define TSDF_READONLY for read-only access.
+// Define BRICK_BINDING to get the brick occupancy flags (read only with TSDF_READONLY).
 #ifndef VKF_TSDF_VOXEL_GLSL
 #define VKF_TSDF_VOXEL_GLSL
 
@@ -23,6 +30,7 @@ const uint SLAB_SHIFT = 25u;
 const uint SLAB_MASK = (1u << SLAB_SHIFT) - 1u;
 const uint EMPTY_VOXEL = 0x00007fffu;
 
+#ifdef TSDF_BINDING
 layout(std430, binding = TSDF_BINDING + 0) VKF_TSDF_ACCESS buffer TsdfSlab0 { uint v[]; } tsdf_slab0;
 layout(std430, binding = TSDF_BINDING + 1) VKF_TSDF_ACCESS buffer TsdfSlab1 { uint v[]; } tsdf_slab1;
 layout(std430, binding = TSDF_BINDING + 2) VKF_TSDF_ACCESS buffer TsdfSlab2 { uint v[]; } tsdf_slab2;
@@ -50,6 +58,8 @@ void store_voxel(uint index, uint value) {
 }
 #endif
 
+#endif
+
 // TSDF in [-1, 1] of a packed voxel.
 float voxel_tsdf(uint voxel) { return float(int(voxel << 16) >> 16) / 32767.0; }
 // Weight in [0, max_weight] of a packed voxel.
@@ -60,6 +70,15 @@ uint pack_voxel(float tsdf, float weight, float max_weight) {
     uint w = uint(round(clamp(weight / max_weight, 0.0, 1.0) * 65535.0));
     return (uint(t) & 0xffffu) | (w << 16);
 }
+
+const uint BRICK_SHIFT = 3u;
+const uint BRICK_SIZE = 1u << BRICK_SHIFT;
+
+uvec3 brick_res(uvec3 res) { return (res + (BRICK_SIZE - 1u)) >> BRICK_SHIFT; }
+
+#ifdef BRICK_BINDING
+layout(std430, binding = BRICK_BINDING) VKF_TSDF_ACCESS buffer BrickFlags { uint brick_flag[]; };
+#endif
 
 #ifdef COLOR_BINDING
 layout(std430, binding = COLOR_BINDING + 0) VKF_TSDF_ACCESS buffer ColorSlab0 { uint v[]; } color_slab0;

@@ -1,8 +1,9 @@
-"""TSDF integration (shaders/tsdf_integrate.comp, tsdf_depth_range.comp) against the numpy reference."""
+"""TSDF integration (shaders/tsdf_integrate.comp, tsdf_brick_mark.comp, tsdf_brick_compact.comp)
+against the numpy reference."""
 import numpy as np
 import pytest
 
-from vkfusion import Intrinsics, TSDFVolume, _native
+from vkfusion import Intrinsics, TSDFVolume
 from vkfusion.reference import tsdf as ref
 from vkfusion.reference.raycast import look_at_pinhole
 
@@ -39,6 +40,12 @@ def _compare(vol, s, before_t, before_w, weighting="constant"):
     t, w = vol.tsdf(), vol.weight()
     np.testing.assert_allclose(t[ok], r.tsdf[ok], atol=TSDF_TOL, rtol=0)
     np.testing.assert_allclose(w[ok], r.weight[ok], atol=WEIGHT_TOL, rtol=0)
+    listed = vol.native.download_integrated_bricks()
+    needed = ref.brick_linear_index(ref.bricks_of(r.updated))
+    assert np.isin(needed, listed).all()  # the brick marking is conservative
+    assert len(np.unique(listed)) == len(listed)  # each brick listed once
+    flags = vol.grid.download_brick_flags().reshape(ref.brick_resolution(w.shape)[::-1]).transpose(2, 1, 0)
+    np.testing.assert_array_equal(flags != 0, ref.brick_occupancy(w))  # occupancy is exact
     return t, w, r
 
 
@@ -54,7 +61,8 @@ def test_integrate_matches_reference(ctx, resolution, image):
         s["depth"] = (s["depth"] * s["rng"].uniform(0.97, 1.03, s["depth"].shape)).astype(np.float32)
     assert (w > 0).any()  # something was integrated
     if resolution == (64, 64, 64):
-        assert (w > 0).mean() > 0.2 and (t < 0).any()  # the scene exercises both sides of surfaces
+        # random depth: the narrow bands of the pixels cover a few % of the volume, both sides
+        assert (w > 0).mean() > 0.02 and (t[w > 0] < 0).any() and (t[w > 0] > 0).any()
 
 
 def test_all_invalid_depth_changes_nothing(ctx):
@@ -66,14 +74,26 @@ def test_all_invalid_depth_changes_nothing(ctx):
     np.testing.assert_array_equal(vol.grid.download_tsdf(), before)
 
 
-def test_depth_beyond_volume_marks_free_space(ctx):
+def test_free_space_beyond_the_band_is_not_carved(ctx):
     intr = Intrinsics(40, 30, 30.0, 30.0, 19.5, 14.5)
     vol = TSDFVolume(16, 0.05, (-0.4, -0.4, 0.5), 0.1, MAX_WEIGHT)
-    vol.integrate(np.full((30, 40), 5.0, np.float32), intr, np.eye(4))
+    vol.integrate(np.full((30, 40), 5.0, np.float32), intr, np.eye(4))  # surface far behind the volume
+    assert np.all(vol.weight() == 0) and np.all(vol.tsdf() == 1.0)
+    assert len(vol.native.download_integrated_bricks()) == 0  # no brick can reach the band
+    assert not vol.grid.download_brick_flags().any()
+
+
+def test_band_edges_and_brick_list(ctx):
+    intr = Intrinsics(40, 30, 30.0, 30.0, 19.5, 14.5)
+    vol = TSDFVolume((21, 19, 27), 0.05, (-0.4, -0.4, 0.5), 0.1, MAX_WEIGHT)
+    vol.integrate(np.full((30, 40), 1.0, np.float32), intr, np.eye(4))  # plane z = 1 m, band 0.9 .. 1.1 m
     t, w = vol.tsdf(), vol.weight()
-    assert (w > 0).sum() > 1000  # most of the volume is inside the 67° x 53° frustum
-    np.testing.assert_array_equal(t[w > 0], 1.0)  # exactly +1: free space, truncated
-    np.testing.assert_allclose(w[w > 0], 1.0, atol=WEIGHT_TOL)
+    z = (np.arange(27) + 0.5) * 0.05 + 0.5
+    observed_z = z[(w > 0).any(axis=(0, 1))]
+    assert observed_z.min() > 0.9 - 1e-6 and observed_z.max() < 1.1 + 1e-6  # only the band
+    assert (w > 0).sum() > 500 and np.all(np.abs(t[w > 0]) <= 1.0)
+    listed = vol.native.download_integrated_bricks()
+    assert 0 < len(listed) < np.prod(ref.brick_resolution((21, 19, 27)))  # far bricks are not visited
 
 
 def test_color_averaging(ctx):
@@ -113,22 +133,3 @@ def test_cos_depth_fronto_parallel_at_one_metre_weighs_one():
     w = ref.cos_depth_weights(np.ones((9, 9), np.float32), intr)
     assert w[4, 4] == pytest.approx(1.0, abs=1e-12)
     assert w[0, 4] == 0.0 and 0.99 < w[1, 1] < 1.0  # border skipped; off-axis rays see cos θ < 1
-
-
-@pytest.mark.parametrize("n", [1, 63, 64, 65, 1000])
-def test_depth_range_kernel(ctx, n):
-    rng = np.random.default_rng(n)
-    depth = rng.uniform(0.1, 9.0, n).astype(np.float32)
-    depth[rng.random(n) < 0.3] = 0.0
-    kernel = _native.Kernel(ctx, "tsdf_depth_range", 4)
-    d = _native.Buffer(ctx, n * 4, "upload")
-    out = _native.Buffer(ctx, 4, "readback")
-    d.upload(depth)
-    stream = _native.CommandStream(ctx)
-    stream.begin()
-    stream.fill(out, 0)
-    stream.barrier()
-    stream.dispatch_threads(kernel, [d, out], np.uint32(n).tobytes(), n)
-    stream.submit()
-    stream.wait()
-    assert out.download(4).view(np.float32)[0] == ref.max_depth(depth)  # exact: a max of the inputs

@@ -70,3 +70,20 @@ def test_limits_are_value_errors(ctx):
         grid.upload_tsdf(np.zeros(7, np.uint32))
     with pytest.raises(ValueError, match="no colour"):
         grid.download_color()
+
+
+@pytest.mark.parametrize("resolution", [(1, 1, 1), (9, 8, 17), (16, 3, 5)])
+def test_brick_flags_follow_upload_and_clear(ctx, resolution):
+    from vkfusion.reference.tsdf import brick_occupancy, brick_resolution
+
+    grid = _native.VoxelGrid(ctx, _desc(resolution))
+    B = brick_resolution(resolution)
+    assert tuple(grid.brick_resolution) == B
+    assert not grid.download_brick_flags().any()
+    rng = np.random.default_rng(sum(resolution))
+    weight = (rng.random(resolution) < 0.02).astype(np.float32)
+    grid.upload_tsdf(pack_voxels(to_linear(np.zeros(resolution, np.float32)), to_linear(weight), 1.0))
+    flags = grid.download_brick_flags().reshape(B[::-1]).transpose(2, 1, 0)
+    np.testing.assert_array_equal(flags != 0, brick_occupancy(weight))  # exact: recomputed from the voxels
+    grid.clear()
+    assert not grid.download_brick_flags().any()

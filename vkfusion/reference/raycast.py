@@ -9,6 +9,8 @@ import numpy as np
 from ..camera import Intrinsics
 
 STEP_FRACTION = 0.8  # of tsdf * truncation, the empty-space step while the TSDF is positive
+BRICK_SIZE = 8  # voxels per brick edge (shaders/include/tsdf_voxel.glsl)
+BRICK_EXIT_MARGIN = 0.01  # voxels past the exit of an unoccupied brick
 
 
 class Grid:
@@ -21,6 +23,11 @@ class Grid:
         self.voxel_size_m = float(voxel_size_m)
         self.truncation_m = float(truncation_m)
         self.res = np.array(self.tsdf.shape)
+        B = -(-self.res // BRICK_SIZE)
+        padded = np.zeros(B * BRICK_SIZE, bool)
+        padded[:self.res[0], :self.res[1], :self.res[2]] = self.weight > 0
+        # (BX, BY, BZ) occupancy: bricks of 8^3 voxels holding a voxel of weight > 0
+        self.bricks = padded.reshape(B[0], BRICK_SIZE, B[1], BRICK_SIZE, B[2], BRICK_SIZE).any(axis=(1, 3, 5))
 
 
 def sample_tsdf(g: Grid, p_w: np.ndarray):
@@ -74,8 +81,25 @@ def _box_interval(g: Grid, c: np.ndarray, d: np.ndarray, min_depth_m: float, max
     return z0, z1
 
 
+def _skip_empty_bricks(g: Grid, c: np.ndarray, d: np.ndarray, z: np.ndarray):
+    """-> (z', skipped): where the brick holding the lowest trilinear corner of c + z d is
+    unoccupied, z' = 0.01 voxel past the exit of that brick's (half-voxel shifted) box."""
+    o = (c - g.origin_m) / g.voxel_size_m - 0.5
+    dv = d / g.voxel_size_m
+    corner = np.clip(np.floor(o + z[:, None] * dv), 0, g.res - 1).astype(np.int64)
+    b = corner // BRICK_SIZE
+    empty = ~g.bricks[b[:, 0], b[:, 1], b[:, 2]]
+    lo = (b * BRICK_SIZE).astype(np.float64)
+    bound = np.where(dv > 0, lo + BRICK_SIZE, lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dv != 0, (bound - o) / np.where(dv != 0, dv, 1.0), np.inf)
+    z_exit = np.maximum(t.min(axis=1), z) + BRICK_EXIT_MARGIN / np.linalg.norm(dv, axis=1)
+    return np.where(empty, z_exit, z), empty
+
+
 def _march(g: Grid, c: np.ndarray, d: np.ndarray, min_depth_m: float, max_depth_m: float) -> np.ndarray:
-    """Camera z of the first + to - crossing of each ray c + z d (0 = none), then one secant step."""
+    """Camera z of the first + to - crossing of each ray c + z d (0 = none), then one secant step.
+    Rays jump over unoccupied bricks (no sample there can be defined)."""
     n = len(d)
     z, z_end = _box_interval(g, c, d, min_depth_m, max_depth_m)
     z_step = g.voxel_size_m / np.linalg.norm(d, axis=1)
@@ -85,6 +109,13 @@ def _march(g: Grid, c: np.ndarray, d: np.ndarray, min_depth_m: float, max_depth_
     hit = np.zeros(n, bool)
     while active.any():
         idx = np.nonzero(active)[0]
+        z_skip, skipped = _skip_empty_bricks(g, c, d[idx], z[idx])
+        if skipped.any():
+            s = idx[skipped]
+            z[s] = z_skip[skipped]
+            prev_ok[s] = False
+            active[s] = z[s] <= z_end[s]
+            idx = idx[~skipped]
         f, ok = sample_tsdf(g, c + z[idx, None] * d[idx])
         crossing = ok & prev_ok[idx] & (f_prev[idx] > 0) & (f <= 0)
         back = ok & prev_ok[idx] & (f_prev[idx] < 0) & (f > 0)

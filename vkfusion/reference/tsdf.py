@@ -1,4 +1,5 @@
-"""numpy reference of TSDF integration (shaders/tsdf_integrate.comp, shaders/tsdf_depth_range.comp).
+"""numpy reference of TSDF integration (shaders/tsdf_integrate.comp, tsdf_brick_mark.comp,
+tsdf_brick_compact.comp) and of the brick occupancy flags (shaders/include/tsdf_voxel.glsl).
 
 Voxel arrays are (X, Y, Z) indexed [i, j, k]; voxel (i, j, k) has its centre at
 origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m. Geometry is evaluated in float64.
@@ -23,12 +24,35 @@ class IntegrateResult(NamedTuple):
     color: Optional[np.ndarray]  # (X, Y, Z, 3) float32 in [0, 255], or None
     color_weight: Optional[np.ndarray]  # (X, Y, Z) float32, or None
     ambiguous: np.ndarray  # (X, Y, Z) bool: float32 rounding on the GPU may legitimately differ here
+    updated: np.ndarray  # (X, Y, Z) bool: voxels the rule averaged
 
 
-def max_depth(depth_m: np.ndarray) -> float:
-    """Largest valid (> 0) depth in metres, 0 when none is valid."""
-    valid = depth_m[depth_m > 0]
-    return float(valid.max()) if valid.size else 0.0
+BRICK_SIZE = 8  # voxels per brick edge
+
+
+def brick_resolution(resolution) -> tuple[int, int, int]:
+    """Bricks per axis: ceil(resolution / 8)."""
+    return tuple(-(-int(n) // BRICK_SIZE) for n in resolution)
+
+
+def bricks_of(mask: np.ndarray) -> np.ndarray:
+    """(X, Y, Z) bool voxel mask -> (BX, BY, BZ) bool: bricks holding at least one True voxel."""
+    B = brick_resolution(mask.shape)
+    padded = np.zeros(tuple(b * BRICK_SIZE for b in B), bool)
+    padded[:mask.shape[0], :mask.shape[1], :mask.shape[2]] = mask
+    return padded.reshape(B[0], BRICK_SIZE, B[1], BRICK_SIZE, B[2], BRICK_SIZE).any(axis=(1, 3, 5))
+
+
+def brick_occupancy(weight: np.ndarray) -> np.ndarray:
+    """(BX, BY, BZ) bool occupancy flags: bricks with a voxel of weight > 0."""
+    return bricks_of(weight > 0)
+
+
+def brick_linear_index(bricks: np.ndarray) -> np.ndarray:
+    """(BX, BY, BZ) bool -> sorted linear brick indices bx + BX * (by + BY * bz) of the True ones."""
+    bx, by, bz = np.nonzero(bricks)
+    BX, BY, _ = bricks.shape
+    return np.sort(bx + BX * (by + BY * bz))
 
 
 def voxel_centres(resolution, origin_m, voxel_size_m) -> np.ndarray:
@@ -90,9 +114,11 @@ def integrate(
     color_weight: Optional[np.ndarray] = None,
     color_image: Optional[np.ndarray] = None,
 ) -> IntegrateResult:
-    """One projective integration (unquantised): sdf = depth(nearest pixel) - z_cam, voxels with
-    sdf >= -truncation_m are averaged with tsdf_obs = min(1, sdf / truncation_m). Colour (0..255
-    floats, weight capped at min(max_weight, 255 / 8)) is averaged where |sdf| <= truncation_m."""
+    """One projective narrow-band integration (unquantised): sdf = depth(nearest pixel) - z_cam;
+    only voxels with -truncation_m <= sdf <= truncation_m are averaged, with tsdf_obs =
+    sdf / truncation_m (free space beyond the band is not carved). Colour (0..255 floats, weight
+    capped at min(max_weight, 255 / 8)) is averaged into the same voxels. `updated` in the result
+    marks the voxels the rule changed."""
     p_c = voxel_centres(tsdf.shape, origin_m, voxel_size_m) @ inverse(T_world_cam)[:3, :3].T
     p_c += inverse(T_world_cam)[:3, 3]
     inside, vi, ui, ambiguous = _project(p_c, intr, depth_m)
@@ -100,16 +126,15 @@ def integrate(
     sdf = d - p_c[..., 2]
     w_img = cos_depth_weights(depth_m, intr) if weighting == "cos_depth" else np.ones(depth_m.shape)
     w_obs = w_img[vi, ui]
-    update = inside & (d > 0) & (sdf >= -truncation_m) & (w_obs > 0)
-    ambiguous |= inside & (d > 0) & (np.abs(sdf + truncation_m) < AMBIGUOUS_METRES)
+    update = inside & (d > 0) & (np.abs(sdf) <= truncation_m) & (w_obs > 0)
+    ambiguous |= inside & (d > 0) & (np.abs(np.abs(sdf) - truncation_m) < AMBIGUOUS_METRES)
     w = weight.astype(np.float64)
-    t_obs = np.minimum(1.0, sdf / truncation_m)
+    t_obs = sdf / truncation_m
     new_t = np.where(update, (w * tsdf + w_obs * t_obs) / np.where(update, w + w_obs, 1.0), tsdf)
     new_w = np.where(update, np.minimum(w + w_obs, max_weight), w)
     out_c = out_cw = None
     if color is not None and color_image is not None:
-        ambiguous |= update & (np.abs(sdf - truncation_m) < AMBIGUOUS_METRES)
-        band = update & (sdf <= truncation_m)
+        band = update
         cw = color_weight.astype(np.float64)
         c_obs = color_image[vi, ui].astype(np.float64)
         denom = np.where(band, cw + w_obs, 1.0)[..., None]
@@ -119,4 +144,4 @@ def integrate(
         out_c = out_c.astype(np.float32)
     elif color is not None:
         out_c, out_cw = color.astype(np.float32), color_weight.astype(np.float32)
-    return IntegrateResult(new_t.astype(np.float32), new_w.astype(np.float32), out_c, out_cw, ambiguous)
+    return IntegrateResult(new_t.astype(np.float32), new_w.astype(np.float32), out_c, out_cw, ambiguous, update)
