@@ -56,6 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_devices)
     add_run_parser(sub)
     add_demo_parser(sub)
+    __import__("vkfusion.cli_view").cli_view.add_view_parsers(sub)
     from .eval.cli import add_parser as add_eval_parser
 
     add_eval_parser(sub)

@@ -15,16 +15,24 @@ from .worker import FusionWorker, Snapshot
 
 
 def save_outputs(fusion: KinectFusion, out_dir: Path) -> dict:
-    """Task: write mesh.ply and trajectory.txt (TUM, camera-to-world) to out_dir."""
+    """Task: write trajectory.txt (TUM, camera-to-world) and mesh.ply to out_dir.
+
+    Returns {"message": ...} saying what was written (a build without marching cubes writes the
+    trajectory only and says so).
+    """
     from ..io.mesh import save_mesh
     from ..io.trajectory import write_tum
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     if not fusion.trajectory:
         return {"message": "nothing to save yet"}
-    save_mesh(fusion.extract_mesh(), out_dir / "mesh.ply")
+    out_dir.mkdir(parents=True, exist_ok=True)
     stamps, poses = zip(*fusion.trajectory)
     write_tum(out_dir / "trajectory.txt", stamps, np.asarray(poses))
+    try:
+        mesh = fusion.extract_mesh()
+    except ImportError as exc:
+        return {"message": f"saved {out_dir / 'trajectory.txt'}; no mesh: {exc}"}
+    save_mesh(mesh, out_dir / "mesh.ply")
     return {"message": f"saved {out_dir / 'mesh.ply'} and trajectory.txt"}
 
 

@@ -95,7 +95,10 @@ class FusionWorker:
                 task = self._tasks.get_nowait()
             except queue.Empty:
                 return
-            out = task(self.fusion)
+            try:
+                out = task(self.fusion)
+            except (OSError, ValueError) as exc:  # a failed save must not stop fusion
+                out = {"message": f"failed: {exc}"}
             if out:
                 self._publish(payload=out)
 

@@ -1,0 +1,54 @@
+"""Shared fixtures for the viewer / AR tests: a small fused synthetic scene and an EGL context."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from data_paths import REPO_ROOT
+
+SIZE = (160, 120)
+DOC_IMAGES = REPO_ROOT / "docs" / "images"
+
+
+def small_config():
+    from vkfusion.config import FusionConfig
+
+    return FusionConfig(volume_resolution=(128, 128, 128))
+
+
+def synthetic_loader(n_frames: int):
+    from vkfusion.loaders import SyntheticLoader
+
+    return SyntheticLoader(n_frames=n_frames, width=SIZE[0], height=SIZE[1])
+
+
+def keep_screenshot(path: Path, name: str) -> None:
+    """Copy a test artefact into docs/images/ for the README."""
+    DOC_IMAGES.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(path, DOC_IMAGES / name)
+
+
+@pytest.fixture(scope="module")
+def fused():
+    """(SyntheticSequence, KinectFusion, last TrackingResult) after fusing 8 frames at 160x120."""
+    from vkfusion.fusion import KinectFusion
+    from vkfusion.synthetic import SyntheticSequence
+
+    seq = SyntheticSequence(n_frames=8, width=SIZE[0], height=SIZE[1])
+    fusion = KinectFusion(seq.intrinsics, small_config())
+    for frame in seq:
+        result = fusion.process(frame)
+    assert result.tracked
+    return seq, fusion, result
+
+
+@pytest.fixture(scope="module")
+def gl():
+    from vkfusion.viewer.gl import offscreen_context
+    from vkfusion.viewer.renderer import Painter
+
+    ctx = offscreen_context()
+    yield ctx, Painter(ctx)
+    ctx.release()

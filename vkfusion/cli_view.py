@@ -1,0 +1,87 @@
+"""The `vkfusion view` (fusion viewer) and `vkfusion ar` (AR demo) subcommands.
+
+Both take DATA and every fusion flag of `vkfusion run`, open a glfw window (OpenGL 3.3 core) or,
+with --headless, draw offscreen through EGL and write frame_NNNNN.png (and view.mp4 with --mp4)
+to --save DIR. When no GL context or window can be made they print one line and exit with 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .cli_fusion import add_fusion_arguments, config_from_args, open_loader
+
+
+def _size(text: str) -> tuple:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size must be WIDTHxHEIGHT, got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise argparse.ArgumentTypeError(f"--size must be between 16x16 and 4096x4096, got {text!r}")
+    return w, h
+
+
+def _add_output_arguments(p: argparse.ArgumentParser, default_save: str) -> None:
+    p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
+    p.add_argument("--headless", action="store_true", help="no window: draw offscreen (EGL), one PNG per frame")
+    p.add_argument("--save", type=Path, default=None,
+                   help=f"headless: folder for frame PNGs; windowed: where 's' saves mesh + trajectory "
+                        f"(default ./{default_save})")
+    p.add_argument("--mp4", action="store_true", help="headless: also write view.mp4 (needs opencv-python-headless)")
+    add_fusion_arguments(p)
+
+
+def _run(scene, args: argparse.Namespace) -> int:
+    from .viewer.gl import GLUnavailable
+
+    try:
+        if args.headless:
+            from .viewer.headless import run_headless
+
+            paths = run_headless(scene, args.save, args.mp4)
+            print(f"drew {scene.worker.latest().frames_done} frames" + (f" to {args.save}" if paths else ""))
+            return 0
+        if args.mp4:
+            raise ValueError("--mp4 needs --headless")
+        from .viewer.app import run_window
+
+        return run_window(scene)
+    except GLUnavailable as exc:
+        print(f"vkfusion: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .viewer import build_viewer
+
+    config = config_from_args(args)
+    with open_loader(args.data, args) as loader:
+        scene = build_viewer(loader, config, args.size, args.mode, args.save or Path("vkfusion-view"), args.device,
+                             follow=not args.free)
+        return _run(scene, args)
+
+
+def _cmd_ar(args: argparse.Namespace) -> int:
+    from .ar import build_ar
+
+    config = config_from_args(args)
+    with open_loader(args.data, args) as loader:
+        scene = build_ar(loader, config, args.save or Path("vkfusion-ar"), args.device, args.place_after, args.balls)
+        return _run(scene, args)
+
+
+def add_view_parsers(sub) -> None:
+    """Add the `view` and `ar` subcommands to an argparse subparsers object."""
+    p = sub.add_parser("view", help="fusion viewer: model, live depth/colour, trajectory, orbit camera")
+    _add_output_arguments(p, "vkfusion-view")
+    p.add_argument("--size", type=_size, default=(640, 480), help="model panel WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--mode", choices=("shaded", "normals", "color"), default="shaded", help="initial render mode")
+    p.add_argument("--free", action="store_true", help="start with the free orbit camera instead of following")
+    p.set_defaults(func=_cmd_view)
+    p = sub.add_parser("ar", help="AR demo: anchored cube and falling balls occluded by the fused model")
+    _add_output_arguments(p, "vkfusion-ar")
+    p.add_argument("--place-after", type=int, default=5, help="anchor and drop balls after N frames (default 5)")
+    p.add_argument("--balls", type=int, default=200, help="balls per burst (default 200)")
+    p.set_defaults(func=_cmd_ar)
