@@ -56,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_devices)
     add_run_parser(sub)
     add_demo_parser(sub)
+    from .cli_view import add_view_parsers
+
+    add_view_parsers(sub)
     from .eval.cli import add_parser as add_eval_parser
 
     add_eval_parser(sub)
