@@ -81,13 +81,13 @@ def test_balls_come_to_rest_on_the_floor(fused, maps):
     world.burst(fusion)
     spawned = len(world.particles)
     assert spawned == 120
-    for _ in range(60):
-        world.particles.step(world.field, 1 / 30, world.plane.normal)
+    for _ in range(90):  # 3 s of simulated time
+        world.step_physics(world.field)
     n, d = seq.floor_plane_cam0()
     bottoms = world.particles.positions @ n + d - world.particles.radius_m
     assert len(bottoms) >= 0.9 * spawned, "most balls must stay on the fused floor"
     assert np.all(np.abs(bottoms) < 0.02), f"ball bottoms from the floor: {np.sort(bottoms)[[0, -1]]}"
-    assert np.all(world.particles.speeds() < 0.1)
+    assert np.all(world.particles.speeds() < 0.1), f"speeds {np.sort(world.particles.speeds())[-5:]}"
 
 
 def test_ar_headless_run_shows_anchor_and_balls(tmp_path, output_dir):

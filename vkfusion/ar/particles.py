@@ -51,6 +51,13 @@ class Particles:
             self._collide(field)
         self._drop_outside(field)
 
+    def drop_below(self, plane, depth_m: float = 0.1) -> None:
+        """Forget balls more than depth_m under the support plane (`Plane`): they fell through a
+        hole in the fused model into unobserved space, where nothing can hold them."""
+        keep = plane.height(self.positions) > -depth_m
+        if not np.all(keep):
+            self.positions, self.velocities, self.colors = self.positions[keep], self.velocities[keep], self.colors[keep]
+
     def _drop_outside(self, field: TSDFField) -> None:
         """Forget balls that left the volume (they fell through a hole in the model)."""
         lo = field.origin_m

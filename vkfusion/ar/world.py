@@ -93,8 +93,13 @@ class ARWorld:
         if len(self.particles) and self.plane is not None:
             self._field_age += 1
             field = self.refresh_field(fusion) if self._field_age >= self.field_every else self.field
-            self.particles.step(field, 1.0 / self.fps, self.plane.normal)
+            self.step_physics(field)
         return {**self._payload(), **out, "pose": result.T_world_cam, "depth": self.maps[2]}
+
+    def step_physics(self, field: TSDFField) -> None:
+        """One frame of ball physics against `field`, gravity opposite the support plane's normal."""
+        self.particles.step(field, 1.0 / self.fps, self.plane.normal)
+        self.particles.drop_below(self.plane)
 
     def _payload(self, message: Optional[str] = None) -> dict:
         out = {"anchor": self.anchor, "balls": self.particles.positions.copy(),
