@@ -6,12 +6,17 @@
 // steps max(voxel, 0.8 tsdf truncation) while the trilinear TSDF is positive and one voxel where it
 // is unknown, finds the first + to - zero crossing (linear interpolation plus one secant
 // refinement; a - to + crossing ends the ray), normal = normalised central-difference gradient.
+// Depth hint (the surface prediction for tracking): when hint_window_m > 0, binding 8 holds W*H
+// depths (the measured depth of the frame just integrated from this pose) and each pixel searches
+// only camera z within hint_window_m of the nearest valid depth in its 3x3 neighbourhood, and has
+// no surface when that neighbourhood has none (right after integrating that depth the model
+// surface lies within about one truncation of it). hint_window_m = 0: no hint, full rays.
 // Bindings: 0 vertex (vec4[W*H], world, w = 1 hit / all 0 miss), 1 normal (vec4[W*H], world, same
 //   rule), 2 depth_m (float[W*H], camera z, 0 = miss), 3..6 TSDF slabs (read only), 7 brick
-//   occupancy flags (uint[brick count], read only).
+//   occupancy flags (uint[brick count], read only), 8 hint depth (float[W*H] metres, 0 = none).
 // Push constants: mat4 T_world_cam; vec4 intr (fx, fy, cx, cy); vec4 grid (origin_m xyz, voxel_m);
-//   uvec4 res_width (X, Y, Z, W); uint height; float truncation_m; float min_depth_m;
-//   float max_depth_m (128 bytes).
+//   uvec4 res_size (X, Y, Z, W | H << 16); float hint_window_m; float truncation_m;
+//   float min_depth_m; float max_depth_m (128 bytes).
 // Local size: 8 x 8 x 1, one invocation per pixel.
 // Reference: vkfusion.reference.raycast.raycast
 #version 450
@@ -30,13 +35,15 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(std430, binding = 0) writeonly buffer Vertex { vec4 vertex_w[]; };
 layout(std430, binding = 1) writeonly buffer Normal { vec4 normal_w[]; };
 layout(std430, binding = 2) writeonly buffer Depth { float depth_m[]; };
+layout(std430, binding = 8) readonly buffer Hint { float hint_depth_m[]; };
+
 
 layout(push_constant) uniform Push {
     mat4 T_world_cam;
     vec4 intr;
     vec4 grid;
-    uvec4 res_width;
-    uint height;
+    uvec4 res_size;
+    float hint_window_m;
     float truncation_m;
     float min_depth_m;
     float max_depth_m;
@@ -92,8 +99,9 @@ float brick_exit(Grid g, BrickRay r, float z, out bool occupied) {
 // body runs with all lanes, masked, until the last lane is done, so skipping empty bricks (one flag
 // load) and sampling occupied ones (8 voxel loads) are separate inner loops: a lane that skips
 // does not pay for samples, and the outer loop runs once per occupied stretch of the ray.
-float march(Grid g, vec3 c, vec3 d) {
+float march(Grid g, vec3 c, vec3 d, vec2 window) {
     vec2 range = box_interval(g, c, d);
+    range = vec2(max(range.x, window.x), min(range.y, window.y));
     float per_metre = 1.0 / length(d);
     vec3 dv = d / g.voxel_m;
     BrickRay r = BrickRay((c - g.origin_m) / g.voxel_m - 0.5, dv,
@@ -125,15 +133,32 @@ float march(Grid g, vec3 c, vec3 d) {
     return 0.0;
 }
 
+// Smallest valid hint depth in the 3x3 neighbourhood of px, 0 when there is none.
+float nearest_hint(uvec2 px, uint width, uint height) {
+    float best = 0.0;
+    for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+            ivec2 q = ivec2(px) + ivec2(dx, dy);
+            if (q.x < 0 || q.y < 0 || q.x >= int(width) || q.y >= int(height)) continue;
+            float h = hint_depth_m[uint(q.y) * width + uint(q.x)];
+            if (h > 0.0 && (best == 0.0 || h < best)) best = h;
+        }
+    }
+    return best;
+}
+
 void main() {
     uvec2 px = gl_GlobalInvocationID.xy;
-    uint width = pc.res_width.w;
-    if (px.x >= width || px.y >= pc.height) return;
+    uint width = pc.res_size.w & 0xffffu, height = pc.res_size.w >> 16;
+    if (px.x >= width || px.y >= height) return;
     uint index = px.y * width + px.x;
-    Grid g = Grid(pc.grid.xyz, pc.grid.w, pc.res_width.xyz);
+    Grid g = Grid(pc.grid.xyz, pc.grid.w, pc.res_size.xyz);
     vec3 c = pc.T_world_cam[3].xyz;
     vec3 d = rotate_vector(pc.T_world_cam, backproject(pc.intr, vec2(px), 1.0));
-    float z = march(g, c, d);
+    bool hinted = pc.hint_window_m > 0.0;
+    float hint = nearest_hint(px, width, height);
+    vec2 window = hinted ? vec2(hint - pc.hint_window_m, hint + pc.hint_window_m) : vec2(0.0, 1.0e30);
+    float z = hinted && hint == 0.0 ? 0.0 : march(g, c, d, window);
     vec3 grad;
     if (z > 0.0 && tsdf_gradient(g, c + z * d, grad) && dot(grad, grad) > 0.0) {
         vertex_w[index] = vec4(c + z * d, 1.0);

@@ -32,13 +32,16 @@ def bench(frames, intr, bounds, resolution: int, side_m: float, repeats: int, wa
         vol.integrate(depth, intr, T)
         integrate_ms.append(sum(v for k, v in vol.last_stage_ms.items()))
     steady = integrate_ms[min(warmup, len(integrate_ms) - 1):]
-    raycast_ms = []
+    raycast_ms, hinted_ms = [], []
     hits = 0.0
     for _ in range(repeats):
         _, _, d = vol.raycast(intr, frames[-1][1], 0.1, 10.0)
         raycast_ms.append(vol.last_stage_ms["raycast"])
         hits = float((d > 0).mean())
-    return np.median(steady), np.min(steady), np.min(raycast_ms), hits
+        vol.raycast(intr, frames[-1][1], 0.1, 10.0, depth_hint_m=frames[-1][0],
+                    hint_window_m=1.5 * vol.truncation_m)
+        hinted_ms.append(vol.last_stage_ms["raycast"])
+    return np.median(steady), np.min(steady), np.min(raycast_ms), np.min(hinted_ms), hits
 
 
 def main() -> None:
@@ -53,11 +56,12 @@ def main() -> None:
     frames = [seq.frame(i)[0:3:2] for i in range(args.frames)]
     bounds = seq.scene.bounds_m
     print(f"{args.frames} frames 640x480, room {bounds[0]} .. {bounds[1]}")
-    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'hits':>6}")
+    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'hinted min':>11} {'hits':>6}")
     for res in (int(s) for s in args.sizes.split(",")):
         for side in (float(s) for s in args.sides.split(",")):
-            med, mn, rc, hits = bench(frames, seq.intrinsics, bounds, res, side, args.repeats, args.warmup)
-            print(f"{res:>4}^3 {side:>4.1f} m {med:>11.1f} ms {mn:>11.1f} ms {rc:>9.1f} ms {hits:>6.3f}", flush=True)
+            med, mn, rc, hinted, hits = bench(frames, seq.intrinsics, bounds, res, side, args.repeats, args.warmup)
+            print(f"{res:>4}^3 {side:>4.1f} m {med:>11.1f} ms {mn:>11.1f} ms {rc:>9.1f} ms {hinted:>8.1f} ms "
+                  f"{hits:>6.3f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -81,6 +81,10 @@ class KinectFusion:
         self._prev_v = Buffer(self.context, w * h * 16, "device", "previous live vertex map")
         self._prev_n = Buffer(self.context, w * h * 16, "device", "previous live normal map")
         self._intr = intrinsics.as_array()
+        # The prediction is raycast from the pose whose depth was just integrated, so the model
+        # surface along each ray lies within the truncation band of that measurement (plus noise):
+        # search only there.
+        self._hint_window_m = 1.5 * c.effective_truncation_m
         self.reset()
 
     @property
@@ -156,7 +160,8 @@ class KinectFusion:
             self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(),
                                                 self._color if has_color else None, w, h, self._intr, T32, weighting)
         if c.tracking == "model":
-            self.volume.native.record_raycast(s, self._model, self._intr, T32, c.depth_min_m, np.inf)
+            self.volume.native.record_raycast(s, self._model, self._intr, T32, c.depth_min_m, np.inf,
+                                              self._measure.native.raw_depth_m(), self._hint_window_m)
         else:
             s.begin_stage("copy_live_maps")
             s.copy(self._measure.native.vertex_map(0), self._prev_v, w * h * 16)

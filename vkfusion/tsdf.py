@@ -152,12 +152,18 @@ class TSDFVolume:
         return cache[(width, height)]
 
     def raycast(self, intrinsics: Intrinsics, T_world_cam: np.ndarray, min_depth_m: float = 0.0,
-                max_depth_m: float = float("inf")):
+                max_depth_m: float = float("inf"), depth_hint_m: Optional[np.ndarray] = None,
+                hint_window_m: float = 0.1):
         """Predicted surface seen by a vision pinhole camera -> (vertex_map, normal_map, depth_m).
 
         vertex_map, normal_map: (H, W, 3) float32, world frame (metres / unit normals), NaN where no
         surface. depth_m: (H, W) float32 camera z in metres, 0 where no surface. Hits are limited to
         camera z in [min_depth_m, max_depth_m]; unobserved voxels are unknown space, not surface.
+        depth_hint_m: optional (H, W) float32 depth measured from this pose (0 = none); each ray then
+        searches only camera z within hint_window_m metres of the nearest hint in its 3x3
+        neighbourhood and has no surface where that has none. This is the prediction for tracking
+        right after integrating that depth: the model surface then lies within about one
+        truncation of the measurement.
         """
         if not isinstance(intrinsics, Intrinsics):
             raise ValueError(f"intrinsics must be a vkfusion.Intrinsics, got {type(intrinsics).__name__}")
@@ -165,9 +171,15 @@ class TSDFVolume:
         lo, hi = float(min_depth_m), float(max_depth_m)
         if not (np.isfinite(lo) and lo >= 0 and hi > lo):
             raise ValueError(f"need 0 <= min_depth_m < max_depth_m, got {min_depth_m!r}, {max_depth_m!r}")
+        hint = None
+        if depth_hint_m is not None:
+            if not (np.isfinite(hint_window_m) and hint_window_m > 0):
+                raise ValueError(f"hint_window_m must be a positive number of metres, got {hint_window_m!r}")
+            hint, _ = self._input_buffers(intrinsics.width, intrinsics.height)
+            hint.upload(_check_depth(depth_hint_m, intrinsics, "depth_hint_m"))
         t = self._targets(self._raycast_targets, _native.RaycastTargets, intrinsics.width, intrinsics.height)
         self._run(lambda s: self._native.record_raycast(s, t, intrinsics.as_array(), T.astype(np.float32).ravel(),
-                                                        lo, hi))
+                                                        lo, hi, hint, float(hint_window_m)))
         return _download_maps(t)
 
     def render(self, eye_m, target_m, up=(0.0, 1.0, 0.0), fov_y_deg: float = 60.0, width: int = 640,
@@ -257,13 +269,13 @@ class TSDFVolume:
         return extract_mesh(self.grid)
 
 
-def _check_depth(depth_m, intr: Intrinsics) -> np.ndarray:
+def _check_depth(depth_m, intr: Intrinsics, name: str = "depth_m") -> np.ndarray:
     if not isinstance(depth_m, np.ndarray) or depth_m.dtype != np.float32 or depth_m.ndim != 2:
-        raise ValueError(f"depth_m must be an (H, W) float32 array of metres, got "
+        raise ValueError(f"{name} must be an (H, W) float32 array of metres, got "
                          f"{getattr(depth_m, 'dtype', type(depth_m).__name__)} {getattr(depth_m, 'shape', '')}")
-    intr.check_image("depth_m", depth_m)
+    intr.check_image(name, depth_m)
     if not np.all(np.isfinite(depth_m)) or np.any(depth_m < 0):
-        raise ValueError("depth_m must be finite and >= 0 (0 = invalid)")
+        raise ValueError(f"{name} must be finite and >= 0 (0 = invalid)")
     return np.ascontiguousarray(depth_m)
 
 

@@ -121,7 +121,8 @@ void register_buffer(py::module_& m) {
 
 void register_kernel(py::module_& m) {
     py::class_<Kernel, std::shared_ptr<Kernel>>(m, "Kernel")
-        .def(py::init(&load_kernel), py::arg("context"), py::arg("name"), py::arg("push_constant_bytes") = 0)
+        .def(py::init(&load_kernel), py::arg("context"), py::arg("name"), py::arg("push_constant_bytes") = 0,
+             py::arg("specialization") = std::vector<uint32_t>{})
         .def_static(
             "from_spirv",
             [](std::shared_ptr<Context> c, const std::string& name, const py::bytes& spirv, uint32_t push) {

@@ -66,9 +66,16 @@ void register_tsdf_volume(py::module_& m) {
                Weighting weighting) { v.record_integrate(s, *depth, color.get(), w, h, intr, T, weighting); },
             py::arg("stream"), py::arg("depth_m"), py::arg("color"), py::arg("width"), py::arg("height"),
             py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("weighting") = Weighting::Constant)
-        .def("record_raycast", &TsdfVolume::record_raycast, py::arg("stream"), py::arg("targets"),
-             py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("min_depth_m") = 0.0f,
-             py::arg("max_depth_m") = std::numeric_limits<float>::infinity())
+        .def(
+            "record_raycast",
+            [](const TsdfVolume& v, CommandStream& s, RaycastTargets& t, const std::array<float, 4>& intr,
+               const std::array<float, 16>& T, float min_depth_m, float max_depth_m, std::shared_ptr<Buffer> hint,
+               float hint_window_m) {
+                v.record_raycast(s, t, intr, T, min_depth_m, max_depth_m, hint.get(), hint_window_m);
+            },
+            py::arg("stream"), py::arg("targets"), py::arg("intrinsics"), py::arg("T_world_cam"),
+            py::arg("min_depth_m") = 0.0f, py::arg("max_depth_m") = std::numeric_limits<float>::infinity(),
+            py::arg("hint_depth_m") = nullptr, py::arg("hint_window_m") = 0.0f)
         .def("download_integrated_bricks", &TsdfVolume::download_integrated_bricks,
              py::call_guard<py::gil_scoped_release>())
         .def("record_render", &TsdfVolume::record_render, py::arg("stream"), py::arg("targets"), py::arg("camera"),

@@ -10,7 +10,7 @@
 namespace vkf {
 
 Kernel::Kernel(std::shared_ptr<Context> context, std::string name, const std::vector<uint32_t>& spirv,
-               uint32_t push_constant_bytes)
+               uint32_t push_constant_bytes, const std::vector<uint32_t>& specialization)
     : context_(std::move(context)), name_(std::move(name)), push_bytes_(push_constant_bytes) {
     SpirvInfo info = inspect_spirv(spirv, name_);
     local_size_ = info.local_size;
@@ -61,6 +61,12 @@ Kernel::Kernel(std::shared_ptr<Context> context, std::string name, const std::ve
         pipe.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
         pipe.stage.module = module;
         pipe.stage.pName = "main";
+        std::vector<VkSpecializationMapEntry> entries;
+        for (uint32_t i = 0; i < specialization.size(); ++i)
+            entries.push_back({i, i * uint32_t(sizeof(uint32_t)), sizeof(uint32_t)});
+        VkSpecializationInfo spec{static_cast<uint32_t>(entries.size()), entries.data(),
+                                  specialization.size() * sizeof(uint32_t), specialization.data()};
+        if (!specialization.empty()) pipe.stage.pSpecializationInfo = &spec;
         pipe.layout = layout_;
         VkResult result = vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &pipe, nullptr, &pipeline_);
         vkDestroyShaderModule(device, module, nullptr);
@@ -84,8 +90,9 @@ void Kernel::destroy() {
 }
 
 std::shared_ptr<Kernel> load_kernel(std::shared_ptr<Context> context, const std::string& name,
-                                    uint32_t push_constant_bytes) {
-    return std::make_shared<Kernel>(std::move(context), name, shader_spirv(name), push_constant_bytes);
+                                    uint32_t push_constant_bytes, const std::vector<uint32_t>& specialization) {
+    return std::make_shared<Kernel>(std::move(context), name, shader_spirv(name), push_constant_bytes,
+                                    specialization);
 }
 
 }  // namespace vkf

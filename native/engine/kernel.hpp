@@ -17,9 +17,10 @@ class Context;
 class Kernel {
 public:
     // push_constant_bytes: size of the shader's push-constant block (0 for none, multiple of 4).
+    // specialization: 32-bit values of the shader's specialisation constants 0..n-1 (constant_id).
     // Throws std::invalid_argument on malformed SPIR-V or limits the device does not meet.
     Kernel(std::shared_ptr<Context> context, std::string name, const std::vector<uint32_t>& spirv,
-           uint32_t push_constant_bytes);
+           uint32_t push_constant_bytes, const std::vector<uint32_t>& specialization = {});
     ~Kernel();
     Kernel(const Kernel&) = delete;
     Kernel& operator=(const Kernel&) = delete;
@@ -47,6 +48,6 @@ private:
 
 // A kernel from the shader library (embedded SPIR-V, or VKFUSION_SHADER_DIR/<name>.spv).
 std::shared_ptr<Kernel> load_kernel(std::shared_ptr<Context> context, const std::string& name,
-                                    uint32_t push_constant_bytes);
+                                    uint32_t push_constant_bytes, const std::vector<uint32_t>& specialization = {});
 
 }  // namespace vkf

@@ -41,12 +41,14 @@ MarchingCubes::MarchingCubes(std::shared_ptr<Context> context, const GridDesc& d
                                     " grid needs " + std::to_string(words) +
                                     " 32-voxel words; their flags exceed maxStorageBufferRange");
     word_count_ = static_cast<uint32_t>(words);
-    classify_ = load_kernel(context_, "marching_cubes_classify", sizeof(MarchingCubesPush));
+    uint64_t voxels = uint64_t(resolution_[0]) * resolution_[1] * resolution_[2];
+    std::vector<uint32_t> slabs{static_cast<uint32_t>((voxels + VoxelGrid::kSlabVoxels - 1) / VoxelGrid::kSlabVoxels)};
+    classify_ = load_kernel(context_, "marching_cubes_classify", sizeof(MarchingCubesPush), slabs);
     edges_ = load_kernel(context_, "marching_cubes_edges", sizeof(MarchingCubesPush));
     scan_ = load_kernel(context_, "marching_cubes_scan", sizeof(MarchingCubesScanPush));
     scan_add_ = load_kernel(context_, "marching_cubes_scan_add", sizeof(MarchingCubesScanPush));
-    vertices_ = load_kernel(context_, "marching_cubes_vertices", sizeof(MarchingCubesPush));
-    triangles_ = load_kernel(context_, "marching_cubes_triangles", sizeof(MarchingCubesPush));
+    vertices_ = load_kernel(context_, "marching_cubes_vertices", sizeof(MarchingCubesPush), slabs);
+    triangles_ = load_kernel(context_, "marching_cubes_triangles", sizeof(MarchingCubesPush), slabs);
     tables_ = load_kernel(context_, "marching_cubes_tables", 0);
     flags_ = device_buffer(context_, words * 16, "mc flags");
     valid_ = device_buffer(context_, words * 4, "mc valid cells");

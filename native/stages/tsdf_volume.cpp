@@ -44,8 +44,8 @@ struct RaycastPush {
     float T_world_cam[16];
     float intr[4];
     float grid[4];
-    uint32_t res_width[4];
-    uint32_t height;
+    uint32_t res_size[4];  // X, Y, Z, W | H << 16
+    float hint_window_m;
     float truncation_m;
     float min_depth_m;
     float max_depth_m;
@@ -141,16 +141,17 @@ Pinhole look_at_pinhole(const LookAtCamera& cam, uint32_t width, uint32_t height
 TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
     : context_(std::move(context)),
       grid_(std::make_shared<VoxelGrid>(context_, desc)),
-      brick_mark_(load_kernel(context_, "tsdf_brick_mark", sizeof(BrickMarkPush))),
-      brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush))),
-      integrate_(load_kernel(context_, "tsdf_integrate", sizeof(IntegratePush))),
-      raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush))),
-      render_(load_kernel(context_, "render", sizeof(RenderPush))),
+      brick_mark_(load_kernel(context_, "tsdf_brick_mark", sizeof(BrickMarkPush), {grid_->slab_count()})),
+      brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush), {grid_->slab_count()})),
+      integrate_(load_kernel(context_, "tsdf_integrate", sizeof(IntegratePush), {grid_->slab_count()})),
+      raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush), {grid_->slab_count()})),
+      render_(load_kernel(context_, "render", sizeof(RenderPush), {grid_->slab_count()})),
       brick_marks_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
                                             "tsdf brick marks")),
       brick_list_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
                                            "tsdf brick list")),
-      brick_count_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "tsdf brick count")) {}
+      brick_count_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "tsdf brick count")),
+      no_hint_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "raycast no-hint")) {}
 
 TsdfVolume::~TsdfVolume() = default;
 
@@ -211,21 +212,28 @@ std::vector<uint32_t> TsdfVolume::download_integrated_bricks() const {
 }
 
 void TsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
-                                const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m) const {
+                                const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m,
+                                const Buffer* hint_depth_m, float hint_window_m) const {
     check_image(targets.width, targets.height);
+    if (targets.width > 0xffff || targets.height > 0xffff)
+        throw std::invalid_argument("raycast images are limited to 65535 pixels per side");
+    if (hint_depth_m && !(hint_window_m > 0.0f))
+        throw std::invalid_argument("hint_window_m must be > 0 when a depth hint is given");
+    if (hint_depth_m) check_size(*hint_depth_m, uint64_t(targets.width) * targets.height * 4, "hint_depth_m");
     const GridDesc& d = grid_->desc();
     RaycastPush p{};
     to_column_major(T_world_cam, p.T_world_cam);
     std::copy(intrinsics.begin(), intrinsics.end(), p.intr);
-    grid_push(d, p.grid, p.res_width);
-    p.res_width[3] = targets.width;
-    p.height = targets.height;
+    grid_push(d, p.grid, p.res_size);
+    p.res_size[3] = targets.width | (targets.height << 16);
+    p.hint_window_m = hint_depth_m ? hint_window_m : 0.0f;
     p.truncation_m = d.truncation_m;
     p.min_depth_m = min_depth_m;
     p.max_depth_m = max_depth_m;
     std::vector<const Buffer*> buffers{targets.vertex_w.get(), targets.normal_w.get(), targets.depth_m.get()};
     for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
     buffers.push_back(&grid_->brick_flags());
+    buffers.push_back(hint_depth_m ? hint_depth_m : no_hint_.get());
     stream.begin_stage("raycast");
     stream.barrier();
     stream.dispatch_threads(*raycast_, buffers, &p, sizeof(p), targets.width, targets.height);

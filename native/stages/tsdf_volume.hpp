@@ -64,9 +64,12 @@ public:
                           uint32_t height, const std::array<float, 4>& intrinsics,
                           const std::array<float, 16>& T_world_cam, Weighting weighting) const;
     // Fills targets (sized for the image) with the predicted surface seen by the pinhole camera,
-    // hits limited to camera z in [min_depth_m, max_depth_m].
+    // hits limited to camera z in [min_depth_m, max_depth_m]. hint_depth_m (optional, W*H floats):
+    // the measured depth from this pose; each ray then searches only within hint_window_m of the
+    // nearest hint in its 3x3 neighbourhood (raycast.comp). Images are at most 65535 per side.
     void record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
-                        const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m) const;
+                        const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m,
+                        const Buffer* hint_depth_m = nullptr, float hint_window_m = 0.0f) const;
     // Raycasts the look-at camera (z in [near, far]) and shades it into targets.image/gl_depth.
     // light_dir: unit direction towards the light (world); headlight = light from the eye instead.
     void record_render(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera, RenderMode mode,
@@ -85,6 +88,7 @@ private:
     std::shared_ptr<Buffer> brick_marks_;  // uint per brick: 1 = the frame may change it
     std::shared_ptr<Buffer> brick_list_;   // uint per brick: linear indices of the marked bricks
     std::shared_ptr<Buffer> brick_count_;  // one uint: number of listed bricks
+    std::shared_ptr<Buffer> no_hint_;      // bound in place of a depth hint (never read)
 };
 
 }  // namespace vkf

@@ -26,6 +26,10 @@
 #define VKF_TSDF_ACCESS
 #endif
 
+// Number of slabs the volume really has; kernels built for one volume set it (constant_id 0) so
+// that the compiler drops the slab selection where there is a single slab.
+layout(constant_id = 0) const uint TSDF_SLAB_COUNT = 4u;
+
 const uint SLAB_SHIFT = 25u;
 const uint SLAB_MASK = (1u << SLAB_SHIFT) - 1u;
 const uint EMPTY_VOXEL = 0x00007fffu;
@@ -37,6 +41,7 @@ layout(std430, binding = TSDF_BINDING + 2) VKF_TSDF_ACCESS buffer TsdfSlab2 { ui
 layout(std430, binding = TSDF_BINDING + 3) VKF_TSDF_ACCESS buffer TsdfSlab3 { uint v[]; } tsdf_slab3;
 
 uint load_voxel(uint index) {
+    if (TSDF_SLAB_COUNT == 1u) return tsdf_slab0.v[index];
     uint o = index & SLAB_MASK;
     switch (index >> SLAB_SHIFT) {
         case 0u: return tsdf_slab0.v[o];
@@ -48,6 +53,10 @@ uint load_voxel(uint index) {
 
 #ifndef TSDF_READONLY
 void store_voxel(uint index, uint value) {
+    if (TSDF_SLAB_COUNT == 1u) {
+        tsdf_slab0.v[index] = value;
+        return;
+    }
     uint o = index & SLAB_MASK;
     switch (index >> SLAB_SHIFT) {
         case 0u: tsdf_slab0.v[o] = value; break;
@@ -87,6 +96,7 @@ layout(std430, binding = COLOR_BINDING + 2) VKF_TSDF_ACCESS buffer ColorSlab2 { 
 layout(std430, binding = COLOR_BINDING + 3) VKF_TSDF_ACCESS buffer ColorSlab3 { uint v[]; } color_slab3;
 
 uint load_color(uint index) {
+    if (TSDF_SLAB_COUNT == 1u) return color_slab0.v[index];
     uint o = index & SLAB_MASK;
     switch (index >> SLAB_SHIFT) {
         case 0u: return color_slab0.v[o];
@@ -98,6 +108,10 @@ uint load_color(uint index) {
 
 #ifndef TSDF_READONLY
 void store_color(uint index, uint value) {
+    if (TSDF_SLAB_COUNT == 1u) {
+        color_slab0.v[index] = value;
+        return;
+    }
     uint o = index & SLAB_MASK;
     switch (index >> SLAB_SHIFT) {
         case 0u: color_slab0.v[o] = value; break;

@@ -57,6 +57,38 @@ def test_raycast_matches_reference_and_sphere(ctx, width, height):
     np.testing.assert_allclose(depth[hit], cam_z, atol=1e-5)  # depth = camera z of the vertex
 
 
+@pytest.mark.parametrize("width,height", [(1, 1), (17, 13), (64, 48)])
+def test_depth_hint_gives_the_same_surface(ctx, width, height):
+    """With the measured depth as a hint (noisy, with holes and far outliers) the surface matches the
+    reference with the same hint, and the hint-less raycast where the hint is near the surface."""
+    vol = sphere_volume()
+    T = _pose(np.array([0.3, -0.2, 0.0]))
+    focal = 60.0 * max(width, height) / 64
+    intr = Intrinsics(width, height, focal, focal, (width - 1) / 2, (height - 1) / 2)
+    _, _, exact = vol.raycast(intr, T)
+    rng = np.random.default_rng(width)
+    hint = (exact + rng.normal(0, 0.005, exact.shape) * (exact > 0)).astype(np.float32)
+    hint[rng.random(hint.shape) < 0.2] = 0.0  # holes: the 3x3 neighbourhood covers most of them
+    hint = np.maximum(hint, 0.0)
+    far = rng.random(hint.shape) < 0.05
+    hint[far] = 5.0  # outliers far behind the surface: those pixels must find nothing
+    vertex, normal, depth = vol.raycast(intr, T, depth_hint_m=hint, hint_window_m=0.1)
+    g = ref.Grid(vol.tsdf(), vol.weight(), vol.origin_m, VOXEL, TRUNC)
+    r_vertex, _, r_depth = ref.raycast(g, intr, T, hint_depth_m=hint, hint_window_m=0.1)
+    hit, r_hit = depth > 0, r_depth > 0
+    assert np.mean(hit != r_hit) <= 0.01  # silhouette pixels may differ
+    both = hit & r_hit
+    assert np.abs(vertex[both] - r_vertex[both]).max() <= 0.1 * VOXEL  # 0.1 voxel vs reference
+    near = ref.nearest_hint(hint)
+    found = hit & (exact > 0)
+    np.testing.assert_allclose(depth[found], exact[found], atol=0.1 * VOXEL)  # same surface as without a hint
+    assert not np.any(hit & (near > exact + 0.2))  # no surface is searched for 10 cm beyond the window
+    with pytest.raises(ValueError, match="hint_window_m"):
+        vol.raycast(intr, T, depth_hint_m=hint, hint_window_m=0.0)
+    with pytest.raises(ValueError, match="depth_hint_m"):
+        vol.raycast(intr, T, depth_hint_m=hint[:, :-1] if width > 1 else np.zeros((2, 2), np.float32))
+
+
 def test_raycast_of_integrated_plane_within_1mm(ctx):
     intr = Intrinsics(80, 60, 70.0, 70.0, 39.5, 29.5)
     vol = TSDFVolume(64, 0.025, (-0.8, -0.8, 0.4), truncation_m=0.075, max_weight=32.0)  # covers the frustum

@@ -97,11 +97,15 @@ def _skip_empty_bricks(g: Grid, c: np.ndarray, d: np.ndarray, z: np.ndarray):
     return np.where(empty, z_exit, z), empty
 
 
-def _march(g: Grid, c: np.ndarray, d: np.ndarray, min_depth_m: float, max_depth_m: float) -> np.ndarray:
+def _march(g: Grid, c: np.ndarray, d: np.ndarray, min_depth_m: float, max_depth_m: float,
+           window: Optional[tuple[np.ndarray, np.ndarray]] = None) -> np.ndarray:
     """Camera z of the first + to - crossing of each ray c + z d (0 = none), then one secant step.
-    Rays jump over unoccupied bricks (no sample there can be defined)."""
+    Rays jump over unoccupied bricks (no sample there can be defined) and stay within the per-ray
+    camera-z window (lo, hi) when given."""
     n = len(d)
     z, z_end = _box_interval(g, c, d, min_depth_m, max_depth_m)
+    if window is not None:
+        z, z_end = np.maximum(z, window[0]), np.minimum(z_end, window[1])
     z_step = g.voxel_size_m / np.linalg.norm(d, axis=1)
     z_prev, f_prev, f_hit_side = np.zeros(n), np.zeros(n), np.zeros(n)
     prev_ok = np.zeros(n, bool)
@@ -145,15 +149,33 @@ def _refine(g, c, d, z, z_prev, f_prev, f, hit):
     return out
 
 
+def nearest_hint(hint_depth_m: np.ndarray) -> np.ndarray:
+    """(H, W): smallest valid (> 0) depth in each pixel's 3x3 neighbourhood, 0 where none."""
+    h = np.where(hint_depth_m > 0, hint_depth_m, np.inf).astype(np.float64)
+    padded = np.pad(h, 1, constant_values=np.inf)
+    H, W = h.shape
+    best = np.min([padded[1 + dy:1 + dy + H, 1 + dx:1 + dx + W] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+    return np.where(np.isfinite(best), best, 0.0)
+
+
 def raycast(g: Grid, intr: Intrinsics, T_world_cam: np.ndarray, min_depth_m: float = 0.0,
-            max_depth_m: float = np.inf):
+            max_depth_m: float = np.inf, hint_depth_m: Optional[np.ndarray] = None, hint_window_m: float = 0.1):
     """-> vertex (H, W, 3) world, normal (H, W, 3) world (NaN where no surface), depth (H, W)
-    camera z in metres (0 where no surface). Hits limited to z in [min_depth_m, max_depth_m]."""
+    camera z in metres (0 where no surface). Hits limited to z in [min_depth_m, max_depth_m].
+    hint_depth_m (H, W): each ray searches only within hint_window_m of the nearest valid hint in
+    its 3x3 neighbourhood, and has no surface where that neighbourhood has none."""
     v, u = np.mgrid[0:intr.height, 0:intr.width].astype(np.float64)
     rays_c = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], -1).reshape(-1, 3)
     T = np.asarray(T_world_cam, np.float64)
     c, d = T[:3, 3], rays_c @ T[:3, :3].T
-    z = _march(g, c, d, min_depth_m, max_depth_m)
+    if hint_depth_m is None:
+        z = _march(g, c, d, min_depth_m, max_depth_m)
+    else:
+        hint = nearest_hint(np.asarray(hint_depth_m, np.float32)).reshape(-1).astype(np.float32)
+        has = hint > 0
+        w = np.float32(hint_window_m)
+        z = np.zeros(len(d))
+        z[has] = _march(g, c, d[has], min_depth_m, max_depth_m, (hint[has] - w, hint[has] + w))
     p = c + z[:, None] * d
     grad, ok = tsdf_gradient(g, p)
     length = np.linalg.norm(grad, axis=1)
