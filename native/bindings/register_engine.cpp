@@ -84,7 +84,8 @@ void register_context(py::module_& m) {
              py::arg("device") = "", py::arg("validation") = false)
         .def_property_readonly("selected", [](const Context& c) { return device_dict(c.selected()); })
         .def_property_readonly("devices", [](const Context& c) { return device_list(c.devices()); })
-        .def_property_readonly("validation", &Context::validation);
+        .def_property_readonly("validation", &Context::validation)
+        .def_property_readonly("allocated_bytes", &Context::allocated_bytes);
     m.def("list_devices", [](const std::string& selector) { return device_list(Context::list_devices(selector)); },
           py::arg("selector") = "");
     m.def("validation_messages", &validation_messages);

@@ -91,6 +91,8 @@ Buffer::Buffer(std::shared_ptr<Context> context, uint64_t size_bytes, MemoryKind
         VKF_CHECK(result);
     }
     VKF_CHECK(vkBindBufferMemory(device, buffer_, memory_, 0));
+    allocation_ = req.size;
+    context_->count_allocation(static_cast<int64_t>(allocation_));
     if ((context_->memory_flags(type) & host) == host) VKF_CHECK(vkMapMemory(device, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
 }
 
@@ -98,6 +100,7 @@ Buffer::~Buffer() {
     VkDevice device = context_->device();
     if (memory_) vkFreeMemory(device, memory_, nullptr);
     if (buffer_) vkDestroyBuffer(device, buffer_, nullptr);
+    context_->count_allocation(-static_cast<int64_t>(allocation_));
 }
 
 void Buffer::check_range(uint64_t bytes, uint64_t offset, const char* what) const {

@@ -48,6 +48,7 @@ private:
     VkBuffer buffer_ = VK_NULL_HANDLE;
     VkDeviceMemory memory_ = VK_NULL_HANDLE;
     void* mapped_ = nullptr;
+    uint64_t allocation_ = 0;  // bytes counted in Context::allocated_bytes
 
     void check_range(uint64_t bytes, uint64_t offset, const char* what) const;
 };

@@ -5,6 +5,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <string>
@@ -55,6 +56,10 @@ public:
     // Waits for `fence` with a timeout; throws VulkanError on time-out or device loss.
     void wait_fence(VkFence fence, uint64_t timeout_ns) const;
 
+    // Bytes of device memory held by live Buffers of this context (for memory-growth checks).
+    uint64_t allocated_bytes() const { return allocated_bytes_.load(); }
+    void count_allocation(int64_t delta_bytes) { allocated_bytes_ += delta_bytes; }
+
 private:
     std::unique_ptr<Instance> instance_;
     std::vector<DeviceInfo> devices_;
@@ -68,6 +73,7 @@ private:
     VkQueue transfer_queue_ = VK_NULL_HANDLE;
     VkCommandPool once_pool_ = VK_NULL_HANDLE;
     VkFence once_fence_ = VK_NULL_HANDLE;
+    std::atomic<int64_t> allocated_bytes_{0};
 
     void create_device();
 };

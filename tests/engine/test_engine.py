@@ -221,3 +221,11 @@ def test_validation_layer_reports_into_python():
     out = subprocess.run([sys.executable, "-c", code], input=bytes(words), capture_output=True, check=True)
     counts = [line for line in out.stdout.decode().splitlines() if line.startswith("messages")]
     assert counts and int(counts[0].split()[1]) >= 1, out.stdout.decode() + out.stderr.decode()
+
+
+def test_allocated_bytes_follow_buffers(ctx):
+    before = ctx.allocated_bytes
+    buf = Buffer(ctx, 1 << 20, "device", "counted")
+    assert ctx.allocated_bytes >= before + (1 << 20)
+    del buf
+    assert ctx.allocated_bytes == before
