@@ -53,6 +53,7 @@ class FusionConfig:
     icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
+    constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)
     reacquire_threshold_scale: float = 2.0  # ICP thresholds are widened by this while re-acquiring
 

@@ -96,6 +96,7 @@ class KinectFusion:
         self.volume.reset()
         self.trajectory: list[tuple[float, np.ndarray]] = []
         self._T_good: Optional[np.ndarray] = None
+        self._velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
         self._since_good = 0
 
     # -- the four stages --------------------------------------------------------------------
@@ -136,7 +137,9 @@ class KinectFusion:
         native = self._measure.native
         live_v = [native.vertex_map(l) for l in range(c.pyramid_levels)]
         live_n = [native.normal_map(l) for l in range(c.pyramid_levels)]
-        T_init = self._T_good if T_init is None else T_init
+        if T_init is None:
+            moving = c.constant_velocity and self._since_good == 1
+            T_init = self._T_good @ self._velocity if moving else self._T_good
         if c.tracking == "model":
             return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, T_init, self._T_good)
         return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, T_init)
@@ -194,6 +197,8 @@ class KinectFusion:
                                     icp.inlier_ratio, icp.rms_residual_m, icp.condition_number, icp.update_norm,
                                     icp.iterations)
         if result.tracked:
+            consecutive = self._T_good is not None and self._since_good == 1
+            self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
             result.integrated = result.state != "reacquired"
             stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
             self._T_good = T

@@ -1,0 +1,68 @@
+"""Tracking end to end: synthetic failure and re-acquisition; 7-Scenes accuracy (issue: tracking)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from data_paths import dataset
+
+from vkfusion import KinectFusion
+from vkfusion.demo import room_volume_in_first_camera
+from vkfusion.eval.extent import covering_config
+from vkfusion.eval.metrics import ate
+from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
+from vkfusion.synthetic import FailureSpec
+
+
+def _run(loader, config):
+    fusion = KinectFusion(loader.intrinsics, config)
+    results, gt = [], []
+    for frame in loader:
+        results.append(fusion.process(frame))
+        gt.append(frame.T_world_cam_gt)
+    return results, np.asarray(gt)
+
+
+def _ate(results, gt, mask=None) -> float:
+    est = np.asarray([r.T_world_cam for r in results])
+    mask = np.ones(len(est), bool) if mask is None else mask
+    t = np.arange(len(est), dtype=float)[mask]
+    return ate((t, gt[mask]), (t, est[mask]))["rmse"]
+
+
+def _synthetic(failure=None):
+    loader = SyntheticLoader(n_frames=60, width=320, height=240, seed=4, failure=failure)
+    return loader, room_volume_in_first_camera(loader.sequence, resolution=256)
+
+
+def test_tracking_failure_is_reported_and_reacquired():
+    clean, clean_gt = _run(*_synthetic())
+    assert all(r.tracked for r in clean)
+    failure = FailureSpec(start=25, length=8, keep_fraction=0.05, jump_m=0.15, jump_deg=10.0)
+    results, gt = _run(*_synthetic(failure))
+    assert len(results) == 60  # the run went on
+    states = [r.state for r in results]
+    lost = [i for i, s in enumerate(states) if s == "lost"]
+    assert lost and set(lost) <= set(range(25, 33 + 3)) and len(lost) >= 6, states  # the burst is reported
+    assert all(r.reason for r in results if r.state == "lost")
+    reacquired = states.index("reacquired")
+    assert reacquired <= 33 + 3 and all(s == "tracked" for s in states[reacquired + 1:]), states
+    for r in results:
+        assert np.all(np.isfinite(r.T_world_cam))
+        R = r.T_world_cam[:3, :3]
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-6)  # always a rigid pose
+    tracked = np.array([r.tracked for r in results])
+    clean_ate, failure_ate = _ate(clean, clean_gt), _ate(results, gt, tracked)
+    assert failure_ate <= 2.0 * clean_ate, (failure_ate, clean_ate)  # issue: within 2x of the clean run
+
+
+def test_7scenes_redkitchen_frame_to_model_within_3cm_and_beats_frame_to_frame(output_dir):
+    loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
+    config = covering_config(loader)
+    model, gt = _run(loader, config)
+    assert all(r.tracked for r in model), [r.frame_index for r in model if not r.tracked]  # no frame lost
+    model_ate = _ate(model, gt)
+    frame, _ = _run(SevenScenesLoader(dataset("7scenes-redkitchen")), config.with_(tracking="frame"))
+    frame_ate = _ate(frame, gt)
+    (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm\nframe-to-frame {frame_ate * 100:.2f} cm\n")
+    assert model_ate <= 0.030  # issue: ATE RMSE <= 3.0 cm (Open3D's dense SLAM: 3.51 cm here)
+    assert model_ate < frame_ate
