@@ -1,0 +1,331 @@
+"""vkfusion vs Open3D dense SLAM on the same frames: speed, per-stage GPU time, memory, accuracy.
+
+    OPENBLAS_NUM_THREADS=1 python tools/bench.py SEQUENCE [--frames N] [--rounds R] [--out DIR]
+
+SEQUENCE is a data folder (any format vkfusion.loaders.open reads, e.g. a 7-Scenes sequence) or
+`synthetic` (vkfusion's synthetic room, N frames at 640x480, default 300), which is rendered once
+to a temporary 7-Scenes-layout folder of 16-bit millimetre PNGs so that both engines decode files.
+Each of the R rounds (default 3) runs each engine once, in its own subprocess (so the peak RSS,
+ru_maxrss of the child, is that engine's alone), alternating which goes first. Both time the
+whole sequence by wall clock with the depth PNG decoding inside the loop.
+
+vkfusion: KinectFusion with FusionConfig defaults except a volume covering the scene at
+--voxel (tools/scene_volume.py), colour off, depth_max_m=3.0. Open3D: tools/bench_open3d.py
+(its dense_slam defaults). ATE: vkfusion.eval.metrics.ate, SE(3)-aligned, index-matched frames.
+Prints a markdown table and writes DIR/bench.md and DIR/bench.json (every number, per round,
+and the machine: CPU model, cores, Vulkan device, Open3D version).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+TOOLS = Path(__file__).resolve().parent
+DEPTH_MAX_M = 3.0
+SYNTHETIC_DEFAULT_FRAMES = 300
+ENGINES = ("vkfusion", "open3d")
+
+
+# --- pure helpers (tested in tests/unit/test_bench_tools.py) ------------------------------------
+def cpu_model(cpuinfo_text: str) -> str:
+    """The 'model name' of /proc/cpuinfo text (first one), else 'unknown'."""
+    for line in cpuinfo_text.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip() in ("model name", "Model", "Hardware") and value.strip():
+            return value.strip()
+    return "unknown"
+
+
+def spread(values: Sequence[float]) -> dict:
+    """median, min, max and the values themselves."""
+    v = [float(x) for x in values]
+    return {"median": statistics.median(v), "min": min(v), "max": max(v), "values": v}
+
+
+def stage_means(per_frame: Sequence[dict]) -> dict:
+    """Mean ms of each stage over the frames that ran it (the first frame has no ICP)."""
+    keys = sorted({k for d in per_frame for k in d})
+    return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
+
+
+def summarize(rounds: Sequence[dict]) -> dict:
+    """rounds: [{"vkfusion": result, "open3d": result}, ...] with fps, peak_rss_mib, ate_rmse_m,
+    tracked, frames (and stage_ms for vkfusion) -> medians and spreads per engine, the fps ratio."""
+    out: dict = {}
+    for engine in ENGINES:
+        rs = [r[engine] for r in rounds]
+        e = {"fps": spread([r["fps"] for r in rs]), "peak_rss_mib": spread([r["peak_rss_mib"] for r in rs]),
+             "frames": rs[0]["frames"], "tracked": spread([r["tracked"] for r in rs])}
+        ates = [r.get("ate_rmse_m") for r in rs]
+        e["ate_rmse_m"] = spread(ates) if all(a is not None for a in ates) else None
+        if engine == "vkfusion":
+            stages = sorted({k for r in rs for k in r["stage_ms"]})
+            e["stage_ms"] = {k: statistics.median([r["stage_ms"][k] for r in rs if k in r["stage_ms"]])
+                             for k in stages}
+        out[engine] = e
+    out["fps_ratio"] = spread([r["vkfusion"]["fps"] / r["open3d"]["fps"] for r in rounds])
+    return out
+
+
+def _med(s: Optional[dict], fmt: str, scale: float = 1.0) -> str:
+    if s is None:
+        return "n/a"
+    med, lo, hi = (scale * s[k] for k in ("median", "min", "max"))
+    if len(s["values"]) == 1:
+        return format(med, fmt)
+    return f"{format(med, fmt)} ({format(lo, fmt)}–{format(hi, fmt)})"
+
+
+def format_table(summary: dict, info: dict) -> str:
+    """The markdown report: headline table, vkfusion stage table, machine line."""
+    vk, o3 = summary["vkfusion"], summary["open3d"]
+    n_rounds = len(vk["fps"]["values"])
+    ratio = summary["fps_ratio"]
+    lines = [
+        f"**vkfusion vs Open3D dense SLAM**: {info.get('sequence', '?')}, {vk['frames']} frames "
+        f"{info.get('width', '?')}×{info.get('height', '?')}, {n_rounds} round{'s' if n_rounds != 1 else ''}; "
+        f"median (min–max) over rounds",
+        "",
+        "| | vkfusion | Open3D |",
+        "|---|---:|---:|",
+        f"| frames per second (PNG decoding included) | {_med(vk['fps'], '.2f')} | {_med(o3['fps'], '.2f')} |",
+        f"| peak RSS (MiB) | {_med(vk['peak_rss_mib'], '.0f')} | {_med(o3['peak_rss_mib'], '.0f')} |",
+        f"| ATE RMSE (cm) | {_med(vk['ate_rmse_m'], '.2f', 100.0)} | {_med(o3['ate_rmse_m'], '.2f', 100.0)} |",
+        f"| frames tracked | {vk['tracked']['min']:.0f}/{vk['frames']} | {o3['tracked']['min']:.0f}/{o3['frames']} |",
+        f"| map | {info.get('vkfusion_volume', '?')} | {info.get('open3d_volume', '?')} |",
+        f"| **fps ratio vkfusion / Open3D** | **{ratio['median']:.2f}** (min–max {ratio['min']:.2f}–{ratio['max']:.2f}) | |",
+        "",
+        "| vkfusion stage | GPU ms per frame (mean) |",
+        "|---|---:|",
+    ]
+    stages = vk.get("stage_ms", {})
+    lines += [f"| {k} | {v:.2f} |" for k, v in stages.items()]
+    lines.append(f"| sum | {sum(stages.values()):.2f} |")
+    lines += ["", f"Machine: {info.get('cpu_model', '?')}, {info.get('cpu_count', '?')} cores; "
+                  f"Vulkan: {info.get('vulkan_device', '?')}; Open3D {info.get('open3d_version', '?')}."]
+    return "\n".join(lines) + "\n"
+
+
+# --- sequences -------------------------------------------------------------------------------
+def open_sequence(sequence: str, frames: Optional[int]):
+    """(loader, depth file paths) for a data folder; colour is not read (both engines use depth only)."""
+    from vkfusion import loaders
+
+    options = {"max_frames": frames} if frames else {}
+    try:
+        loader = loaders.open(sequence, load_color=False, **options)
+    except TypeError:
+        loader = loaders.open(sequence, **options)
+    files = getattr(loader, "_depth_files", None)
+    if files is None:
+        raise SystemExit(f"{sequence}: {type(loader).__name__} has no depth image files to give Open3D")
+    selected = loader._selected(loader._num_source_frames())
+    return loader, [str(files[i]) for i in selected]
+
+
+def render_synthetic(n_frames: int, folder: Path, width: int = 640, height: int = 480) -> Path:
+    """Write vkfusion's synthetic room as a 7-Scenes folder (depth mm PNG, pose.txt, intrinsics)."""
+    from PIL import Image
+    from vkfusion.loaders import SyntheticLoader
+
+    loader = SyntheticLoader(n_frames=n_frames, width=width, height=height)
+    folder.mkdir(parents=True, exist_ok=True)
+    np.savetxt(folder / "camera-intrinsics.txt", loader.intrinsics.K)
+    for frame in loader:
+        mm = np.where(frame.depth_m > 0, np.round(frame.depth_m * 1000.0), 0).clip(0, 65534).astype(np.uint16)
+        Image.fromarray(mm).save(folder / f"frame-{frame.index:06d}.depth.png")
+        np.savetxt(folder / f"frame-{frame.index:06d}.pose.txt", frame.T_world_cam_gt)
+    return folder
+
+
+def ground_truth(loader) -> list:
+    """Ground-truth camera-to-world poses of every frame (None where absent); reads the whole sequence
+    once, which also puts the files in the page cache before the timed runs."""
+    return [f.T_world_cam_gt for f in loader]
+
+
+def ate_rmse(gt: Sequence[Optional[np.ndarray]], poses: np.ndarray) -> Optional[float]:
+    """ATE RMSE (m, SE(3)-aligned) of index-matched poses over frames with ground truth; None if < 3."""
+    from vkfusion.eval.metrics import ate
+
+    poses = np.asarray(poses)
+    if len(gt) != len(poses):
+        raise ValueError(f"{len(poses)} estimated poses for {len(gt)} ground-truth frames")
+    keep = [i for i, T in enumerate(gt) if T is not None]
+    if len(keep) < 3:
+        return None
+    t = np.asarray(keep, dtype=np.float64)
+    return ate((t, np.stack([gt[i] for i in keep])), (t, poses[keep]))["rmse"]
+
+
+# --- the engines' subprocesses ------------------------------------------------------------------
+def peak_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def run_vkfusion(spec: dict) -> dict:
+    """KinectFusion over the spec's sequence; wall clock over the loop (PNG decoding included)."""
+    from vkfusion import loaders
+    from vkfusion.config import FusionConfig
+    from vkfusion.fusion import KinectFusion
+
+    loader, files = open_sequence(spec["sequence"], spec.get("frames"))
+    if files != spec["depth_files"]:
+        raise SystemExit("vkfusion child: the loader selected other frames than the parent")
+    config = FusionConfig(**spec["vkfusion_config"])
+    fusion = KinectFusion(loader.intrinsics, config)
+    poses, stages, tracked = [], [], 0
+    start = time.perf_counter()
+    for frame in loader:
+        result = fusion.process(frame)
+        poses.append(result.T_world_cam)
+        stages.append(result.stage_ms)
+        tracked += bool(result.tracked)
+        if spec.get("progress") and len(poses) % 50 == 0:
+            print(f"  vkfusion {len(poses)}/{len(files)} {len(poses) / (time.perf_counter() - start):.2f} fps",
+                  file=sys.stderr, flush=True)
+    wall = time.perf_counter() - start
+    n = len(poses)
+    return {"engine": "vkfusion", "frames": n, "wall_s": wall, "fps": n / wall if wall > 0 else 0.0,
+            "poses": np.asarray(poses).tolist(), "tracked": tracked, "stage_ms": stage_means(stages),
+            "vulkan_device": fusion.device_name, "skipped": len(loader.skipped),
+            "peak_rss_mib": peak_rss_mib()}
+
+
+def run_child(engine: str, spec_path: Path, result_path: Path) -> dict:
+    """Run one engine in a fresh Python process and return its result."""
+    env = dict(os.environ)
+    if engine == "vkfusion":
+        env["OPENBLAS_NUM_THREADS"] = "1"
+        cmd = [sys.executable, str(TOOLS / "bench.py"), "--child", str(spec_path), str(result_path)]
+    else:
+        cmd = [sys.executable, str(TOOLS / "bench_open3d.py"), "--spec", str(spec_path), "--result", str(result_path)]
+    if result_path.exists():
+        result_path.unlink()
+    done = subprocess.run(cmd, env=env)
+    if done.returncode != 0 or not result_path.exists():
+        raise SystemExit(f"{engine} run failed (exit status {done.returncode}): {' '.join(cmd)}")
+    return json.loads(result_path.read_text())
+
+
+def machine_info() -> dict:
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        text = ""
+    return {"cpu_model": cpu_model(text), "cpu_count": os.cpu_count(),
+            "cpu_affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+            "platform": platform.platform(), "python": platform.python_version()}
+
+
+def git_commit() -> Optional[str]:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=TOOLS, capture_output=True,
+                              text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m: float, progress: bool,
+          label: Optional[str] = None) -> dict:
+    sys.path.insert(0, str(TOOLS))
+    from scene_volume import config_fields, covering_volume
+    from bench_open3d import DEFAULTS as O3D
+
+    out.mkdir(parents=True, exist_ok=True)
+    loader, files = open_sequence(sequence, frames)
+    k = loader.intrinsics
+    print(f"{sequence}: {len(files)} frames {k.width}x{k.height}, depth scale {loader.depth_scale:g}", flush=True)
+    gt = ground_truth(loader)
+    fit = covering_volume(loader, voxel_m, depth_max_m=DEPTH_MAX_M)
+    print(f"vkfusion volume: {fit.describe()}", flush=True)
+    spec = {"sequence": str(sequence), "frames": frames, "depth_files": files, "depth_scale": loader.depth_scale,
+            "intrinsics": [k.width, k.height, k.fx, k.fy, k.cx, k.cy], "progress": progress,
+            "vkfusion_config": config_fields(fit, depth_max_m=DEPTH_MAX_M), "open3d_settings": {}}
+    spec_path = out / "bench_spec.json"
+    spec_path.write_text(json.dumps(spec))
+    results = []
+    for r in range(rounds):
+        order = ENGINES if r % 2 == 0 else ENGINES[::-1]
+        got = {}
+        for engine in order:
+            res = run_child(engine, spec_path, out / f"result_{engine}.json")
+            res["ate_rmse_m"] = ate_rmse(gt, res["poses"])
+            ate = res["ate_rmse_m"]
+            print(f"round {r + 1}/{rounds} {engine}: {res['fps']:.2f} fps, peak RSS {res['peak_rss_mib']:.0f} MiB, "
+                  f"ATE {'n/a' if ate is None else f'{100 * ate:.2f} cm'}, tracked {res['tracked']}/{res['frames']}",
+                  flush=True)
+            got[engine] = res
+        results.append(got)
+    summary = summarize(results)
+    info = machine_info()
+    info.update({"sequence": label or Path(sequence).name,
+                 "width": k.width, "height": k.height,
+                 "vulkan_device": results[0]["vkfusion"]["vulkan_device"],
+                 "open3d_version": results[0]["open3d"]["open3d_version"], "vkfusion_commit": git_commit(),
+                 "vkfusion_volume": f"{'×'.join(map(str, fit.resolution))} dense, {100 * voxel_m:g} cm voxels",
+                 "open3d_volume": f"hashed {O3D['block_resolution']}³ blocks ×{O3D['block_count']}, "
+                                  f"{100 * O3D['voxel_size']:g} cm voxels"})
+    table = format_table(summary, info)
+    (out / "bench.md").write_text(table)
+    report = {"machine": info, "sequence": label or str(sequence), "frames": len(files), "rounds": rounds,
+              "summary": summary,
+              "vkfusion_volume": {"resolution": list(fit.resolution), "size_m": list(fit.size_m),
+                                  "origin_m": list(fit.origin_m), "voxel_size_m": voxel_m,
+                                  "margin_m": fit.margin_m, "one_slab": fit.one_slab},
+              "vkfusion_config": spec["vkfusion_config"], "open3d_settings": {**O3D},
+              "open3d_color": results[0]["open3d"]["color"],
+              "per_round": [{e: {k_: v for k_, v in res.items() if k_ != "poses"} for e, res in rr.items()}
+                            for rr in results]}
+    (out / "bench.json").write_text(json.dumps(report, indent=2))
+    for e in ENGINES:
+        (out / f"result_{e}.json").unlink(missing_ok=True)
+    return {"table": table, "report": report}
+
+
+def main() -> None:
+    if len(sys.argv) == 4 and sys.argv[1] == "--child":
+        result = run_vkfusion(json.loads(Path(sys.argv[2]).read_text()))
+        Path(sys.argv[3]).write_text(json.dumps(result))
+        return
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sequence", help="data folder, or 'synthetic'")
+    ap.add_argument("--frames", type=int, default=None,
+                    help=f"first N frames (default: all; synthetic: {SYNTHETIC_DEFAULT_FRAMES})")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
+    ap.add_argument("--voxel", type=float, default=0.01, help="vkfusion voxel edge in metres (default 0.01)")
+    ap.add_argument("--progress", action="store_true", help="print frame rates every 50 frames")
+    args = ap.parse_args()
+    if args.rounds < 1 or (args.frames is not None and args.frames < 3):
+        ap.error("need --rounds >= 1 and --frames >= 3")
+    out = Path(args.out)
+    if args.sequence == "synthetic":
+        n = args.frames or SYNTHETIC_DEFAULT_FRAMES
+        with tempfile.TemporaryDirectory(prefix="vkfusion-bench-synthetic-") as tmp:
+            t = time.perf_counter()
+            folder = render_synthetic(n, Path(tmp) / "synthetic-room")
+            print(f"rendered {n} synthetic frames to {folder} in {time.perf_counter() - t:.0f} s", flush=True)
+            result = bench(str(folder), n, args.rounds, out, args.voxel, args.progress,
+                           label=f"synthetic room ({n} frames rendered to 16-bit PNG)")
+    else:
+        result = bench(args.sequence, args.frames, args.rounds, out, args.voxel, args.progress)
+    print()
+    print(result["table"], end="")
+    print(f"\nwrote {out / 'bench.md'} and {out / 'bench.json'}")
+
+
+if __name__ == "__main__":
+    main()
