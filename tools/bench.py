@@ -241,7 +241,7 @@ def git_commit() -> Optional[str]:
 def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m: float, progress: bool,
           label: Optional[str] = None) -> dict:
     sys.path.insert(0, str(TOOLS))
-    from scene_volume import config_fields, covering_volume
+    from vkfusion.eval.scene_volume import config_fields, covering_volume
     from bench_open3d import DEFAULTS as O3D
 
     out.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .config import FusionConfig
 from .loaders.base import DataLoader
+from .loaders.prefetch import prefetch
 from .progress import Progress
 
 log = logging.getLogger("vkfusion.run")
@@ -77,7 +78,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     stamps, poses, gt_stamps, gt_poses, gt_est, stage_ms = [], [], [], [], [], []
     counts = {"tracked": 0, "lost": 0}
     start = time.perf_counter()
-    for frame in loader:
+    for frame in prefetch(loader):
         result = fusion.process(frame)
         stamps.append(frame.timestamp_s)
         poses.append(result.T_world_cam)

@@ -7,7 +7,7 @@ from data_paths import dataset
 
 from vkfusion import KinectFusion
 from vkfusion.demo import room_volume_in_first_camera
-from vkfusion.eval.extent import covering_config
+from vkfusion.eval.scene_volume import covering_config
 from vkfusion.eval.metrics import ate
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
 from vkfusion.synthetic import FailureSpec

@@ -17,7 +17,7 @@ if str(TOOLS) not in sys.path:
 _OPEN3D_BEFORE = "open3d" in sys.modules
 import bench  # noqa: E402
 import memory_soak  # noqa: E402
-import scene_volume  # noqa: E402
+from vkfusion.eval import scene_volume  # noqa: E402
 
 
 def test_tools_import_without_open3d():

@@ -8,7 +8,7 @@ The volume has cubic voxels of `voxel_size_m`; when the box needs more than `max
 trimmed towards zero to fit; when even the bare box does not fit, the full margin is kept and
 the volume spans several slabs (at most 512^3 voxels).
 
-    python tools/scene_volume.py /work/shared/data/7scenes-redkitchen [--voxel 0.01]
+    python -m vkfusion.eval.scene_volume ../shared/data/7scenes-redkitchen [--voxel 0.01]
 """
 from __future__ import annotations
 
