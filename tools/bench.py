@@ -10,7 +10,7 @@ ru_maxrss of the child, is that engine's alone), alternating which goes first. B
 whole sequence by wall clock with the depth PNG decoding inside the loop.
 
 vkfusion: KinectFusion with FusionConfig defaults except a volume covering the scene at
---voxel (tools/scene_volume.py), colour off, depth_max_m=3.0. Open3D: tools/bench_open3d.py
+--voxel (vkfusion/eval/scene_volume.py), colour off, depth_max_m=3.0. Open3D: tools/bench_open3d.py
 (its dense_slam defaults). ATE: vkfusion.eval.metrics.ate, SE(3)-aligned, index-matched frames.
 Prints a markdown table and writes DIR/bench.md and DIR/bench.json (every number, per round,
 and the machine: CPU model, cores, Vulkan device, Open3D version).

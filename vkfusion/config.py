@@ -52,6 +52,7 @@ class FusionConfig:
     icp_iterations: tuple[int, ...] = (10, 5, 4)  # per level, finest first
     icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
+    icp_noise_weights: bool = True  # weight correspondences by depth noise (1 / sigma(z)^2); False = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)

@@ -73,7 +73,7 @@ class KinectFusion:
                                            c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, max_condition_number=c.health.max_condition_number,
-                        device=self.context)
+                        device=self.context, noise_weights=c.icp_noise_weights)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
         self._model = _native.RaycastTargets(self.context, w, h)

@@ -156,13 +156,16 @@ class ICP:
     downsample_max_spread_m: model (and track_arrays live) pyramid rule, see map_downsample.comp.
     device: index, name, Context or None (vkfusion.engine.default_context).
     use_subgroups: False forces the shared-memory reduction even where subgroups are available.
+    noise_weights: weight each correspondence by (sigma(1 m) / sigma(z))^2 with the axial depth
+        noise sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m of the live point's depth z (far, noisy
+        points count less); False gives the paper's unweighted point-to-plane sums.
     """
 
     def __init__(self, intrinsics: Intrinsics, levels: int = 3, iterations: Sequence[int] = (10, 5, 4),
                  distance_threshold_m: float = 0.1, angle_threshold_deg: float = 20.0,
                  min_rotation_rad: float = 1e-5, min_translation_m: float = 1e-5,
                  max_condition_number: float = 1e6, downsample_max_spread_m: float = 0.05,
-                 device=None, use_subgroups: bool = True) -> None:
+                 device=None, use_subgroups: bool = True, noise_weights: bool = True) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 
@@ -186,7 +189,9 @@ class ICP:
         self.max_condition_number = _positive("max_condition_number", max_condition_number)
         self.downsample_max_spread_m = _positive("downsample_max_spread_m", downsample_max_spread_m)
         self.context = default_context(device)
-        self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups)
+        self.noise_weights = bool(noise_weights)
+        self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,
+                                   self.noise_weights)
         self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
         self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
         self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]

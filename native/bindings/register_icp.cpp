@@ -40,8 +40,9 @@ IcpParams params_of(const Pose& T_est, const Pose& T_model, const std::array<flo
 void register_icp(py::module_& m) {
     m.attr("ICP_TERMS") = kIcpTerms;
     py::class_<Icp, std::shared_ptr<Icp>>(m, "Icp")
-        .def(py::init<std::shared_ptr<Context>, uint32_t, uint32_t, uint32_t, bool>(), py::arg("context"),
-             py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("use_subgroups") = true)
+        .def(py::init<std::shared_ptr<Context>, uint32_t, uint32_t, uint32_t, bool, bool>(), py::arg("context"),
+             py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("use_subgroups") = true,
+             py::arg("noise_weights") = true)
         .def_property_readonly("levels", &Icp::levels)
         .def_property_readonly("uses_subgroups", &Icp::uses_subgroups)
         .def("level_size", &Icp::level_size, py::arg("level"))

@@ -71,13 +71,15 @@ IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) 
     return push;
 }
 
-Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups)
+Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups,
+         bool noise_weights)
     : context_(std::move(context)) {
     if (width == 0 || height == 0) throw std::invalid_argument("Icp: width and height must be > 0");
     if (levels == 0 || levels > 16) throw std::invalid_argument("Icp: levels must be in 1..16");
     for (uint32_t l = 0; l < levels; ++l) sizes_.push_back({std::max(1u, width >> l), std::max(1u, height >> l)});
     uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
-    reduce_ = load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush));
+    reduce_ = load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush),
+                          {noise_weights ? 1u : 0u});
     reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
     downsample_ = load_kernel(context_, "map_downsample", sizeof(DownsamplePush));
     transform_ = load_kernel(context_, "map_transform", sizeof(TransformPush));

@@ -53,8 +53,9 @@ class Icp {
 public:
     // width, height: level-0 map size; level l is max(1, width >> l) x max(1, height >> l).
     // use_subgroups: use subgroup arithmetic when the device has it (false forces the fallback).
+    // noise_weights: weight correspondences by the depth noise model (shaders/include/icp_terms.glsl).
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-        bool use_subgroups = true);
+        bool use_subgroups = true, bool noise_weights = true);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     std::array<uint32_t, 2> level_size(uint32_t level) const;

@@ -60,6 +60,20 @@ int associate(vec3 v_w) {
     return inside ? q.y * int(pc.size.x) + q.x : -1;
 }
 
+// Correspondences are weighted by (sigma(1 m) / sigma(z))^2, z the live point's camera depth and
+// sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m the axial noise of structured-light depth sensors
+// (Nguyen et al. 2012), when ICP_NOISE_WEIGHTS (constant_id 0) is 1; 0 gives the paper's
+// unweighted sums. The residual sum of squares stays unweighted (a health figure in m^2).
+layout(constant_id = 0) const uint ICP_NOISE_WEIGHTS = 1u;
+
+float noise_weight(float z) {
+    if (ICP_NOISE_WEIGHTS == 0u) return 1.0;
+    float zs = max(z - 0.4, 0.0);
+    float sigma = 0.0012 + 0.0019 * zs * zs;
+    float ratio = 0.001884 / sigma;
+    return ratio * ratio;
+}
+
 // Running sums of one invocation: J^T J as three 3x3 blocks (rotation/translation), J^T r, counts.
 struct Sums {
     mat3 rr;
@@ -86,11 +100,13 @@ void add_pixel(inout Sums s, uint i, vec3 centre) {
     vec3 n = ok ? nm.xyz : vec3(0.0);
     vec3 jr = ok ? cross(v_w - centre, n) : vec3(0.0);
     float r = ok ? dot(n, d) : 0.0;
-    s.rr += outerProduct(jr, jr);
-    s.rt += outerProduct(jr, n);
-    s.tt += outerProduct(n, n);
-    s.br += jr * r;
-    s.bt += n * r;
+    float w = noise_weight(vc.z);
+    vec3 wjr = w * jr, wn = w * n;
+    s.rr += outerProduct(wjr, jr);
+    s.rt += outerProduct(wjr, n);
+    s.tt += outerProduct(wn, n);
+    s.br += wjr * r;
+    s.bt += wn * r;
     s.r2_inliers_valid += vec3(r * r, ok ? 1.0 : 0.0, live_ok ? 1.0 : 0.0);
 }
 

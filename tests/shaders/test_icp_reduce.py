@@ -80,10 +80,10 @@ def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5):
     maps[0][near.reshape(maps[0].shape[:2])] = 0.0
 
 
-def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True):
+def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True):
     """One reduction on the GPU; returns the 30 result floats (as float64) and the stream."""
     h, w = maps[0].shape[:2]
-    icp = _native.Icp(ctx, w, h, 1, use_subgroups)
+    icp = _native.Icp(ctx, w, h, 1, use_subgroups, noise_weights)
     assert icp.uses_subgroups == (use_subgroups and ctx.selected["subgroup_arithmetic"])
     bufs = []
     for m in maps:
@@ -105,11 +105,12 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
 @pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
-def test_reduce_matches_reference(ctx, size, use_subgroups):
+@pytest.mark.parametrize("noise_weights", [True, False], ids=["weighted", "unweighted"])
+def test_reduce_matches_reference(ctx, size, use_subgroups, noise_weights):
     w, h = size
     maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h)
-    gpu, stream = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups)
-    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    gpu, stream = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups, noise_weights)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, noise_weights=noise_weights)
     assert gpu[29] == ref[29]  # valid live pixels: exact integer count
     assert gpu[28] == ref[28]  # inliers: exact (borderline pixels are dropped from the inputs)
     if ref[28] == 0:
@@ -119,6 +120,13 @@ def test_reduce_matches_reference(ctx, size, use_subgroups):
     assert _rel(gpu[21:27], ref[21:27]) <= 1e-4  # J^T r
     assert _rel(gpu[27:28], ref[27:28]) <= 1e-4  # sum r^2
     assert stream.stage_ms["icp"] > 0.0
+
+
+def test_noise_weights_change_the_normal_equations():
+    maps, T_est, T_model, intr = random_pair(160, 120, seed=3)
+    weighted = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, noise_weights=True)
+    plain = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, noise_weights=False)
+    assert _rel(weighted[:21], plain[:21]) > 0.05 and weighted[27] == plain[27]
 
 
 def test_reduce_associates_real_fraction(ctx):

@@ -49,24 +49,33 @@ def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_
     return valid_live, ok, v_w, n_w, vm[:, :3], nm[:, :3]
 
 
+def noise_weight(z_m: np.ndarray) -> np.ndarray:
+    """(sigma(1 m) / sigma(z))^2 with sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m (Nguyen et al. 2012)."""
+    zs = np.maximum(np.asarray(z_m, np.float64) - 0.4, 0.0)
+    return (0.001884 / (0.0012 + 0.0019 * zs * zs)) ** 2
+
+
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
-               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0) -> np.ndarray:
-    """The 30 reduction terms (float64): J^T J upper triangle (21), J^T r (6), sum r^2, inliers, valid live.
+               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0, noise_weights=True) -> np.ndarray:
+    """The 30 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
+    (unweighted), inliers, valid live.
 
     live_*: (H, W, 4) camera frame; model_*: (H, W, 4) world frame; poses (4, 4); intrinsics
     (fx, fy, cx, cy) of this level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
-    with c the model camera centre (world).
+    with c the model camera centre (world); W = noise_weight(live camera z) or 1 without noise_weights.
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
                                                distance_threshold_m, angle_threshold_deg)
     c = np.asarray(T_world_cam_model, np.float64)[:3, 3]
+    z = np.asarray(live_vertex, np.float64).reshape(-1, 4)[:, 2].reshape(ok.shape)[ok]
     v_w, vm, nm = v_w[ok], vm[ok], nm[ok]
     r = np.sum(nm * (v_w - vm), axis=1)
     J = np.concatenate([np.cross(v_w - c, nm), nm], axis=1)
+    w = noise_weight(z) if noise_weights else np.ones(len(r))
     out = np.zeros(ICP_TERMS)
-    out[:21] = (J.T @ J)[UPPER]
-    out[21:27] = J.T @ r
+    out[:21] = (J.T @ (w[:, None] * J))[UPPER]
+    out[21:27] = J.T @ (w * r)
     out[27] = r @ r
     out[28] = ok.sum()
     out[29] = valid_live.sum()
