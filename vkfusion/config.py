@@ -39,7 +39,7 @@ class FusionConfig:
     volume_size_m: tuple[float, float, float] = (3.0, 3.0, 3.0)  # edge lengths of the volume in metres
     volume_origin_m: Optional[tuple[float, float, float]] = None  # world corner of voxel (0,0,0); None = auto
     volume_near_m: float = 0.0  # auto placement: distance of the volume's near face from the first camera
-    truncation_m: Optional[float] = None  # TSDF truncation; None = 5 voxels (at least 1.5 cm)
+    truncation_m: Optional[float] = None  # TSDF truncation; None = 4 voxels (at least 2.5 cm)
     max_weight: float = 128.0  # cap of the running TSDF weight (larger = slower adaptation, less noise)
     weighting: str = "constant"  # per-observation weight: "constant" or "cos_depth"
     color: bool = True  # integrate colour when frames carry it
@@ -98,7 +98,7 @@ class FusionConfig:
 
     @property
     def effective_truncation_m(self) -> float:
-        return self.truncation_m if self.truncation_m is not None else max(5.0 * self.voxel_size_m, 0.015)
+        return self.truncation_m if self.truncation_m is not None else max(4.0 * self.voxel_size_m, 0.025)
 
     def origin_m(self) -> tuple[float, float, float]:
         """World position of voxel (0, 0, 0)'s corner."""

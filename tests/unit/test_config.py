@@ -7,7 +7,7 @@ def test_defaults_are_valid_and_derived_values():
     c = FusionConfig()
     assert c.volume_resolution == (256, 256, 256)
     assert c.voxel_size_m == pytest.approx(3.0 / 256)
-    assert c.effective_truncation_m == pytest.approx(5 * 3.0 / 256)
+    assert c.effective_truncation_m == pytest.approx(4 * 3.0 / 256)
     assert c.origin_m() == (-1.5, -1.5, 0.0)
     assert c.icp_iterations == (10, 5, 4)
 
