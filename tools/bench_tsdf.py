@@ -1,9 +1,11 @@
-"""TSDF mapping benchmark: integrate + raycast GPU ms at 640x480 on the synthetic room.
+"""Mapping benchmark: surface measurement, integrate, raycast, marching cubes GPU ms at 640x480.
 
 Integrates the frames of vkfusion.synthetic.SyntheticSequence (room scene, true poses, scene
 coordinates) into cubic volumes centred on the room (256^3 / 512^3, 3 m / 5 m sides) and raycasts
-from the last pose. Prints GPU stage milliseconds (timestamps): integrate median and minimum over
-the frames after the first few, raycast minimum over repeats.
+from the last pose. Prints GPU stage milliseconds (timestamps): surface measurement (bilateral
+filter + 3-level pyramid + vertex/normal maps) minimum over the frames, integrate median and
+minimum over the frames after the first few, raycast minimum over repeats (full rays, and the
+depth-hinted tracking prediction), marching cubes of the fused volume (sum of its stages).
 
     OPENBLAS_NUM_THREADS=1 python tools/bench_tsdf.py [--frames 30] [--repeats 5]
 """
@@ -14,6 +16,8 @@ import argparse
 import numpy as np
 
 from vkfusion import TSDFVolume
+from vkfusion.mesh_extraction import last_stage_ms
+from vkfusion.surface_measurement import SurfaceMeasurement
 from vkfusion.synthetic import SyntheticSequence
 
 
@@ -41,7 +45,19 @@ def bench(frames, intr, bounds, resolution: int, side_m: float, repeats: int, wa
         vol.raycast(intr, frames[-1][1], 0.1, 10.0, depth_hint_m=frames[-1][0],
                     hint_window_m=1.5 * vol.truncation_m)
         hinted_ms.append(vol.last_stage_ms["raycast"])
-    return np.median(steady), np.min(steady), np.min(raycast_ms), np.min(hinted_ms), hits
+    vol.extract_mesh()
+    mc_ms = sum(last_stage_ms().values())
+    return np.median(steady), np.min(steady), np.min(raycast_ms), np.min(hinted_ms), hits, mc_ms
+
+
+def surface_measurement_ms(frames, intr) -> float:
+    """Minimum GPU ms of the whole surface-measurement stage over the frames."""
+    sm = SurfaceMeasurement(intr)
+    times = []
+    for depth, _ in frames:
+        sm.measure(depth)
+        times.append(sum(sm.last_stage_ms.values()))
+    return float(np.min(times))
 
 
 def main() -> None:
@@ -56,12 +72,15 @@ def main() -> None:
     frames = [seq.frame(i)[0:3:2] for i in range(args.frames)]
     bounds = seq.scene.bounds_m
     print(f"{args.frames} frames 640x480, room {bounds[0]} .. {bounds[1]}")
-    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'hinted min':>11} {'hits':>6}")
+    print(f"surface measurement (bilateral + pyramid + maps): {surface_measurement_ms(frames, seq.intrinsics):.1f} ms")
+    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'hinted min':>11} "
+          f"{'hits':>6} {'mesh':>10}")
     for res in (int(s) for s in args.sizes.split(",")):
         for side in (float(s) for s in args.sides.split(",")):
-            med, mn, rc, hinted, hits = bench(frames, seq.intrinsics, bounds, res, side, args.repeats, args.warmup)
+            med, mn, rc, hinted, hits, mc = bench(frames, seq.intrinsics, bounds, res, side, args.repeats,
+                                                  args.warmup)
             print(f"{res:>4}^3 {side:>4.1f} m {med:>11.1f} ms {mn:>11.1f} ms {rc:>9.1f} ms {hinted:>8.1f} ms "
-                  f"{hits:>6.3f}", flush=True)
+                  f"{hits:>6.3f} {mc:>7.1f} ms", flush=True)
 
 
 if __name__ == "__main__":
