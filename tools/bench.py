@@ -32,6 +32,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from vkfusion.run import stage_means
+
 TOOLS = Path(__file__).resolve().parent
 DEPTH_MAX_M = 3.0
 SYNTHETIC_DEFAULT_FRAMES = 300
@@ -52,12 +54,6 @@ def spread(values: Sequence[float]) -> dict:
     """median, min, max and the values themselves."""
     v = [float(x) for x in values]
     return {"median": statistics.median(v), "min": min(v), "max": max(v), "values": v}
-
-
-def stage_means(per_frame: Sequence[dict]) -> dict:
-    """Mean ms of each stage over the frames that ran it (the first frame has no ICP)."""
-    keys = sorted({k for d in per_frame for k in d})
-    return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
 
 
 def summarize(rounds: Sequence[dict]) -> dict:

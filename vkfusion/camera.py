@@ -60,6 +60,19 @@ class Intrinsics:
         """(fx, fy, cx, cy) as float32, the order the shaders take."""
         return np.array([self.fx, self.fy, self.cx, self.cy], dtype=np.float32)
 
+    def check_depth(self, name: str, depth_m) -> np.ndarray:
+        """`depth_m` as a C-contiguous (H, W) float32 array of metres, or ValueError naming `name`.
+
+        The shape must match this camera; values must be finite and >= 0 (0 = invalid).
+        """
+        if not isinstance(depth_m, np.ndarray) or depth_m.dtype != np.float32 or depth_m.ndim != 2:
+            raise ValueError(f"{name} must be an (H, W) float32 array of metres, got "
+                             f"{getattr(depth_m, 'dtype', type(depth_m).__name__)} {getattr(depth_m, 'shape', '')}")
+        self.check_image(name, depth_m)
+        if not np.all(np.isfinite(depth_m)) or np.any(depth_m < 0):
+            raise ValueError(f"{name} must be finite and >= 0 (0 = invalid)")
+        return np.ascontiguousarray(depth_m)
+
     def check_image(self, name: str, image: np.ndarray) -> None:
         """Raise ValueError unless `image` has this camera's (height, width) as its first two axes."""
         if image.ndim < 2 or image.shape[:2] != (self.height, self.width):

@@ -31,7 +31,8 @@ class RunResult:
     fusion: Any = None  # the KinectFusion object when keep_fusion=True
 
 
-def _stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
+def stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
+    """Mean ms of each stage over the frames that ran it (the first frame has no ICP)."""
     keys = sorted({k for d in per_frame for k in d})
     return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
 
@@ -107,7 +108,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
         "wall_s": elapsed,
-        "stage_ms": _stage_means(stage_ms),
+        "stage_ms": stage_means(stage_ms),
         "device": fusion.device_name,
         "config": config.to_dict(),
     }

@@ -57,7 +57,7 @@ class SurfaceMeasurement:
 
     def upload_depth_m(self, depth_m: np.ndarray) -> None:
         """depth_m: (H, W) float32 metres, finite, >= 0, 0 = invalid. Replaces the raw depth."""
-        self.native.upload_depth_m(self._check_depth_m(depth_m))
+        self.native.upload_depth_m(self.intrinsics.check_depth("depth_m", depth_m))
 
     def upload_depth_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_max_m: float,
                          depth_min_m: float = 0.0) -> None:
@@ -98,15 +98,6 @@ class SurfaceMeasurement:
     def raw_depth_m(self) -> np.ndarray:
         """(H, W) float32 unfiltered metres as the last run left them (after GPU conversion)."""
         return self._download(self.native.raw_depth_m(), (self.intrinsics.height, self.intrinsics.width))
-
-    def _check_depth_m(self, depth_m: np.ndarray) -> np.ndarray:
-        depth_m = np.asarray(depth_m)
-        if depth_m.dtype != np.float32 or depth_m.ndim != 2:
-            raise ValueError(f"depth_m must be a 2-D float32 array, got {depth_m.dtype} {depth_m.shape}")
-        self.intrinsics.check_image("depth_m", depth_m)
-        if not np.all(np.isfinite(depth_m)) or np.any(depth_m < 0.0):
-            raise ValueError("depth_m must be finite and >= 0 (0 = invalid)")
-        return np.ascontiguousarray(depth_m)
 
     def _run(self) -> list[dict[str, np.ndarray]]:
         self._stream.begin()

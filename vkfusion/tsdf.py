@@ -132,7 +132,7 @@ class TSDFVolume:
         """
         if not isinstance(intrinsics, Intrinsics):
             raise ValueError(f"intrinsics must be a vkfusion.Intrinsics, got {type(intrinsics).__name__}")
-        depth_m = _check_depth(depth_m, intrinsics)
+        depth_m = intrinsics.check_depth("depth_m", depth_m)
         T = check_rigid("T_world_cam", T_world_cam)
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
@@ -176,7 +176,7 @@ class TSDFVolume:
             if not (np.isfinite(hint_window_m) and hint_window_m > 0):
                 raise ValueError(f"hint_window_m must be a positive number of metres, got {hint_window_m!r}")
             hint, _ = self._input_buffers(intrinsics.width, intrinsics.height)
-            hint.upload(_check_depth(depth_hint_m, intrinsics, "depth_hint_m"))
+            hint.upload(intrinsics.check_depth("depth_hint_m", depth_hint_m))
         t = self._targets(self._raycast_targets, _native.RaycastTargets, intrinsics.width, intrinsics.height)
         self._run(lambda s: self._native.record_raycast(s, t, intrinsics.as_array(), T.astype(np.float32).ravel(),
                                                         lo, hi, hint, float(hint_window_m)))
@@ -267,16 +267,6 @@ class TSDFVolume:
         from .mesh_extraction import extract_mesh
 
         return extract_mesh(self.grid)
-
-
-def _check_depth(depth_m, intr: Intrinsics, name: str = "depth_m") -> np.ndarray:
-    if not isinstance(depth_m, np.ndarray) or depth_m.dtype != np.float32 or depth_m.ndim != 2:
-        raise ValueError(f"{name} must be an (H, W) float32 array of metres, got "
-                         f"{getattr(depth_m, 'dtype', type(depth_m).__name__)} {getattr(depth_m, 'shape', '')}")
-    intr.check_image(name, depth_m)
-    if not np.all(np.isfinite(depth_m)) or np.any(depth_m < 0):
-        raise ValueError(f"{name} must be finite and >= 0 (0 = invalid)")
-    return np.ascontiguousarray(depth_m)
 
 
 def _check_color(color, intr: Intrinsics) -> np.ndarray:

@@ -6,19 +6,16 @@ from pathlib import Path
 import numpy as np
 
 from vkfusion import TSDFVolume
+from vkfusion.eval.scene_volume import backproject
 
 
 def backprojected_points(frames, intrinsics, step: int = 8) -> np.ndarray:
     """World points of every `step`-th pixel of frames with ground truth: (N, 3) float64."""
-    v, u = np.mgrid[0:intrinsics.height:step, 0:intrinsics.width:step]
+    K = intrinsics
     out = []
     for f in frames:
-        z = f.depth_m[v, u].astype(np.float64)
-        ok = z > 0
-        x = (u[ok] - intrinsics.cx) * z[ok] / intrinsics.fx
-        y = (v[ok] - intrinsics.cy) * z[ok] / intrinsics.fy
-        p = np.stack([x, y, z[ok], np.ones_like(x)])
-        out.append((f.T_world_cam_gt @ p)[:3].T)
+        p = backproject(f.depth_m, K.fx, K.fy, K.cx, K.cy, step)
+        out.append(p @ f.T_world_cam_gt[:3, :3].T + f.T_world_cam_gt[:3, 3])
     return np.concatenate(out)
 
 
