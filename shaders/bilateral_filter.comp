@@ -4,14 +4,17 @@
 // Invalid centres (d = 0) stay 0. exp is evaluated by exp2_neg (polynomial, relative error
 // < 3e-7 in float32 above 2^-126), which is far cheaper on lavapipe than the built-in.
 // Bindings: 0 depth_in_m (float[], read), 1 depth_out_m (float[], write); both width*height.
-// Push constants: uint width, height; int radius_px; uint pad; float inv_two_sigma_space2 (1/px^2);
+// Push constants: uint width, height; uint pad[2]; float inv_two_sigma_space2 (1/px^2);
 //                 float inv_two_sigma_depth2 (1/m^2); float pad[2] (32 bytes).
+// Specialisation: constant_id 0 RADIUS_PX (r), so that the window loops unroll.
 // Local size: 16 x 8 x 1; each invocation filters PIXELS_PER_INVOCATION (4) horizontally adjacent
-// pixels, sharing the window loads (dispatch ceil(width/4) x height); outside pixels are skipped.
+// pixels from one register row of 4 + 2r loads per window row (dispatch ceil(width/4) x height);
+// outside pixels are skipped.
 // Reference: vkfusion.reference.surface_measurement.bilateral_filter
 #version 450
 
 layout(local_size_x = 16, local_size_y = 8) in;
+layout(constant_id = 0) const int RADIUS_PX = 3;
 
 layout(std430, binding = 0) readonly buffer DepthIn { float depth_in_m[]; };
 layout(std430, binding = 1) writeonly buffer DepthOut { float depth_out_m[]; };
@@ -19,12 +22,12 @@ layout(std430, binding = 1) writeonly buffer DepthOut { float depth_out_m[]; };
 layout(push_constant) uniform Push {
     uint width;
     uint height;
-    int radius_px;
     uint pad0;
+    uint pad1;
     float inv_two_sigma_space2;
     float inv_two_sigma_depth2;
-    float pad1;
     float pad2;
+    float pad3;
 } pc;
 
 const int PIXELS_PER_INVOCATION = 4;
@@ -53,10 +56,10 @@ float depth_at(int row, bool row_ok, int x) {
 
 void main() {
     const int K = PIXELS_PER_INVOCATION;
+    const int R = RADIUS_PX;
     ivec2 size = ivec2(pc.width, pc.height);
     ivec2 p0 = ivec2(gl_GlobalInvocationID.x * K, gl_GlobalInvocationID.y);
     if (p0.x >= size.x || p0.y >= size.y) return;
-    int r = pc.radius_px;
     float ks = -pc.inv_two_sigma_space2 * LOG2E;
     float kd = -pc.inv_two_sigma_depth2 * LOG2E;
     float d0[K], sum_w[K], sum_wd[K];
@@ -65,18 +68,18 @@ void main() {
         sum_w[k] = 0.0;
         sum_wd[k] = 0.0;
     }
-    for (int dy = -r; dy <= r; ++dy) {
+    for (int dy = -R; dy <= R; ++dy) {
         int y = p0.y + dy;
         int row = clamp(y, 0, size.y - 1) * size.x;
         bool row_ok = y >= 0 && y < size.y;
-        float sy = float(dy * dy);
-        for (int j = -r; j < K + r; ++j) {
-            float d = depth_at(row, row_ok, p0.x + j);
-            for (int k = 0; k < K; ++k) {
-                int dx = j - k;
+        float window_row[K + 2 * R];
+        for (int j = 0; j < K + 2 * R; ++j) window_row[j] = depth_at(row, row_ok, p0.x - R + j);
+        for (int k = 0; k < K; ++k) {
+            for (int dx = -R; dx <= R; ++dx) {
+                float d = window_row[k + R + dx];
                 float dd = d - d0[k];
-                float w = exp2_neg((sy + float(dx * dx)) * ks + dd * dd * kd);
-                w = (d > 0.0 && abs(dx) <= r) ? w : 0.0;
+                float w = exp2_neg(float(dy * dy + dx * dx) * ks + dd * dd * kd);
+                w = d > 0.0 ? w : 0.0;
                 sum_w[k] += w;
                 sum_wd[k] += w * d;
             }

@@ -52,7 +52,10 @@ class FusionConfig:
     icp_iterations: tuple[int, ...] = (10, 5, 4)  # per level, finest first
     icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
+    icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these
+    icp_min_translation_m: float = 1e-4
     icp_noise_weights: bool = True  # weight correspondences by depth noise (1 / sigma(z)^2); False = the paper
+    prediction_level: int = 1  # pyramid level of the model prediction for tracking: 1 = half resolution, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)
@@ -81,13 +84,18 @@ class FusionConfig:
         need(self.max_weight > 0, f"max_weight must be positive, got {self.max_weight}")
         need(self.weighting in ("constant", "cos_depth"), f"weighting must be 'constant' or 'cos_depth', got {self.weighting!r}")
         need(0 <= self.depth_min_m < self.depth_max_m, f"need 0 <= depth_min_m < depth_max_m, got {self.depth_min_m}, {self.depth_max_m}")
-        need(self.bilateral_radius_px >= 0, "bilateral_radius_px must be >= 0")
+        need(isinstance(self.bilateral_radius_px, int) and 0 <= self.bilateral_radius_px <= 15,
+             "bilateral_radius_px must be an integer in 0..15")
         need(self.bilateral_sigma_space_px > 0 and self.bilateral_sigma_depth_m > 0, "bilateral sigmas must be positive")
         need(1 <= self.pyramid_levels <= 5, f"pyramid_levels must be 1..5, got {self.pyramid_levels}")
         need(len(self.icp_iterations) == self.pyramid_levels, f"icp_iterations needs one count per pyramid level ({self.pyramid_levels}), got {self.icp_iterations}")
         need(all(i >= 0 for i in self.icp_iterations), "icp_iterations must be >= 0")
+        need(isinstance(self.prediction_level, int) and 0 <= self.prediction_level < self.pyramid_levels,
+             f"prediction_level must be an integer in 0..pyramid_levels - 1, got {self.prediction_level!r}")
         need(self.icp_distance_threshold_m > 0, "icp_distance_threshold_m must be positive")
         need(0 < self.icp_angle_threshold_deg < 90, "icp_angle_threshold_deg must be in (0, 90)")
+        need(self.icp_min_rotation_rad > 0 and self.icp_min_translation_m > 0,
+             "icp_min_rotation_rad and icp_min_translation_m must be positive")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 

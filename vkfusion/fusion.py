@@ -72,18 +72,22 @@ class KinectFusion:
         self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
                                            c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
-                        c.icp_angle_threshold_deg, max_condition_number=c.health.max_condition_number,
-                        device=self.context, noise_weights=c.icp_noise_weights)
+                        c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
+                        min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,
+                        device=self.context, noise_weights=c.icp_noise_weights, model_level=c.prediction_level)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
-        self._model = _native.RaycastTargets(self.context, w, h)
         self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
-        self._prev_v = Buffer(self.context, w * h * 16, "device", "previous live vertex map")
-        self._prev_n = Buffer(self.context, w * h * 16, "device", "previous live normal map")
         self._intr = intrinsics.as_array()
+        # Tracking predicts the model at pyramid level prediction_level (its intrinsics and size).
+        pred = intrinsics.scaled(c.prediction_level)
+        self._pred_intr = pred.as_array()
+        self._model = _native.RaycastTargets(self.context, pred.width, pred.height)
+        self._prev_v = Buffer(self.context, pred.width * pred.height * 16, "device", "previous live vertex map")
+        self._prev_n = Buffer(self.context, pred.width * pred.height * 16, "device", "previous live normal map")
         # The prediction is raycast from the pose whose depth was just integrated, so the model
         # surface along each ray lies within the truncation band of that measurement (plus noise):
-        # search only there.
+        # search only there (at level > 0 the measurement is that level of the filtered pyramid).
         self._hint_window_m = 1.5 * c.effective_truncation_m
         self.reset()
 
@@ -162,13 +166,15 @@ class KinectFusion:
         if integrate:
             self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(),
                                                 self._color if has_color else None, w, h, self._intr, T32, weighting)
+        level, measured = c.prediction_level, self._measure.native
         if c.tracking == "model":
-            self.volume.native.record_raycast(s, self._model, self._intr, T32, c.depth_min_m, np.inf,
-                                              self._measure.native.raw_depth_m(), self._hint_window_m)
+            hint = measured.raw_depth_m() if level == 0 else measured.depth(level)
+            self.volume.native.record_raycast(s, self._model, self._pred_intr, T32, c.depth_min_m, np.inf, hint,
+                                              self._hint_window_m)
         else:
             s.begin_stage("copy_live_maps")
-            s.copy(self._measure.native.vertex_map(0), self._prev_v, w * h * 16)
-            s.copy(self._measure.native.normal_map(0), self._prev_n, w * h * 16)
+            s.copy(measured.vertex_map(level), self._prev_v, self._prev_v.size)
+            s.copy(measured.normal_map(level), self._prev_n, self._prev_n.size)
             s.end_stage()
         s.submit()
         s.wait()
@@ -193,9 +199,10 @@ class KinectFusion:
             tracked = reason is None
             T = icp.T_world_cam if tracked else self._T_good.copy()
             state = ("reacquired" if self._since_good > 1 else "tracked") if tracked else "lost"
-            result = TrackingResult(frame.index, frame.timestamp_s, T, tracked, state, reason, icp.inliers,
-                                    icp.inlier_ratio, icp.rms_residual_m, icp.condition_number, icp.update_norm,
-                                    icp.iterations)
+            result = TrackingResult(frame.index, frame.timestamp_s, T, tracked, state, reason,
+                                    inliers=icp.inliers, inlier_ratio=icp.inlier_ratio,
+                                    rms_residual_m=icp.rms_residual_m, condition_number=icp.condition_number,
+                                    update_norm=icp.update_norm, icp_iterations=icp.iterations)
         if result.tracked:
             consecutive = self._T_good is not None and self._since_good == 1
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)

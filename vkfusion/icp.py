@@ -159,13 +159,17 @@ class ICP:
     noise_weights: weight each correspondence by (sigma(1 m) / sigma(z))^2 with the axial depth
         noise sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m of the live point's depth z (far, noisy
         points count less); False gives the paper's unweighted point-to-plane sums.
+    model_level: pyramid level of the model maps handed to `track` (0 = full resolution). Finer
+        live levels associate each pixel with the model pixel it falls in (p >> (model_level - l));
+        coarser model levels are downsampled from it. A half-resolution prediction (1) costs a
+        quarter of the raycast.
     """
 
     def __init__(self, intrinsics: Intrinsics, levels: int = 3, iterations: Sequence[int] = (10, 5, 4),
                  distance_threshold_m: float = 0.1, angle_threshold_deg: float = 20.0,
                  min_rotation_rad: float = 1e-5, min_translation_m: float = 1e-5,
                  max_condition_number: float = 1e6, downsample_max_spread_m: float = 0.05,
-                 device=None, use_subgroups: bool = True, noise_weights: bool = True) -> None:
+                 device=None, use_subgroups: bool = True, noise_weights: bool = True, model_level: int = 0) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 
@@ -179,8 +183,11 @@ class ICP:
         angle = _positive("angle_threshold_deg", angle_threshold_deg)
         if angle > 180.0:
             raise ValueError(f"angle_threshold_deg must be <= 180, got {angle!r}")
+        if int(model_level) != model_level or not 0 <= model_level < levels:
+            raise ValueError(f"model_level must be an integer in 0..{levels - 1}, got {model_level!r}")
         self.intrinsics = intrinsics
         self.levels = int(levels)
+        self.model_level = int(model_level)
         self.iterations = tuple(int(i) for i in iterations)
         self.distance_threshold_m = _positive("distance_threshold_m", distance_threshold_m)
         self.angle_threshold_deg = angle
@@ -191,7 +198,7 @@ class ICP:
         self.context = default_context(device)
         self.noise_weights = bool(noise_weights)
         self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,
-                                   self.noise_weights)
+                                   self.noise_weights, self.model_level)
         self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
         self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
         self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]
@@ -202,8 +209,9 @@ class ICP:
 
         self._live_v = [new(l, "live vertex") for l in range(self.levels)]
         self._live_n = [new(l, "live normal") for l in range(self.levels)]
-        self._model_v, self._model_n = new(0, "model vertex"), new(0, "model normal")
-        self._prev_v, self._prev_n = new(0, "previous-frame world vertex"), new(0, "previous-frame world normal")
+        m = self.model_level
+        self._model_v, self._model_n = new(m, "model vertex"), new(m, "model normal")
+        self._prev_v, self._prev_n = new(m, "previous-frame world vertex"), new(m, "previous-frame world normal")
 
     @property
     def uses_subgroups(self) -> bool:
@@ -225,8 +233,9 @@ class ICP:
 
         live_vertex_maps / live_normal_maps: `levels` Buffers each (level l: max(1, W >> l) x
             max(1, H >> l) vec4, camera frame of the live frame, w = 1 valid / w = 0 invalid).
-        model_vertex_map / model_normal_map: level-0 Buffers (W x H vec4, world frame, same rule),
-            e.g. the raycast from T_world_cam_model; levels 1.. are downsampled here.
+        model_vertex_map / model_normal_map: Buffers of level `model_level` (vec4, world frame,
+            same rule), e.g. the raycast from T_world_cam_model at that level's intrinsics; coarser
+            levels are downsampled here.
         T_world_cam_init: (4, 4) rigid start estimate; T_world_cam_model: (4, 4) rigid pose the
             model maps were rendered from.
         """
@@ -243,16 +252,16 @@ class ICP:
     def track_frame_to_frame(self, live_vertex_maps, live_normal_maps, previous_vertex_map,
                              previous_normal_map, T_world_cam_previous: np.ndarray,
                              T_world_cam_init: Optional[np.ndarray] = None) -> IcpResult:
-        """Frame-to-frame ICP: associate against the previous frame's level-0 camera-frame maps.
+        """Frame-to-frame ICP: associate against the previous frame's camera-frame maps.
 
-        previous_vertex_map / previous_normal_map: level-0 Buffers (camera frame of the previous
+        previous_vertex_map / previous_normal_map: level-`model_level` Buffers (camera frame of the previous
             frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (map_transform) into
             buffers owned here. T_world_cam_init defaults to T_world_cam_previous.
         """
         self._check_buffers(live_vertex_maps, live_normal_maps, previous_vertex_map, previous_normal_map)
         T_prev = check_rigid("T_world_cam_previous", T_world_cam_previous)
         T_init = T_prev if T_world_cam_init is None else check_rigid("T_world_cam_init", T_world_cam_init)
-        w, h = self._sizes[0]
+        w, h = self._sizes[self.model_level]
 
         def prefix(stream):
             stream.begin_stage("icp_pyramid")
@@ -289,10 +298,10 @@ class ICP:
         return list(self._live_v), list(self._live_n)
 
     def upload_model(self, model_vertex: np.ndarray, model_normal: np.ndarray):
-        """Upload (H, W, 3) float32 world-frame level-0 model maps (NaN invalid) into buffers owned
-        here; returns (vertex Buffer, normal Buffer)."""
-        self._upload(self._model_v, "model_vertex", model_vertex, 0)
-        self._upload(self._model_n, "model_normal", model_normal, 0)
+        """Upload (H, W, 3) float32 world-frame model maps of level `model_level` (NaN invalid)
+        into buffers owned here; returns (vertex Buffer, normal Buffer)."""
+        self._upload(self._model_v, "model_vertex", model_vertex, self.model_level)
+        self._upload(self._model_n, "model_normal", model_normal, self.model_level)
         return self._model_v, self._model_n
 
     # -- validation and uploads ---------------------------------------------------------------------
@@ -305,8 +314,8 @@ class ICP:
                 raise ValueError(f"{name} must be a list of {self.levels} Buffers")
             for l, buf in enumerate(maps):
                 self._check_buffer(f"{name}[{l}]", buf, l, Buffer)
-        self._check_buffer("model vertex map", model_v, 0, Buffer)
-        self._check_buffer("model normal map", model_n, 0, Buffer)
+        self._check_buffer("model vertex map", model_v, self.model_level, Buffer)
+        self._check_buffer("model normal map", model_n, self.model_level, Buffer)
 
     def _check_buffer(self, name: str, buf, level: int, buffer_type) -> None:
         if not isinstance(buf, buffer_type):

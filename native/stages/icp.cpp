@@ -59,6 +59,11 @@ void require_bytes(const Buffer& buffer, uint64_t bytes, const char* what) {
 
 }  // namespace
 
+uint32_t reduce_groups(uint64_t pixels) {
+    uint64_t groups = (pixels + kIcpPixelsPerGroup - 1) / kIcpPixelsPerGroup;
+    return static_cast<uint32_t>(std::clamp<uint64_t>(groups, 2, kIcpGroups));
+}
+
 IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) {
     IcpPush push{};
     rows_3x4(params.T_world_cam_est, push.cam_to_world);
@@ -72,14 +77,18 @@ IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) 
 }
 
 Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups,
-         bool noise_weights)
-    : context_(std::move(context)) {
+         bool noise_weights, uint32_t model_level)
+    : context_(std::move(context)), model_level_(model_level) {
     if (width == 0 || height == 0) throw std::invalid_argument("Icp: width and height must be > 0");
     if (levels == 0 || levels > 16) throw std::invalid_argument("Icp: levels must be in 1..16");
+    if (model_level >= levels)
+        throw std::invalid_argument("Icp: model_level " + std::to_string(model_level) + " must be < levels " +
+                                    std::to_string(levels));
     for (uint32_t l = 0; l < levels; ++l) sizes_.push_back({std::max(1u, width >> l), std::max(1u, height >> l)});
     uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
-    reduce_ = load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush),
-                          {noise_weights ? 1u : 0u});
+    for (uint32_t shift = 0; shift <= model_level; ++shift)
+        reduce_.push_back(load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared",
+                                      sizeof(IcpPush), {noise_weights ? 1u : 0u, shift}));
     reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
     downsample_ = load_kernel(context_, "map_downsample", sizeof(DownsamplePush));
     transform_ = load_kernel(context_, "map_transform", sizeof(TransformPush));
@@ -88,7 +97,7 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
     model_vertex_.resize(levels);
     model_normal_.resize(levels);
-    for (uint32_t l = 1; l < levels; ++l) {
+    for (uint32_t l = model_level + 1; l < levels; ++l) {
         std::string tag = " level " + std::to_string(l);
         model_vertex_[l] = std::make_shared<Buffer>(context_, map_bytes(l), MemoryKind::Device, "icp model vertex" + tag);
         model_normal_[l] = std::make_shared<Buffer>(context_, map_bytes(l), MemoryKind::Device, "icp model normal" + tag);
@@ -105,16 +114,16 @@ uint64_t Icp::map_bytes(uint32_t level) const {
     return uint64_t(s[0]) * s[1] * kVec4Bytes;
 }
 
-void Icp::record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex_l0,
-                               std::shared_ptr<Buffer> model_normal_l0, float max_spread_m) {
-    if (!model_vertex_l0 || !model_normal_l0) throw std::invalid_argument("Icp: model maps must not be null");
-    require_bytes(*model_vertex_l0, map_bytes(0), "model vertex");
-    require_bytes(*model_normal_l0, map_bytes(0), "model normal");
-    model_vertex_[0] = std::move(model_vertex_l0);
-    model_normal_[0] = std::move(model_normal_l0);
+void Icp::record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
+                               std::shared_ptr<Buffer> model_normal, float max_spread_m) {
+    if (!model_vertex || !model_normal) throw std::invalid_argument("Icp: model maps must not be null");
+    require_bytes(*model_vertex, map_bytes(model_level_), "model vertex");
+    require_bytes(*model_normal, map_bytes(model_level_), "model normal");
+    model_vertex_[model_level_] = std::move(model_vertex);
+    model_normal_[model_level_] = std::move(model_normal);
     stream.begin_stage("icp_pyramid");
-    for (uint32_t l = 1; l < levels(); ++l) {
-        if (l > 1) stream.barrier();
+    for (uint32_t l = model_level_ + 1; l < levels(); ++l) {
+        if (l > model_level_ + 1) stream.barrier();
         auto s = sizes_[l - 1];
         record_downsample(stream, *model_vertex_[l - 1], *model_normal_[l - 1], s[0], s[1], *model_vertex_[l],
                           *model_normal_[l], max_spread_m);
@@ -125,15 +134,16 @@ void Icp::record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> mo
 void Icp::record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                         const IcpParams& params) {
     auto s = level_size(level);
-    if (!model_vertex_[0]) throw std::logic_error("Icp::record_reduce before record_model_pyramid");
+    if (!model_vertex_[model_level_]) throw std::logic_error("Icp::record_reduce before record_model_pyramid");
+    uint32_t model = std::max(level, model_level_);
     require_bytes(live_vertex, map_bytes(level), "live vertex");
     require_bytes(live_normal, map_bytes(level), "live normal");
     IcpPush push = make_icp_push(params, s[0], s[1]);
-    FinalPush final_push{kIcpGroups};
+    FinalPush final_push{reduce_groups(s[0] * s[1])};
     stream.begin_stage("icp");
-    stream.dispatch(*reduce_, {&live_vertex, &live_normal, model_vertex_[level].get(), model_normal_[level].get(),
-                               partial_.get()},
-                    &push, sizeof(push), kIcpGroups);
+    stream.dispatch(*reduce_[model - level],
+                    {&live_vertex, &live_normal, model_vertex_[model].get(), model_normal_[model].get(), partial_.get()},
+                    &push, sizeof(push), final_push.groups);
     stream.barrier();
     stream.dispatch(*reduce_final_, {partial_.get(), result_.get()}, &final_push, sizeof(final_push), 1);
     stream.end_stage();

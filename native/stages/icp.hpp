@@ -24,7 +24,12 @@ class Context;
 class Kernel;
 
 constexpr uint32_t kIcpTerms = 30;
-constexpr uint32_t kIcpGroups = 128;  // workgroups of the first pass (64 and 128 are equally fast on lavapipe)
+constexpr uint32_t kIcpGroups = 128;  // most workgroups of the first pass (64 and 128 are equally fast on lavapipe)
+constexpr uint32_t kIcpPixelsPerGroup = 1024;  // fewer groups for small levels: 16 pixels per invocation
+
+// Workgroups of the first pass for a map of `pixels`: ceil(pixels / kIcpPixelsPerGroup) in
+// [2, kIcpGroups] (on lavapipe a workgroup's fixed cost dominates the coarse levels).
+uint32_t reduce_groups(uint64_t pixels);
 
 // What the host supplies for one reduction. Poses are row-major 4x4 rigid transforms.
 struct IcpParams {
@@ -54,16 +59,20 @@ public:
     // width, height: level-0 map size; level l is max(1, width >> l) x max(1, height >> l).
     // use_subgroups: use subgroup arithmetic when the device has it (false forces the fallback).
     // noise_weights: weight correspondences by the depth noise model (shaders/include/icp_terms.glsl).
+    // model_level: pyramid level of the caller's model maps (< levels); live levels finer than it
+    // associate against it (ICP_MODEL_SHIFT), coarser levels are downsampled from it.
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-        bool use_subgroups = true, bool noise_weights = true);
+        bool use_subgroups = true, bool noise_weights = true, uint32_t model_level = 0);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
+    uint32_t model_level() const { return model_level_; }
     std::array<uint32_t, 2> level_size(uint32_t level) const;
     bool uses_subgroups() const { return uses_subgroups_; }
 
-    // Keeps the level-0 model maps (world frame) and records their downsampling into levels 1..
-    void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex_l0,
-                              std::shared_ptr<Buffer> model_normal_l0, float max_spread_m = 0.05f);
+    // Keeps the model maps of level model_level (world frame) and records their downsampling
+    // into the coarser levels.
+    void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
+                              std::shared_ptr<Buffer> model_normal, float max_spread_m = 0.05f);
     // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);
@@ -82,13 +91,14 @@ private:
     std::shared_ptr<Context> context_;
     std::vector<std::array<uint32_t, 2>> sizes_;
     bool uses_subgroups_ = false;
-    std::shared_ptr<Kernel> reduce_;
+    uint32_t model_level_ = 0;
+    std::vector<std::shared_ptr<Kernel>> reduce_;  // by model shift 0..model_level
     std::shared_ptr<Kernel> reduce_final_;
     std::shared_ptr<Kernel> downsample_;
     std::shared_ptr<Kernel> transform_;
     std::shared_ptr<Buffer> partial_;
     std::shared_ptr<Buffer> result_;
-    std::vector<std::shared_ptr<Buffer>> model_vertex_;  // per level; level 0 is the caller's
+    std::vector<std::shared_ptr<Buffer>> model_vertex_;  // per level >= model_level; that one is the caller's
     std::vector<std::shared_ptr<Buffer>> model_normal_;
 
     uint64_t map_bytes(uint32_t level) const;

@@ -22,11 +22,10 @@ static_assert(sizeof(ConvertPush) == 16);
 
 struct BilateralPush {
     uint32_t width, height;
-    int32_t radius_px;
-    uint32_t pad0;
+    uint32_t pad0, pad1;
     float inv_two_sigma_space2;
     float inv_two_sigma_depth2;
-    float pad1, pad2;
+    float pad2, pad3;
 };
 static_assert(sizeof(BilateralPush) == 32);
 
@@ -73,7 +72,7 @@ SurfaceMeasurement::SurfaceMeasurement(std::shared_ptr<Context> context, uint32_
     : context_(std::move(context)), params_(params) {
     check_params(width, height, levels, params);
     convert_ = load_kernel(context_, "depth_convert", sizeof(ConvertPush));
-    bilateral_ = load_kernel(context_, "bilateral_filter", sizeof(BilateralPush));
+    bilateral_ = load_kernel(context_, "bilateral_filter", sizeof(BilateralPush), {params.radius_px});
     pyramid_ = load_kernel(context_, "depth_pyramid", sizeof(PyramidPush));
     vertex_normal_ = load_kernel(context_, "vertex_normal_maps", sizeof(VertexNormalPush));
     uint64_t pixels = uint64_t(width) * height;
@@ -132,7 +131,7 @@ void SurfaceMeasurement::record_convert(CommandStream& stream) const {
 
 void SurfaceMeasurement::record_bilateral(CommandStream& stream) const {
     float ss = params_.sigma_space_px, sd = params_.sigma_depth_m;
-    BilateralPush push{sizes_[0].first, sizes_[0].second, int32_t(params_.radius_px), 0,
+    BilateralPush push{sizes_[0].first, sizes_[0].second, 0, 0,
                        1.0f / (2.0f * ss * ss), 1.0f / (2.0f * sd * sd), 0.0f, 0.0f};
     uint32_t threads_x = (sizes_[0].first + kBilateralPixelsPerInvocation - 1) / kBilateralPixelsPerInvocation;
     stream.dispatch_threads(*bilateral_, {raw_depth_m_.get(), depth_[0].get()}, &push, sizeof(push), threads_x,

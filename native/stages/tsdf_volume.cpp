@@ -193,7 +193,8 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     stream.fill(*brick_marks_, 0);
     stream.fill(*brick_count_, 0);
     stream.barrier();
-    stream.dispatch_threads(*brick_mark_, {&depth_m, brick_marks_.get()}, &mark, sizeof(mark), width, height);
+    stream.dispatch_threads(*brick_mark_, {&depth_m, brick_marks_.get()}, &mark, sizeof(mark), (width + 1) / 2,
+                            (height + 1) / 2);
     stream.barrier();
     stream.dispatch_threads(*brick_compact_, {brick_marks_.get(), brick_list_.get(), brick_count_.get()}, &compact,
                             sizeof(compact), compact.brick_count);

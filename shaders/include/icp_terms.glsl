@@ -50,6 +50,11 @@ vec3 model_centre() {
     return -(r[0].w * r[0].xyz + r[1].w * r[1].xyz + r[2].w * r[2].xyz);
 }
 
+// The model maps are ICP_MODEL_SHIFT (constant_id 1) pyramid levels coarser than the live maps:
+// max(1, size >> shift) pixels per side (0 = the same size). With level intrinsics
+// cx_l = (cx + 0.5) / 2^l - 0.5, the nearest coarse pixel of live-level pixel q is q >> shift.
+layout(constant_id = 1) const uint ICP_MODEL_SHIFT = 0u;
+
 // Index of the model pixel that world point v_w projects to, or -1.
 int associate(vec3 v_w) {
     vec3 p = affine(pc.world_to_model, v_w);
@@ -57,7 +62,9 @@ int associate(vec3 v_w) {
     vec2 hi = vec2(pc.size) - 0.5;
     bool inside = p.z > 0.0 && px.x >= -0.5 && px.y >= -0.5 && px.x < hi.x && px.y < hi.y;
     ivec2 q = min(ivec2(floor(inside ? px + 0.5 : vec2(0.0))), ivec2(pc.size) - 1);
-    return inside ? q.y * int(pc.size.x) + q.x : -1;
+    ivec2 model_size = max(ivec2(pc.size >> ICP_MODEL_SHIFT), ivec2(1));
+    ivec2 m = min(q >> int(ICP_MODEL_SHIFT), model_size - 1);
+    return inside ? m.y * model_size.x + m.x : -1;
 }
 
 // Correspondences are weighted by (sigma(1 m) / sigma(z))^2, z the live point's camera depth and

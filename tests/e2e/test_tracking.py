@@ -37,6 +37,9 @@ def _synthetic(failure=None):
 def test_tracking_failure_is_reported_and_reacquired():
     clean, clean_gt = _run(*_synthetic())
     assert all(r.tracked for r in clean)
+    for r in clean[1:]:  # each ICP health figure lands in its own field
+        assert isinstance(r.inliers, int) and r.inliers > 300 and 0.0 < r.inlier_ratio <= 1.0
+        assert 1 <= r.icp_iterations <= 19 and 0.0 < r.rms_residual_m < 0.03 and r.condition_number >= 1.0
     failure = FailureSpec(start=25, length=8, keep_fraction=0.05, jump_m=0.15, jump_deg=10.0)
     results, gt = _run(*_synthetic(failure))
     assert len(results) == 60  # the run went on

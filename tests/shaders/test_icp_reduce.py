@@ -70,20 +70,21 @@ def random_pair(w: int, h: int, seed: int):
     return maps, T_est, T_model, intr
 
 
-def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5):
+def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5, model_shift=0):
     """Invalidate live pixels whose squared distance (m^2) or normal cosine lies within `margin`
     of its threshold, where float32 rounding may decide differently from float64."""
-    _, ok, v_w, n_w, vm, nm = associate(*maps, T_est, T_model, intr, 1e9, 180.0)
+    _, ok, v_w, n_w, vm, nm = associate(*maps, T_est, T_model, intr, 1e9, 180.0, model_shift)
     d2 = np.sum((v_w - vm) ** 2, axis=1)
     cos = np.sum(n_w * nm, axis=1)
     near = ok & ((np.abs(d2 - 0.1**2) < margin) | (np.abs(cos - np.cos(np.deg2rad(20.0))) < margin))
     maps[0][near.reshape(maps[0].shape[:2])] = 0.0
 
 
-def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True):
-    """One reduction on the GPU; returns the 30 result floats (as float64) and the stream."""
+def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True, model_shift=0):
+    """One level-0 reduction on the GPU (model maps `model_shift` levels coarser); returns the 30
+    result floats (as float64) and the stream."""
     h, w = maps[0].shape[:2]
-    icp = _native.Icp(ctx, w, h, 1, use_subgroups, noise_weights)
+    icp = _native.Icp(ctx, w, h, model_shift + 1, use_subgroups, noise_weights, model_shift)
     assert icp.uses_subgroups == (use_subgroups and ctx.selected["subgroup_arithmetic"])
     bufs = []
     for m in maps:
@@ -120,6 +121,46 @@ def test_reduce_matches_reference(ctx, size, use_subgroups, noise_weights):
     assert _rel(gpu[21:27], ref[21:27]) <= 1e-4  # J^T r
     assert _rel(gpu[27:28], ref[27:28]) <= 1e-4  # sum r^2
     assert stream.stage_ms["icp"] > 0.0
+
+
+COARSE_SIZES = [(1, 1), (7, 5), (33, 17), (160, 120)]
+
+
+def coarse_model(maps, T_est, T_model, intr, shift):
+    """The model maps subsampled to pyramid level `shift` (pixel 2^s i of the fine maps)."""
+    h, w = maps[0].shape[:2]
+    mh, mw = max(1, h >> shift), max(1, w >> shift)
+    s = 1 << shift
+    out = [m.copy() for m in maps[:2]] + [np.ascontiguousarray(m[::s, ::s][:mh, :mw]) for m in maps[2:]]
+    _drop_borderline(out, T_est, T_model, intr, model_shift=shift)
+    return out
+
+
+@pytest.mark.parametrize("size", COARSE_SIZES, ids=[f"{w}x{h}" for w, h in COARSE_SIZES])
+@pytest.mark.parametrize("shift", [1, 2])
+@pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
+def test_reduce_against_coarser_model(ctx, size, shift, use_subgroups):
+    """Live level 0 associated with model maps `shift` levels coarser (ICP_MODEL_SHIFT)."""
+    w, h = size
+    maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h + shift)
+    maps = coarse_model(maps, T_est, T_model, intr, shift)
+    gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups, model_shift=shift)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, model_shift=shift)
+    assert gpu[29] == ref[29] and gpu[28] == ref[28]
+    if w * h >= 160 * 120:
+        assert ref[28] > 0.4 / 4**shift * ref[29]  # a real share associates (the aligned pixels at least)
+    if ref[28] == 0:
+        assert np.all(gpu[:28] == 0.0)
+        return
+    assert _rel(gpu[:21], ref[:21]) <= 1e-4
+    assert _rel(gpu[21:27], ref[21:27]) <= 1e-4
+    assert _rel(gpu[27:28], ref[27:28]) <= 1e-4
+
+
+def test_reference_rejects_mismatched_model_size():
+    maps, T_est, T_model, intr = random_pair(33, 17, seed=1)
+    with pytest.raises(ValueError, match="model maps must be 8x16"):
+        icp_reduce(*maps, T_est, T_model, intr, model_shift=1)
 
 
 def test_noise_weights_change_the_normal_equations():

@@ -30,6 +30,10 @@ def test_scalars_expand_to_triples():
         ({"icp_iterations": (10, 5)}, "icp_iterations"),
         ({"tracking": "magic"}, "tracking"),
         ({"icp_angle_threshold_deg": 95.0}, "angle"),
+        ({"icp_min_translation_m": 0.0}, "icp_min_rotation_rad and icp_min_translation_m"),
+        ({"prediction_level": 3}, "prediction_level"),
+        ({"prediction_level": 1.0}, "prediction_level"),
+        ({"bilateral_radius_px": 16}, "bilateral_radius_px"),
         ({"volume_resolution": (2, 2)}, "three"),
     ],
 )

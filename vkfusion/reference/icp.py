@@ -20,11 +20,19 @@ def _apply(T: np.ndarray, p: np.ndarray, w: float) -> np.ndarray:
 
 
 def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
-              intrinsics, distance_threshold_m, angle_threshold_deg):
-    """Projective association: nearest model pixel floor(project(T_model^-1 v_w) + 0.5) (clamped to
-    the image) of live points inside [-0.5, W - 0.5) x [-0.5, H - 0.5) with z > 0. Returns (valid_live, inlier, v_w, n_w, v_model, n_model), all flattened
-    to (N,) / (N, 3) float64; the model arrays hold the associated model pixel (zeros where none)."""
-    h, w = model_vertex.shape[:2]
+              intrinsics, distance_threshold_m, angle_threshold_deg, model_shift=0):
+    """Projective association: nearest pixel q = floor(project(T_model^-1 v_w) + 0.5) (clamped to
+    the image) of live points inside [-0.5, W - 0.5) x [-0.5, H - 0.5) with z > 0, W x H the live
+    size and `intrinsics` the live level's. The model maps are `model_shift` pyramid levels coarser
+    (max(1, H >> s) x max(1, W >> s)); q >> s (clamped) is the associated model pixel, the nearest
+    one under Intrinsics.scaled. Returns (valid_live, inlier, v_w, n_w, v_model, n_model), all
+    flattened to (N,) / (N, 3) float64; the model arrays hold the associated model pixel (zeros
+    where none)."""
+    h, w = live_vertex.shape[:2]
+    mh, mw = max(1, h >> model_shift), max(1, w >> model_shift)
+    if model_vertex.shape[:2] != (mh, mw) or model_normal.shape[:2] != (mh, mw):
+        raise ValueError(f"model maps must be {mh}x{mw} for live {h}x{w} and model_shift {model_shift}, got "
+                         f"{model_vertex.shape[:2]} and {model_normal.shape[:2]}")
     vc = live_vertex.reshape(-1, 4).astype(np.float64)
     nc = live_normal.reshape(-1, 4).astype(np.float64)
     valid_live = _valid(vc) & _valid(nc)
@@ -39,7 +47,8 @@ def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_
         inside = valid_live & (p[:, 2] > 0) & (px >= -0.5) & (py >= -0.5) & (px < w - 0.5) & (py < h - 0.5)
     u = np.minimum(np.floor(np.where(inside, px, 0) + 0.5), w - 1).astype(np.int64)
     v = np.minimum(np.floor(np.where(inside, py, 0) + 0.5), h - 1).astype(np.int64)
-    j = np.where(inside, v * w + u, 0)
+    u, v = np.minimum(u >> model_shift, mw - 1), np.minimum(v >> model_shift, mh - 1)
+    j = np.where(inside, v * mw + u, 0)
     vm = model_vertex.reshape(-1, 4)[j].astype(np.float64)
     nm = model_normal.reshape(-1, 4)[j].astype(np.float64)
     ok = inside & _valid(vm) & _valid(nm)
@@ -56,17 +65,18 @@ def noise_weight(z_m: np.ndarray) -> np.ndarray:
 
 
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
-               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0, noise_weights=True) -> np.ndarray:
+               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0, noise_weights=True,
+               model_shift=0) -> np.ndarray:
     """The 30 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
     (unweighted), inliers, valid live.
 
-    live_*: (H, W, 4) camera frame; model_*: (H, W, 4) world frame; poses (4, 4); intrinsics
-    (fx, fy, cx, cy) of this level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
+    live_*: (H, W, 4) camera frame; model_*: world frame, (H, W, 4) or `model_shift` levels
+    coarser (see associate); poses (4, 4); intrinsics (fx, fy, cx, cy) of the live level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
     with c the model camera centre (world); W = noise_weight(live camera z) or 1 without noise_weights.
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
-                                               distance_threshold_m, angle_threshold_deg)
+                                               distance_threshold_m, angle_threshold_deg, model_shift)
     c = np.asarray(T_world_cam_model, np.float64)[:3, 3]
     z = np.asarray(live_vertex, np.float64).reshape(-1, 4)[:, 2].reshape(ok.shape)[ok]
     v_w, vm, nm = v_w[ok], vm[ok], nm[ok]
