@@ -7,8 +7,8 @@
 // Push constants: uint width, height; uint pad[2]; float inv_two_sigma_space2 (1/px^2);
 //                 float inv_two_sigma_depth2 (1/m^2); float pad[2] (32 bytes).
 // Specialisation: constant_id 0 RADIUS_PX (r), so that the window loops unroll.
-// Local size: 16 x 8 x 1; each invocation filters PIXELS_PER_INVOCATION (4) horizontally adjacent
-// pixels from one register row of 4 + 2r loads per window row (dispatch ceil(width/4) x height);
+// Local size: 16 x 8 x 1; each invocation filters PIXELS_PER_INVOCATION (8) horizontally adjacent
+// pixels from one register row of 8 + 2r loads per window row (dispatch ceil(width/8) x height);
 // outside pixels are skipped.
 // Reference: vkfusion.reference.surface_measurement.bilateral_filter
 #version 450
@@ -30,7 +30,7 @@ layout(push_constant) uniform Push {
     float pad3;
 } pc;
 
-const int PIXELS_PER_INVOCATION = 4;
+const int PIXELS_PER_INVOCATION = 8;
 const float LOG2E = 1.4426950408889634;
 
 // 2^x for x <= 0: 2^round(x) from the exponent bits times a degree-6 fit of 2^f on [-0.5, 0.5].

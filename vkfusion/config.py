@@ -15,6 +15,9 @@ def _triple(name: str, value: Any, kind: type) -> tuple:
     return tuple(kind(v) for v in value)
 
 
+PREDICTION_MIN_WIDTH_PX = 160  # automatic prediction_level: the prediction stays at least this wide
+
+
 @dataclass(frozen=True)
 class HealthThresholds:
     """When a frame counts as tracked; any failed test marks it lost (not integrated)."""
@@ -55,7 +58,7 @@ class FusionConfig:
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these
     icp_min_translation_m: float = 1e-4
     icp_noise_weights: bool = True  # weight correspondences by depth noise (1 / sigma(z)^2); False = the paper
-    prediction_level: int = 1  # pyramid level of the model prediction for tracking: 1 = half resolution, 0 = the paper
+    prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)
@@ -90,8 +93,9 @@ class FusionConfig:
         need(1 <= self.pyramid_levels <= 5, f"pyramid_levels must be 1..5, got {self.pyramid_levels}")
         need(len(self.icp_iterations) == self.pyramid_levels, f"icp_iterations needs one count per pyramid level ({self.pyramid_levels}), got {self.icp_iterations}")
         need(all(i >= 0 for i in self.icp_iterations), "icp_iterations must be >= 0")
-        need(isinstance(self.prediction_level, int) and 0 <= self.prediction_level < self.pyramid_levels,
-             f"prediction_level must be an integer in 0..pyramid_levels - 1, got {self.prediction_level!r}")
+        need(self.prediction_level is None or (isinstance(self.prediction_level, int)
+                                               and 0 <= self.prediction_level < self.pyramid_levels),
+             f"prediction_level must be None or an integer in 0..pyramid_levels - 1, got {self.prediction_level!r}")
         need(self.icp_distance_threshold_m > 0, "icp_distance_threshold_m must be positive")
         need(0 < self.icp_angle_threshold_deg < 90, "icp_angle_threshold_deg must be in (0, 90)")
         need(self.icp_min_rotation_rad > 0 and self.icp_min_translation_m > 0,
@@ -107,6 +111,18 @@ class FusionConfig:
     @property
     def effective_truncation_m(self) -> float:
         return self.truncation_m if self.truncation_m is not None else max(4.0 * self.voxel_size_m, 0.025)
+
+    def effective_prediction_level(self, image_width_px: int) -> int:
+        """Pyramid level at which the model is raycast for tracking (level l has 1/4^l of the rays;
+        ICP associates finer live levels with it pixel by pixel, vkfusion.icp.ICP model_level).
+        prediction_level, or when None the coarsest level <= 2 (and < pyramid_levels) that is still
+        at least PREDICTION_MIN_WIDTH_PX wide: 160 x 120 for 640 x 480 depth."""
+        if self.prediction_level is not None:
+            return self.prediction_level
+        level = 0
+        while level < min(2, self.pyramid_levels - 1) and (image_width_px >> (level + 1)) >= PREDICTION_MIN_WIDTH_PX:
+            level += 1
+        return level
 
     def origin_m(self) -> tuple[float, float, float]:
         """World position of voxel (0, 0, 0)'s corner."""

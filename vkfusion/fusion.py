@@ -71,16 +71,17 @@ class KinectFusion:
                                  c.max_weight, color=c.color, device=self.context)
         self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
                                            c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
+        self._pred_level = c.effective_prediction_level(intrinsics.width)
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
                         min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,
-                        device=self.context, noise_weights=c.icp_noise_weights, model_level=c.prediction_level)
+                        device=self.context, noise_weights=c.icp_noise_weights, model_level=self._pred_level)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
         self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
         self._intr = intrinsics.as_array()
-        # Tracking predicts the model at pyramid level prediction_level (its intrinsics and size).
-        pred = intrinsics.scaled(c.prediction_level)
+        # Tracking predicts the model at pyramid level _pred_level (its intrinsics and size).
+        pred = intrinsics.scaled(self._pred_level)
         self._pred_intr = pred.as_array()
         self._model = _native.RaycastTargets(self.context, pred.width, pred.height)
         self._prev_v = Buffer(self.context, pred.width * pred.height * 16, "device", "previous live vertex map")
@@ -166,7 +167,7 @@ class KinectFusion:
         if integrate:
             self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(),
                                                 self._color if has_color else None, w, h, self._intr, T32, weighting)
-        level, measured = c.prediction_level, self._measure.native
+        level, measured = self._pred_level, self._measure.native
         if c.tracking == "model":
             hint = measured.raw_depth_m() if level == 0 else measured.depth(level)
             self.volume.native.record_raycast(s, self._model, self._pred_intr, T32, c.depth_min_m, np.inf, hint,

@@ -44,7 +44,7 @@ struct VertexNormalPush {
 static_assert(sizeof(VertexNormalPush) == 32);
 
 constexpr uint32_t kMaxRadiusPx = 15;
-constexpr uint32_t kBilateralPixelsPerInvocation = 4;  // PIXELS_PER_INVOCATION in bilateral_filter.comp
+constexpr uint32_t kBilateralPixelsPerInvocation = 8;  // PIXELS_PER_INVOCATION in bilateral_filter.comp
 
 void check_params(uint32_t width, uint32_t height, uint32_t levels, const BilateralParams& p) {
     if (width == 0 || height == 0) throw std::invalid_argument("SurfaceMeasurement: width and height must be > 0");

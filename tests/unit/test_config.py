@@ -10,6 +10,10 @@ def test_defaults_are_valid_and_derived_values():
     assert c.effective_truncation_m == pytest.approx(4 * 3.0 / 256)
     assert c.origin_m() == (-1.5, -1.5, 0.0)
     assert c.icp_iterations == (10, 5, 4)
+    assert c.prediction_level is None
+    assert [c.effective_prediction_level(w) for w in (1200, 640, 639, 320, 200, 1)] == [2, 2, 1, 1, 0, 0]
+    assert FusionConfig(pyramid_levels=2, icp_iterations=(10, 5)).effective_prediction_level(640) == 1
+    assert c.with_(prediction_level=0).effective_prediction_level(640) == 0
 
 
 def test_scalars_expand_to_triples():
