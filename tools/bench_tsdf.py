@@ -4,8 +4,9 @@ Integrates the frames of vkfusion.synthetic.SyntheticSequence (room scene, true 
 coordinates) into cubic volumes centred on the room (256^3 / 512^3, 3 m / 5 m sides) and raycasts
 from the last pose. Prints GPU stage milliseconds (timestamps): surface measurement (bilateral
 filter + 3-level pyramid + vertex/normal maps) minimum over the frames, integrate median and
-minimum over the frames after the first few, raycast minimum over repeats (full rays, and the
-depth-hinted tracking prediction), marching cubes of the fused volume (sum of its stages).
+minimum over the frames after the first few, raycast minimum over repeats (full rays at 640x480,
+and the tracking prediction: FusionConfig's automatic prediction level, 160x120, hinted by that
+level of the filtered depth pyramid), marching cubes of the fused volume (sum of its stages).
 
     OPENBLAS_NUM_THREADS=1 python tools/bench_tsdf.py [--frames 30] [--repeats 5]
 """
@@ -16,6 +17,7 @@ import argparse
 import numpy as np
 
 from vkfusion import TSDFVolume
+from vkfusion.config import FusionConfig
 from vkfusion.mesh_extraction import last_stage_ms
 from vkfusion.surface_measurement import SurfaceMeasurement
 from vkfusion.synthetic import SyntheticSequence
@@ -24,6 +26,14 @@ from vkfusion.synthetic import SyntheticSequence
 def truncation_for(voxel_m: float) -> float:
     """4 voxels, at least 3 cm (depth noise of a Kinect-class sensor at 2-3 m)."""
     return max(4.0 * voxel_m, 0.03)
+
+
+def prediction_inputs(frames, intr):
+    """(intrinsics, hint depth) of the tracking prediction for the last frame: the automatic
+    prediction level of FusionConfig and that level of the surface-measurement pyramid."""
+    level = FusionConfig().effective_prediction_level(intr.width)
+    sm = SurfaceMeasurement(intr, levels=level + 1)
+    return intr.scaled(level), sm.measure(frames[-1][0])[level]["depth_m"]
 
 
 def bench(frames, intr, bounds, resolution: int, side_m: float, repeats: int, warmup: int):
@@ -38,12 +48,12 @@ def bench(frames, intr, bounds, resolution: int, side_m: float, repeats: int, wa
     steady = integrate_ms[min(warmup, len(integrate_ms) - 1):]
     raycast_ms, hinted_ms = [], []
     hits = 0.0
+    pred_intr, hint = prediction_inputs(frames, intr)
     for _ in range(repeats):
         _, _, d = vol.raycast(intr, frames[-1][1], 0.1, 10.0)
         raycast_ms.append(vol.last_stage_ms["raycast"])
         hits = float((d > 0).mean())
-        vol.raycast(intr, frames[-1][1], 0.1, 10.0, depth_hint_m=frames[-1][0],
-                    hint_window_m=1.5 * vol.truncation_m)
+        vol.raycast(pred_intr, frames[-1][1], 0.1, 10.0, depth_hint_m=hint, hint_window_m=1.5 * vol.truncation_m)
         hinted_ms.append(vol.last_stage_ms["raycast"])
     vol.extract_mesh()
     mc_ms = sum(last_stage_ms().values())
@@ -73,7 +83,7 @@ def main() -> None:
     bounds = seq.scene.bounds_m
     print(f"{args.frames} frames 640x480, room {bounds[0]} .. {bounds[1]}")
     print(f"surface measurement (bilateral + pyramid + maps): {surface_measurement_ms(frames, seq.intrinsics):.1f} ms")
-    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'hinted min':>11} "
+    print(f"{'volume':>12} {'integrate med':>14} {'integrate min':>14} {'raycast min':>12} {'predict min':>11} "
           f"{'hits':>6} {'mesh':>10}")
     for res in (int(s) for s in args.sizes.split(",")):
         for side in (float(s) for s in args.sides.split(",")):

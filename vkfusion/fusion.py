@@ -125,8 +125,21 @@ class KinectFusion:
         self._color.upload(pack_colors(color))
         return True
 
-    def _measure_frame(self, depth_m: np.ndarray) -> dict[str, float]:
-        self._measure.upload_depth_m(depth_m)
+    def _upload_depth(self, frame: Frame) -> None:
+        """The 16-bit image when the frame has one (converted on the GPU), else host metres."""
+        c = self.config
+        if frame.depth_raw is None:
+            self._measure.upload_depth_m(self._check_frame(frame))
+            return
+        lo, hi = frame.depth_range_m
+        # raw values are integers: below raw_max + 0.5 keeps exactly those <= raw_max
+        lo, hi = max(lo, c.depth_min_m), min(hi, c.depth_max_m, (frame.depth_raw_max + 0.5) / frame.depth_scale)
+        if lo > hi:  # the loader's and the configuration's depth ranges do not overlap
+            self._measure.upload_depth_m(np.zeros(frame.depth_raw.shape, np.float32))
+            return
+        self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, hi, lo)
+
+    def _measure_frame(self) -> dict[str, float]:
         s = self._stream
         s.begin()
         self._measure.record(s)
@@ -185,11 +198,14 @@ class KinectFusion:
         """Fuse one frame: measure, track (except on the first frame), integrate, predict.
 
         frame.depth_m: (H, W) float32 metres matching the intrinsics, 0 = invalid (depth outside
-        [depth_min_m, depth_max_m] is ignored); frame.color: optional (H, W, 3) uint8 RGB.
+        [depth_min_m, depth_max_m] is ignored), or frame.depth_raw ((H, W) uint16 with
+        depth_scale, see Frame), which is uploaded as is and converted on the GPU (metres =
+        raw * (1 / depth_scale) in float32, within one float32 rounding of frame.depth_m);
+        frame.color: optional (H, W, 3) uint8 RGB.
         """
-        depth = self._check_frame(frame)
+        self._upload_depth(frame)
         has_color = self._upload_color(frame)
-        stage_ms = self._measure_frame(depth)
+        stage_ms = self._measure_frame()
         if self._T_good is None:
             T = np.eye(4)
             result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")

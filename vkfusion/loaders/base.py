@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 import warnings
 from abc import ABC, abstractmethod
@@ -13,7 +14,7 @@ import numpy as np
 
 from ..camera import Intrinsics
 from ..errors import DataError, DataWarning
-from ..frame import Frame
+from ..frame import RAW_MAX, Frame, raw_depth_to_m
 from ..se3 import check_rigid, orthonormalize
 
 log = logging.getLogger("vkfusion.loaders")
@@ -25,15 +26,30 @@ MEDIAN_DEPTH_RANGE_M = (0.1, 20.0)
 class RawFrame:
     """What a subclass reads for one source frame, before checks and depth clamping.
 
-    depth_m: (H, W) float32 metres, 0 = invalid. color: (H, W, 3) uint8 RGB or None.
-    T_world_cam_gt: (4, 4) float64 camera-to-world or None. source: file named in errors.
+    depth_m: (H, W) float32 metres, 0 = invalid, or None for a 16-bit image: depth_raw (H, W)
+    uint16 sensor units (0 and values above depth_raw_max invalid), scaled by the loader's
+    depth_scale. color: (H, W, 3) uint8 RGB or None. T_world_cam_gt: (4, 4) float64
+    camera-to-world or None. source: file named in errors.
     """
 
     timestamp_s: float
-    depth_m: np.ndarray
+    depth_m: Optional[np.ndarray]
     color: Optional[np.ndarray]
     T_world_cam_gt: Optional[np.ndarray]
     source: str
+    depth_raw: Optional[np.ndarray] = None
+    depth_raw_max: int = RAW_MAX
+
+    @property
+    def depth_image(self) -> np.ndarray:
+        """The depth array as read (raw or metres), for shape and dtype checks."""
+        return self.depth_raw if self.depth_raw is not None else self.depth_m
+
+    def metres(self, depth_scale: float) -> np.ndarray:
+        """(H, W) float32 metres before the loader's depth range is applied."""
+        if self.depth_raw is None:
+            return self.depth_m
+        return raw_depth_to_m(self.depth_raw, depth_scale, self.depth_raw_max)
 
 
 @dataclass(frozen=True)
@@ -176,7 +192,7 @@ class DataLoader(ABC):
 
     def _setup_camera(self, camera: Optional[CameraInfo], first: RawFrame) -> None:
         """Fix intrinsics from the override or `camera` and the first frame's size, and check them."""
-        height, width = first.depth_m.shape[:2]
+        height, width = first.depth_image.shape[:2]
         override = self._intrinsics_override
         if isinstance(override, Intrinsics):
             camera = CameraInfo(override.fx, override.fy, override.cx, override.cy,
@@ -205,12 +221,14 @@ class DataLoader(ABC):
 
     def _finish(self, index: int, raw: RawFrame) -> Frame:
         shape = (self.height, self.width)
-        depth = raw.depth_m
+        depth = raw.depth_image
         if depth.ndim != 2 or depth.shape != shape:
             raise DataError(raw.source, f"depth image is {_size(depth)}, expected {self.width}x{self.height} "
                                         "like the first frame")
-        if depth.dtype != np.float32:
-            raise DataError(raw.source, f"depth has dtype {depth.dtype}, expected float32 metres")
+        expected = np.uint16 if raw.depth_raw is not None else np.float32
+        if depth.dtype != expected:
+            raise DataError(raw.source, f"depth has dtype {depth.dtype}, expected "
+                                        f"{'uint16 sensor units' if expected == np.uint16 else 'float32 metres'}")
         color = raw.color
         if color is not None and (color.shape != (*shape, 3) or color.dtype != np.uint8):
             raise DataError(raw.source, f"colour image is {_size(color)} {color.dtype}, expected "
@@ -222,6 +240,10 @@ class DataLoader(ABC):
             except ValueError as e:
                 raise DataError(raw.source, str(e)) from None
             T[:3, :3] = orthonormalize(T[:3, :3])
+        if raw.depth_raw is not None:
+            depth_range = (self.depth_min_m, math.inf if self.depth_max_m is None else self.depth_max_m)
+            return Frame(index, float(raw.timestamp_s), None, color, T, depth_raw=depth, depth_scale=self._depth_scale,
+                         depth_raw_max=raw.depth_raw_max, depth_range_m=depth_range)
         return Frame(index, float(raw.timestamp_s), self._clamp(depth), color, T)
 
     def _clamp(self, depth_m: np.ndarray) -> np.ndarray:
@@ -265,7 +287,8 @@ def _fit_intrinsics(camera: CameraInfo, width: int, height: int, image_source: s
 
 
 def _warn_if_absurd(first: RawFrame, depth_scale: float) -> None:
-    valid = first.depth_m[first.depth_m > 0]
+    depth_m = first.metres(depth_scale)
+    valid = depth_m[depth_m > 0]
     if valid.size == 0:
         return
     median_m = float(np.median(valid))

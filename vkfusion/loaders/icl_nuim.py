@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.trajectory import read_tq
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
-from .images import depth_to_m, read_color, read_depth_png
+from .images import read_color, read_depth_png
 
 DEPTH_SCALE = 5000.0
 FPS = 30.0
@@ -70,6 +70,6 @@ class ICLNUIMLoader(DataLoader):
 
     def _load(self, index: int) -> RawFrame:
         path = self._depth_files[index]
-        depth_m = depth_to_m(read_depth_png(path), self.depth_scale)
+        depth_raw = read_depth_png(path)
         color = read_color(self._color_files[index]) if self._color_files else None
-        return RawFrame(index / FPS, depth_m, color, self._poses[index], str(path))
+        return RawFrame(index / FPS, None, color, self._poses[index], str(path), depth_raw=depth_raw)

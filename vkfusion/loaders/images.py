@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Union
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
@@ -59,13 +59,3 @@ def read_color(path: PathLike) -> np.ndarray:
         raise DataError(path, f"16-bit image (mode {image.mode}) where an 8-bit colour image was expected")
     return np.asarray(image.convert("RGB"))
 
-
-def depth_to_m(raw: np.ndarray, depth_scale: float, invalid_values: Sequence[int] = ()) -> np.ndarray:
-    """(H, W) raw depth / depth_scale (raw units per metre) -> (H, W) float32 metres, 0 = invalid.
-
-    Raw 0 and any of `invalid_values` (e.g. 65535 in 7-Scenes) map to 0.
-    """
-    depth_m = raw.astype(np.float32) / np.float32(depth_scale)
-    for value in invalid_values:
-        depth_m[raw == value] = 0.0
-    return depth_m

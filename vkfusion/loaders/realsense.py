@@ -9,7 +9,6 @@ import numpy as np
 
 from ..errors import DataError
 from .base import CameraInfo, DataLoader, RawFrame, log
-from .images import depth_to_m
 
 LIVE = "realsense"
 
@@ -144,12 +143,12 @@ class RealSenseLoader(DataLoader):
         depth = frames.get_depth_frame()
         if not depth:
             raise DataError(self.source, f"frameset {frames.get_frame_number()} has no depth frame")
-        depth_m = depth_to_m(np.asanyarray(depth.get_data()), self.depth_scale)
+        depth_raw = np.array(depth.get_data(), dtype=np.uint16)  # a copy: the sensor frame is released
         color = None
         if self._load_color and self._has_color:
             color_frame = frames.get_color_frame()
             color = _color_rgb(self._rs, color_frame) if color_frame else None
-        return RawFrame(frames.get_timestamp() / 1000.0, depth_m, color, None, self.source)
+        return RawFrame(frames.get_timestamp() / 1000.0, None, color, None, self.source, depth_raw=depth_raw)
 
     def close(self) -> None:
         if not self._closed:

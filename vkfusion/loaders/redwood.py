@@ -11,7 +11,7 @@ from ..errors import DataError
 from ..io.trajectory import read_log
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
 from .icl_nuim import numbered_images
-from .images import depth_to_m, read_color, read_depth_png
+from .images import read_color, read_depth_png
 from .jsonfile import number, read_json
 
 DEPTH_SCALE = 1000.0
@@ -74,6 +74,6 @@ class RedwoodLoader(DataLoader):
     def _load(self, index: int) -> RawFrame:
         path = self._depth_files[index]
         number_ = int(path.stem)
-        depth_m = depth_to_m(read_depth_png(path), self.depth_scale)
+        depth_raw = read_depth_png(path)
         color = read_color(self._color_files[index]) if self._color_files else None
-        return RawFrame(number_ / FPS, depth_m, color, self._poses.get(number_), str(path))
+        return RawFrame(number_ / FPS, None, color, self._poses.get(number_), str(path), depth_raw=depth_raw)

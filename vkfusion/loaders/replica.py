@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.trajectory import read_matrix_lines
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
-from .images import depth_to_m, read_color, read_depth_png
+from .images import read_color, read_depth_png
 from .jsonfile import number, read_json
 
 FPS = 30.0
@@ -85,7 +85,7 @@ class ReplicaLoader(DataLoader):
     def _load(self, index: int) -> RawFrame:
         path = self._depth_files[index]
         n = self._numbers[index]
-        depth_m = depth_to_m(read_depth_png(path), self.depth_scale)
+        depth_raw = read_depth_png(path)
         color = read_color(path.with_name(f"frame{n:06d}.jpg")) if self.load_color else None
         T = None if self._poses is None else self._poses[n]
-        return RawFrame(n / FPS, depth_m, color, T, str(path))
+        return RawFrame(n / FPS, None, color, T, str(path), depth_raw=depth_raw)

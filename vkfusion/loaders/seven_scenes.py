@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import DataError
 from ..io.trajectory import numeric_lines, read_pose_file
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
-from .images import depth_to_m, read_color, read_depth_png
+from .images import read_color, read_depth_png
 
 DEPTH_SCALE = 1000.0
 INVALID_RAW = 65535
@@ -66,11 +66,12 @@ class SevenScenesLoader(DataLoader):
 
     def _load(self, index: int) -> RawFrame:
         path = self._depth_files[index]
-        depth_m = depth_to_m(read_depth_png(path), self.depth_scale, invalid_values=(INVALID_RAW,))
+        depth_raw = read_depth_png(path)
         stem = path.name[: -len(".depth.png")]
         pose_path = path.with_name(stem + ".pose.txt")
         T = read_pose_file(pose_path) if pose_path.is_file() else None
-        return RawFrame(self._numbers[index] / FPS, depth_m, self._color(stem), T, str(path))
+        return RawFrame(self._numbers[index] / FPS, None, self._color(stem), T, str(path), depth_raw=depth_raw,
+                        depth_raw_max=INVALID_RAW - 1)
 
     def _color(self, stem: str) -> Optional[np.ndarray]:
         if not self.load_color:

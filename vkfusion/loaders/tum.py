@@ -12,7 +12,7 @@ from ..errors import DataError
 from ..io.associate import associate
 from ..io.trajectory import interpolate_poses, read_tum
 from .base import CameraInfo, DataLoader, RawFrame, check_folder, log
-from .images import depth_to_m, read_color, read_depth_png
+from .images import read_color, read_depth_png
 
 PRESETS = {
     "fr1": CameraInfo(517.3, 516.5, 318.6, 255.3, 640, 480, "TUM fr1 preset"),
@@ -116,6 +116,6 @@ class TUMLoader(DataLoader):
 
     def _load(self, index: int) -> RawFrame:
         path = self._depth_files[index]
-        depth_m = depth_to_m(read_depth_png(path), self.depth_scale)
+        depth_raw = read_depth_png(path)
         color = read_color(self._color_files[index]) if self._color_files else None
-        return RawFrame(float(self._t_depth[index]), depth_m, color, self._poses[index], str(path))
+        return RawFrame(float(self._t_depth[index]), None, color, self._poses[index], str(path), depth_raw=depth_raw)
