@@ -3,7 +3,8 @@
 // Bindings: 0 raw (uint[], read, ceil(count/2) words), 1 depth_m (float[], write, count).
 // Push constants: float inv_scale (metres per raw unit); float depth_min_m; float depth_max_m;
 //                 uint count (16 bytes).
-// Local size: 256 x 1 x 1; one invocation per pixel, out-of-range invocations return.
+// Local size: 256 x 1 x 1; each invocation converts the 4 pixels 4i..4i+3 (two raw words;
+// dispatch ceil(count/4)), pixels from count on are skipped.
 // Reference: vkfusion.reference.surface_measurement.depth_convert
 #version 450
 
@@ -19,12 +20,19 @@ layout(push_constant) uniform Push {
     uint count;
 } pc;
 
-void main() {
-    uint i = gl_GlobalInvocationID.x;
-    if (i >= pc.count) return;
-    uint word = raw[i >> 1];
-    uint value = (i & 1u) == 0u ? (word & 0xFFFFu) : (word >> 16);
+float metres(uint value) {
     float d = float(value) * pc.inv_scale;
-    bool valid = d >= pc.depth_min_m && d <= pc.depth_max_m;
-    depth_m[i] = valid ? d : 0.0;
+    return d >= pc.depth_min_m && d <= pc.depth_max_m ? d : 0.0;
+}
+
+void main() {
+    uint first = 4u * gl_GlobalInvocationID.x;
+    if (first >= pc.count) return;
+    for (uint k = 0u; k < 4u; k += 2u) {
+        uint i = first + k;
+        if (i >= pc.count) return;
+        uint word = raw[i >> 1];
+        depth_m[i] = metres(word & 0xFFFFu);
+        if (i + 1u < pc.count) depth_m[i + 1u] = metres(word >> 16);
+    }
 }

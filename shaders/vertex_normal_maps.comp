@@ -7,7 +7,8 @@
 //           each width*height.
 // Push constants: vec4 intr (fx, fy, cx, cy in pixels of this level); uint width, height;
 //                 uint pad[2] (32 bytes).
-// Local size: 16 x 8 x 1; one invocation per pixel, out-of-image invocations return.
+// Local size: 16 x 8 x 1; each invocation takes PIXELS_PER_INVOCATION (4) horizontally adjacent
+// pixels (dispatch ceil(width/4) x height; lavapipe pays per workgroup), skipping outside ones.
 // Reference: vkfusion.reference.surface_measurement.vertex_map / normal_map
 #version 450
 #extension GL_GOOGLE_include_directive : require
@@ -43,12 +44,21 @@ vec4 normal_from(vec4 v, vec4 right, vec4 down) {
     return vec4(dot(n, v.xyz) > 0.0 ? -n : n, 1.0);
 }
 
+const uint PIXELS_PER_INVOCATION = 4u;
+
 void main() {
-    uvec2 p = gl_GlobalInvocationID.xy;
-    if (p.x >= pc.width || p.y >= pc.height) return;
-    uint i = p.y * pc.width + p.x;
-    vec4 v = vertex_at(p);
-    vertex_map[i] = v;
-    bool interior = p.x + 1u < pc.width && p.y + 1u < pc.height;
-    normal_map[i] = interior ? normal_from(v, vertex_at(p + uvec2(1, 0)), vertex_at(p + uvec2(0, 1))) : INVALID_VEC4;
+    uvec2 p0 = uvec2(gl_GlobalInvocationID.x * PIXELS_PER_INVOCATION, gl_GlobalInvocationID.y);
+    if (p0.x >= pc.width || p0.y >= pc.height) return;
+    bool below = p0.y + 1u < pc.height;
+    vec4 v = vertex_at(p0);
+    for (uint k = 0u; k < PIXELS_PER_INVOCATION; ++k) {
+        uvec2 p = p0 + uvec2(k, 0u);
+        if (p.x >= pc.width) return;
+        uint i = p.y * pc.width + p.x;
+        bool right_ok = p.x + 1u < pc.width;
+        vec4 right = right_ok ? vertex_at(p + uvec2(1, 0)) : INVALID_VEC4;
+        vertex_map[i] = v;
+        normal_map[i] = right_ok && below ? normal_from(v, right, vertex_at(p + uvec2(0, 1))) : INVALID_VEC4;
+        v = right;
+    }
 }

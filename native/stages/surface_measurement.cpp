@@ -45,6 +45,8 @@ static_assert(sizeof(VertexNormalPush) == 32);
 
 constexpr uint32_t kMaxRadiusPx = 15;
 constexpr uint32_t kBilateralPixelsPerInvocation = 8;  // PIXELS_PER_INVOCATION in bilateral_filter.comp
+constexpr uint32_t kVertexNormalPixelsPerInvocation = 4;
+constexpr uint32_t kConvertPixelsPerInvocation = 4;  // depth_convert.comp  // PIXELS_PER_INVOCATION in vertex_normal_maps.comp
 
 void check_params(uint32_t width, uint32_t height, uint32_t levels, const BilateralParams& p) {
     if (width == 0 || height == 0) throw std::invalid_argument("SurfaceMeasurement: width and height must be > 0");
@@ -126,7 +128,8 @@ void SurfaceMeasurement::record(CommandStream& stream, const std::array<float, 4
 void SurfaceMeasurement::record_convert(CommandStream& stream) const {
     uint32_t count = sizes_[0].first * sizes_[0].second;
     ConvertPush push{convert_params_.inv_scale, convert_params_.depth_min_m, convert_params_.depth_max_m, count};
-    stream.dispatch_threads(*convert_, {raw_u16_.get(), raw_depth_m_.get()}, &push, sizeof(push), count);
+    stream.dispatch_threads(*convert_, {raw_u16_.get(), raw_depth_m_.get()}, &push, sizeof(push),
+                            (count + kConvertPixelsPerInvocation - 1) / kConvertPixelsPerInvocation);
 }
 
 void SurfaceMeasurement::record_bilateral(CommandStream& stream) const {
@@ -150,8 +153,9 @@ void SurfaceMeasurement::record_pyramid_step(CommandStream& stream, uint32_t coa
 void SurfaceMeasurement::record_vertex_normal(CommandStream& stream, uint32_t level,
                                               const std::array<float, 4>& intr) const {
     VertexNormalPush push{{intr[0], intr[1], intr[2], intr[3]}, sizes_[level].first, sizes_[level].second, 0, 0};
+    uint32_t threads_x = (sizes_[level].first + kVertexNormalPixelsPerInvocation - 1) / kVertexNormalPixelsPerInvocation;
     stream.dispatch_threads(*vertex_normal_, {depth_[level].get(), vertex_[level].get(), normal_[level].get()},
-                            &push, sizeof(push), sizes_[level].first, sizes_[level].second);
+                            &push, sizeof(push), threads_x, sizes_[level].second);
 }
 
 void SurfaceMeasurement::check_level(uint32_t level) const {
