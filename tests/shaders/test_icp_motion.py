@@ -120,6 +120,25 @@ def test_per_level_live_arrays(icp_320):
     assert dt <= 1e-3 and dr <= 0.1
 
 
+@pytest.mark.parametrize("model_level", [1, 2])
+def test_recovers_known_motion_against_a_coarser_model(ctx, model_level):
+    """The model raycast at pyramid level 1 or 2 (what KinectFusion's prediction_level gives);
+    every live level associates with it (ICP_MODEL_SHIFT)."""
+    intr = intrinsics(320)
+    icp = ICP(intr, device=ctx, model_level=model_level)
+    B = A @ pose(*MOTIONS[0])
+    model_v, model_n = render(intr.scaled(model_level), A)
+    live_v, live_n = to_camera(*render(intr, B), B)
+    result = icp.track_arrays(live_v, live_n, model_v, model_n, A, A)
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1  # the same 1 mm / 0.1 degree as at full resolution
+    assert not result.degenerate and result.inlier_ratio > 0.8
+    with pytest.raises(ValueError, match="model_vertex must have shape"):
+        icp.upload_model(*render(intr, A))  # level-0 maps where level-`model_level` ones belong
+    with pytest.raises(ValueError, match="model_level"):
+        ICP(intr, device=ctx, model_level=3)
+
+
 def test_shared_reduction_path_recovers_motion(ctx):
     icp = ICP(intrinsics(160), device=ctx, use_subgroups=False)
     assert not icp.uses_subgroups
