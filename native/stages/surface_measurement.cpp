@@ -45,8 +45,8 @@ static_assert(sizeof(VertexNormalPush) == 32);
 
 constexpr uint32_t kMaxRadiusPx = 15;
 constexpr uint32_t kBilateralPixelsPerInvocation = 8;  // PIXELS_PER_INVOCATION in bilateral_filter.comp
-constexpr uint32_t kVertexNormalPixelsPerInvocation = 4;
-constexpr uint32_t kConvertPixelsPerInvocation = 4;  // depth_convert.comp  // PIXELS_PER_INVOCATION in vertex_normal_maps.comp
+constexpr uint32_t kVertexNormalPixelsPerInvocation = 4;  // PIXELS_PER_INVOCATION in vertex_normal_maps.comp
+constexpr uint32_t kConvertPixelsPerInvocation = 4;  // pixels per invocation of depth_convert.comp
 
 void check_params(uint32_t width, uint32_t height, uint32_t levels, const BilateralParams& p) {
     if (width == 0 || height == 0) throw std::invalid_argument("SurfaceMeasurement: width and height must be > 0");

@@ -64,7 +64,8 @@ static_assert(sizeof(RenderPush) == 80);
 constexpr uint32_t kFlagCosDepth = 1;
 constexpr uint32_t kFlagColor = 2;
 constexpr uint64_t kMaxPixels = uint64_t(65535) * 64;  // one-dimensional dispatches of 64 threads
-// Workgroups of tsdf_integrate; each loops over the listed bricks with this stride.
+// Workgroups of tsdf_integrate; each loops over the listed bricks with this stride (lavapipe pays
+// per workgroup: of 64..4096, 128 was fastest on the 7-Scenes kitchen).
 constexpr uint64_t kIntegrateGroups = 128;
 
 using Vec3 = std::array<float, 3>;
