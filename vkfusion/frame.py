@@ -65,6 +65,13 @@ class Frame:
         self.depth_range_m = (float(depth_range_m[0]), float(depth_range_m[1]))
         self._depth_m = depth_m
 
+    def raw_valid_range_m(self) -> tuple[float, float]:
+        """(min, max) metres that raw_depth_to_m keeps for depth_raw: depth_range_m with values
+        above depth_raw_max excluded (raw values are integers, so those below (depth_raw_max +
+        0.5) / depth_scale). Raw 0 gives 0 m, which is invalid anyway."""
+        lo, hi = self.depth_range_m
+        return lo, min(hi, (self.depth_raw_max + 0.5) / self.depth_scale)
+
     @property
     def depth_m(self) -> np.ndarray:
         if self._depth_m is None:

@@ -131,9 +131,8 @@ class KinectFusion:
         if frame.depth_raw is None:
             self._measure.upload_depth_m(self._check_frame(frame))
             return
-        lo, hi = frame.depth_range_m
-        # raw values are integers: below raw_max + 0.5 keeps exactly those <= raw_max
-        lo, hi = max(lo, c.depth_min_m), min(hi, c.depth_max_m, (frame.depth_raw_max + 0.5) / frame.depth_scale)
+        lo, hi = frame.raw_valid_range_m()
+        lo, hi = max(lo, c.depth_min_m), min(hi, c.depth_max_m)
         if lo > hi:  # the loader's and the configuration's depth ranges do not overlap
             self._measure.upload_depth_m(np.zeros(frame.depth_raw.shape, np.float32))
             return

@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .camera import Intrinsics
+from .checks import check_positive
 from .se3 import check_rigid, exp_so3, orthonormalize
 
 UPPER = np.triu_indices(6)
@@ -128,13 +129,6 @@ def pack_map(name: str, points: np.ndarray, shape: tuple[int, int]) -> np.ndarra
     return out
 
 
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
-
-
 @dataclass
 class _Health:
     eq: Optional[NormalEquations] = None
@@ -180,7 +174,7 @@ class ICP:
         iterations = tuple(iterations)
         if len(iterations) != levels or any(int(i) != i or i < 0 for i in iterations) or sum(iterations) == 0:
             raise ValueError(f"iterations must be {levels} non-negative integers, not all 0, got {iterations!r}")
-        angle = _positive("angle_threshold_deg", angle_threshold_deg)
+        angle = check_positive("angle_threshold_deg", angle_threshold_deg)
         if angle > 180.0:
             raise ValueError(f"angle_threshold_deg must be <= 180, got {angle!r}")
         if int(model_level) != model_level or not 0 <= model_level < levels:
@@ -189,12 +183,12 @@ class ICP:
         self.levels = int(levels)
         self.model_level = int(model_level)
         self.iterations = tuple(int(i) for i in iterations)
-        self.distance_threshold_m = _positive("distance_threshold_m", distance_threshold_m)
+        self.distance_threshold_m = check_positive("distance_threshold_m", distance_threshold_m)
         self.angle_threshold_deg = angle
-        self.min_rotation_rad = _positive("min_rotation_rad", min_rotation_rad)
-        self.min_translation_m = _positive("min_translation_m", min_translation_m)
-        self.max_condition_number = _positive("max_condition_number", max_condition_number)
-        self.downsample_max_spread_m = _positive("downsample_max_spread_m", downsample_max_spread_m)
+        self.min_rotation_rad = check_positive("min_rotation_rad", min_rotation_rad)
+        self.min_translation_m = check_positive("min_translation_m", min_translation_m)
+        self.max_condition_number = check_positive("max_condition_number", max_condition_number)
+        self.downsample_max_spread_m = check_positive("downsample_max_spread_m", downsample_max_spread_m)
         self.context = default_context(device)
         self.noise_weights = bool(noise_weights)
         self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,

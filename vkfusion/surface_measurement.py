@@ -8,16 +8,10 @@ import numpy as np
 
 from . import _native
 from .camera import Intrinsics
+from .checks import check_positive
 from .engine import CommandStream, default_context
 
 __all__ = ["SurfaceMeasurement"]
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
 
 
 class SurfaceMeasurement:
@@ -45,8 +39,8 @@ class SurfaceMeasurement:
             raise ValueError(f"radius_px must be an integer in [0, 15], got {radius_px!r}")
         self.intrinsics = intrinsics
         self.levels = int(levels)
-        self.sigma_space_px = _positive("sigma_space_px", sigma_space_px)
-        self.sigma_depth_m = _positive("sigma_depth_m", sigma_depth_m)
+        self.sigma_space_px = check_positive("sigma_space_px", sigma_space_px)
+        self.sigma_depth_m = check_positive("sigma_depth_m", sigma_depth_m)
         self.radius_px = int(radius_px)
         self.context = default_context(device)
         self.native = _native.SurfaceMeasurement(
@@ -68,8 +62,8 @@ class SurfaceMeasurement:
         if depth_raw.dtype != np.uint16 or depth_raw.ndim != 2:
             raise ValueError(f"depth_raw must be a 2-D uint16 array, got {depth_raw.dtype} {depth_raw.shape}")
         self.intrinsics.check_image("depth_raw", depth_raw)
-        depth_scale = _positive("depth_scale", depth_scale)
-        depth_max_m = _positive("depth_max_m", depth_max_m)
+        depth_scale = check_positive("depth_scale", depth_scale)
+        depth_max_m = check_positive("depth_max_m", depth_max_m)
         depth_min_m = float(depth_min_m)
         if not np.isfinite(depth_min_m) or not 0.0 <= depth_min_m <= depth_max_m:
             raise ValueError(f"depth_min_m must be finite and in [0, depth_max_m], got {depth_min_m!r}")

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import _native
 from .camera import Intrinsics
+from .checks import check_positive
 from .engine import default_context
 from .se3 import check_rigid
 from .voxel_grid import pack_colors, to_grid, unpack_colors, unpack_voxels
@@ -27,13 +28,6 @@ def _vec3(name: str, value) -> tuple[float, float, float]:
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
     return tuple(float(x) for x in a)
-
-
-def _positive(name: str, value) -> float:
-    v = float(value)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return v
 
 
 def _resolution(value) -> tuple[int, int, int]:
@@ -50,10 +44,10 @@ class TSDFVolume:
                  truncation_m: float = 0.04, max_weight: float = 128.0, color: bool = False, device=None):
         desc = _native.GridDesc()
         desc.resolution = _resolution(resolution)
-        desc.voxel_size_m = _positive("voxel_size_m", voxel_size_m)
+        desc.voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
         desc.origin_m = _vec3("origin_m", origin_m)
-        desc.truncation_m = _positive("truncation_m", truncation_m)
-        desc.max_weight = _positive("max_weight", max_weight)
+        desc.truncation_m = check_positive("truncation_m", truncation_m)
+        desc.max_weight = check_positive("max_weight", max_weight)
         desc.color = bool(color)
         self._ctx = default_context(device)
         self._native = _native.TsdfVolume(self._ctx, desc)
