@@ -1,7 +1,10 @@
 // Trilinear sampling of the packed TSDF (tsdf_voxel.glsl must be included first).
 // Grid geometry: origin_m is the corner of voxel (0, 0, 0); voxel (i, j, k) has its centre at
-// origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_m. A sample is defined only where all 8
-// surrounding voxel centres exist and have weight > 0 (unobserved voxels are unknown, not surface).
+// origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_m. A sample is the trilinear interpolation over
+// the observed (weight > 0) of its 8 surrounding voxel centres, their interpolation weights
+// renormalised to sum to 1; it is defined where the 8 centres exist and at least one is observed
+// (unobserved voxels are unknown, not surface; requiring all 8 left holes around every missing
+// depth pixel, at depth edges and on slanted surfaces).
 // Reference: vkfusion.reference.raycast.sample_tsdf
 #ifndef VKF_TSDF_SAMPLE_GLSL
 #define VKF_TSDF_SAMPLE_GLSL
@@ -12,7 +15,19 @@ struct Grid {
     uvec3 res;
 };
 
-// Trilinear TSDF at world point p_w; false when a corner is outside the grid or unobserved.
+// Linear interpolation of two values of which at least one is known (the known one when only
+// one is); false when neither is.
+bool lerp_known(float f0, bool ok0, float f1, bool ok1, float t, out float f) {
+    f = ok0 && ok1 ? mix(f0, f1, t) : (ok0 ? f0 : f1);
+    return ok0 || ok1;
+}
+
+bool lerp_observed(uint v0, uint v1, float t, out float f) {
+    return lerp_known(voxel_tsdf(v0), (v0 >> 16) != 0u, voxel_tsdf(v1), (v1 >> 16) != 0u, t, f);
+}
+
+// Trilinear TSDF at world point p_w over its observed corners; false when a corner is outside the
+// grid or none is observed.
 bool sample_tsdf(Grid g, vec3 p_w, out float f) {
     f = 0.0;
     vec3 c = (p_w - g.origin_m) / g.voxel_m - 0.5;
@@ -23,20 +38,15 @@ bool sample_tsdf(Grid g, vec3 p_w, out float f) {
     uint sy = g.res.x;
     uint sz = g.res.x * g.res.y;
     uint b = i.x + sy * i.y + sz * i.z;
-    uint v000 = load_voxel(b);
-    if ((v000 >> 16) == 0u) return false;  // one load decides most samples in unobserved space
-    uint v100 = load_voxel(b + 1u);
-    uint v010 = load_voxel(b + sy), v110 = load_voxel(b + sy + 1u);
-    uint v001 = load_voxel(b + sz), v101 = load_voxel(b + sz + 1u);
-    uint v011 = load_voxel(b + sz + sy), v111 = load_voxel(b + sz + sy + 1u);
-    uint w = min(min(min(v000, v100), min(v010, v110)), min(min(v001, v101), min(v011, v111)));
-    if ((w >> 16) == 0u) return false;
-    float x00 = mix(voxel_tsdf(v000), voxel_tsdf(v100), a.x);
-    float x10 = mix(voxel_tsdf(v010), voxel_tsdf(v110), a.x);
-    float x01 = mix(voxel_tsdf(v001), voxel_tsdf(v101), a.x);
-    float x11 = mix(voxel_tsdf(v011), voxel_tsdf(v111), a.x);
-    f = mix(mix(x00, x10, a.y), mix(x01, x11, a.y), a.z);
-    return true;
+    uint v[8];
+    for (uint n = 0u; n < 8u; ++n) v[n] = load_voxel(b + (n & 1u) + sy * ((n >> 1) & 1u) + sz * (n >> 2));
+    float e[4];
+    bool e_ok[4];
+    for (uint q = 0u; q < 4u; ++q) e_ok[q] = lerp_observed(v[2u * q], v[2u * q + 1u], a.x, e[q]);
+    float fy[2];
+    bool fy_ok[2];
+    for (uint q = 0u; q < 2u; ++q) fy_ok[q] = lerp_known(e[2u * q], e_ok[2u * q], e[2u * q + 1u], e_ok[2u * q + 1u], a.y, fy[q]);
+    return lerp_known(fy[0], fy_ok[0], fy[1], fy_ok[1], a.z, f);
 }
 
 // Central-difference gradient of the trilinear TSDF (step one voxel); false where undefined.

@@ -97,10 +97,15 @@ def test_raycast_of_integrated_plane_within_1mm(ctx):
     plane_z = 1.2345
     vol.integrate(np.full((60, 80), plane_z - 0.03, np.float32), intr, T)
     vertex, normal, depth = vol.raycast(intr, T)
-    assert np.all(depth[4:-4, 4:-4] > 0)  # the outer ~2 voxels of the frustum lack observed neighbours
-    assert np.abs(depth[depth > 0] - (plane_z - 0.03)).max() <= 1e-3  # 1 mm
-    assert np.abs(vertex[depth > 0][:, 2] - plane_z).max() <= 1e-3
-    assert _angle_deg(normal[depth > 0], np.array([0.0, 0.0, -1.0])).max() <= 2.0
+    assert np.all(depth[1:-1, 1:-1] > 0)  # samples over the observed corners reach the frustum's rim
+    inner = np.zeros(depth.shape, bool)  # pixels whose samples keep 2 voxels from the frustum's rim
+    inner[4:-4, 4:-4] = True
+    assert np.abs(depth[inner] - (plane_z - 0.03)).max() <= 1e-3  # 1 mm
+    assert np.abs(vertex[inner][:, 2] - plane_z).max() <= 1e-3
+    # on the image border some corners lie outside the frustum: at most 0.3 voxel off
+    assert np.abs(depth[depth > 0] - (plane_z - 0.03)).max() <= 0.3 * 0.025
+    assert _angle_deg(normal[inner], np.array([0.0, 0.0, -1.0])).max() <= 2.0
+    assert _angle_deg(normal[depth > 0], np.array([0.0, 0.0, -1.0])).max() <= 12.0  # one-sided at the rim
 
 
 def test_unobserved_volume_has_no_surface(ctx):

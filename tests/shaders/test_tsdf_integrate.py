@@ -41,8 +41,12 @@ def _compare(vol, s, before_t, before_w, weighting="constant"):
     np.testing.assert_allclose(t[ok], r.tsdf[ok], atol=TSDF_TOL, rtol=0)
     np.testing.assert_allclose(w[ok], r.weight[ok], atol=WEIGHT_TOL, rtol=0)
     listed = vol.native.download_integrated_bricks()
-    needed = ref.brick_linear_index(ref.bricks_of(r.updated))
+    needed = ref.brick_linear_index(ref.bricks_of(r.updated & ~r.ambiguous))
     assert np.isin(needed, listed).all()  # the brick marking is conservative
+    marked = ref.mark_bricks(s["depth"], s["intr"], s["T"], s["origin"], s["voxel"], vol.truncation_m, w.shape)
+    linear = lambda b: np.sort(b[:, 0] + B[0] * (b[:, 1] + B[1] * b[:, 2]))  # noqa: E731
+    B = ref.brick_resolution(w.shape)
+    assert np.isin(linear(marked.sure), listed).all() and np.isin(listed, linear(marked.maybe)).all()
     assert len(np.unique(listed)) == len(listed)  # each brick listed once
     flags = vol.grid.download_brick_flags().reshape(ref.brick_resolution(w.shape)[::-1]).transpose(2, 1, 0)
     np.testing.assert_array_equal(flags != 0, ref.brick_occupancy(w))  # occupancy is exact
@@ -74,7 +78,7 @@ def test_all_invalid_depth_changes_nothing(ctx):
     np.testing.assert_array_equal(vol.grid.download_tsdf(), before)
 
 
-def test_free_space_beyond_the_band_is_not_carved(ctx):
+def test_a_surface_behind_the_volume_marks_nothing(ctx):
     intr = Intrinsics(40, 30, 30.0, 30.0, 19.5, 14.5)
     vol = TSDFVolume(16, 0.05, (-0.4, -0.4, 0.5), 0.1, MAX_WEIGHT)
     vol.integrate(np.full((30, 40), 5.0, np.float32), intr, np.eye(4))  # surface far behind the volume
@@ -89,10 +93,16 @@ def test_band_edges_and_brick_list(ctx):
     vol.integrate(np.full((30, 40), 1.0, np.float32), intr, np.eye(4))  # plane z = 1 m, band 0.9 .. 1.1 m
     t, w = vol.tsdf(), vol.weight()
     z = (np.arange(27) + 0.5) * 0.05 + 0.5
-    observed_z = z[(w > 0).any(axis=(0, 1))]
-    assert observed_z.min() > 0.9 - 1e-6 and observed_z.max() < 1.1 + 1e-6  # only the band
-    assert (w > 0).sum() > 500 and np.all(np.abs(t[w > 0]) <= 1.0)
+    observed = w > 0
+    assert z[observed.any(axis=(0, 1))].max() < 1.1 + 1e-6  # nothing behind the band
+    in_front = observed & (z < 0.9 - 1e-6)
+    assert in_front.any() and np.all(t[in_front] == 1.0)  # free space in front of the band is carved ...
     listed = vol.native.download_integrated_bricks()
+    listed_mask = np.isin(np.arange(np.prod(ref.brick_resolution(w.shape))), listed)
+    listed_mask = listed_mask.reshape(ref.brick_resolution(w.shape)[::-1]).transpose(2, 1, 0)
+    bricks = np.argwhere(listed_mask)
+    assert np.all(ref.brick_mask(bricks, w.shape)[observed])  # ... only inside the listed bricks
+    assert (observed & (np.abs(z - 1.0) <= 0.1)).sum() > 500 and np.all(np.abs(t[observed]) <= 1.0)
     assert 0 < len(listed) < np.prod(ref.brick_resolution((21, 19, 27)))  # far bricks are not visited
 
 

@@ -31,24 +31,28 @@ class Grid:
 
 
 def sample_tsdf(g: Grid, p_w: np.ndarray):
-    """Trilinear TSDF at (N, 3) world points -> (f (N,), ok (N,)); ok is False where a corner is
-    outside the grid or has weight 0."""
+    """Trilinear TSDF at (N, 3) world points over the observed (weight > 0) corners, their
+    interpolation weights renormalised -> (f (N,), ok (N,)); ok is False where a corner is
+    outside the grid or none is observed."""
     c = (p_w - g.origin_m) / g.voxel_size_m - 0.5
     c0 = np.floor(c)
     ok = np.all(c0 >= 0, axis=1) & np.all(c0 + 1 <= g.res - 1, axis=1)
     i = np.where(ok[:, None], c0, 0).astype(np.int64)
     a = c - c0
     f = np.zeros(len(p_w))
+    w_sum = np.zeros(len(p_w))
     for dx in (0, 1):
         for dy in (0, 1):
             for dz in (0, 1):
                 idx = (i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz)
-                ok &= g.weight[idx] > 0
                 wx = a[:, 0] if dx else 1 - a[:, 0]
                 wy = a[:, 1] if dy else 1 - a[:, 1]
                 wz = a[:, 2] if dz else 1 - a[:, 2]
-                f += wx * wy * wz * g.tsdf[idx]
-    return np.where(ok, f, 0.0), ok
+                w = np.where(g.weight[idx] > 0, wx * wy * wz, 0.0)
+                f += w * g.tsdf[idx]
+                w_sum += w
+    ok &= w_sum > 0
+    return np.where(ok, f / np.where(ok, w_sum, 1.0), 0.0), ok
 
 
 def tsdf_gradient(g: Grid, p_w: np.ndarray):

@@ -1,8 +1,15 @@
 """numpy reference of TSDF integration (shaders/tsdf_integrate.comp, tsdf_brick_mark.comp,
-tsdf_brick_compact.comp) and of the brick occupancy flags (shaders/include/tsdf_voxel.glsl).
+tsdf_brick_compact.comp, shaders/include/tsdf_update.glsl) and of the brick occupancy flags
+(shaders/include/tsdf_voxel.glsl).
 
 Voxel arrays are (X, Y, Z) indexed [i, j, k]; voxel (i, j, k) has its centre at
 origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m. Geometry is evaluated in float64.
+
+The integration rule (both maps): a frame marks the bricks (8^3 voxels) its truncation band can
+reach (`mark_bricks`, conservative); every voxel of a marked brick whose centre projects to a
+valid pixel with sdf = depth - z_cam >= -truncation is averaged with tsdf_obs =
+min(sdf / truncation, 1) (free space in front of the surface is carved, within marked bricks);
+colour only where |sdf| <= truncation.
 """
 from __future__ import annotations
 
@@ -16,6 +23,9 @@ from ..se3 import inverse
 COLOR_WEIGHT_SCALE = 8.0  # colour weight is stored in the alpha byte in units of 1/8
 AMBIGUOUS_PIXEL = 1e-3  # projections this close to a pixel boundary may round either way on the GPU
 AMBIGUOUS_METRES = 1e-5  # sdf this close to -truncation or +truncation may fall either side
+PIXEL_MARGIN = 0.51  # brick marking: pieces are dilated by this many pixels (tsdf_brick_mark.comp)
+VOXEL_MARGIN = 0.01  # ... and their world boxes by this many voxels
+AMBIGUOUS_VOXELS = 0.005  # box faces this close to a brick face may mark it or not on the GPU
 
 
 class IntegrateResult(NamedTuple):
@@ -53,6 +63,99 @@ def brick_linear_index(bricks: np.ndarray) -> np.ndarray:
     bx, by, bz = np.nonzero(bricks)
     BX, BY, _ = bricks.shape
     return np.sort(bx + BX * (by + BY * bz))
+
+
+class MarkedBricks(NamedTuple):
+    """Brick coordinates (N, 3) int64 (bx, by, bz), sorted, that a frame marks: `sure` are marked on
+    any device, `maybe` (a superset of sure) may be marked where float32 rounding decides."""
+
+    sure: np.ndarray
+    maybe: np.ndarray
+
+
+def _piece_boxes(depth_m: np.ndarray, truncation_m: float):
+    """Frustum pieces of tsdf_brick_mark: per 2x2 pixel block, one piece over the block when its
+    valid depths lie within one truncation of each other, else one per valid pixel.
+    -> (uv_lo (P, 2), uv_hi (P, 2), z (P, 2)) pixel-centre ranges and camera-z ranges."""
+    H, W = depth_m.shape
+    d = np.where(depth_m > 0, depth_m, 0.0).astype(np.float64)
+    dz = truncation_m * 1.001 + 1e-6
+    lo, hi, zs = [], [], []
+    for y0 in range(0, H, 2):
+        for x0 in range(0, W, 2):
+            x1, y1 = min(x0 + 1, W - 1), min(y0 + 1, H - 1)
+            px = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+            ds = [d[y, x] for x, y in px]
+            valid = [v for v in ds if v > 0]
+            if not valid:
+                continue
+            if max(valid) - min(valid) <= truncation_m:
+                lo.append((x0, y0)), hi.append((x1, y1))
+                zs.append((max(min(valid) - dz, 0.0), max(valid) + dz))
+                continue
+            for (x, y), v in zip(px, ds):
+                if v > 0:
+                    lo.append((x, y)), hi.append((x, y)), zs.append((max(v - dz, 0.0), v + dz))
+    as_array = lambda a: np.array(a, np.float64).reshape(-1, 2)  # noqa: E731
+    return as_array(lo), as_array(hi), as_array(zs)
+
+
+def _brick_ranges(g_lo: np.ndarray, g_hi: np.ndarray, margin: float, resolution) -> tuple[np.ndarray, np.ndarray]:
+    """Brick index ranges [b0, b1] (inclusive) of voxel-index boxes dilated by `margin` voxels,
+    clamped to the volume (resolution) or unbounded (None); empty where b0 > b1."""
+    lo, hi = g_lo - margin, g_hi + margin
+    if resolution is None:
+        return np.floor(lo).astype(np.int64) >> 3, np.floor(hi).astype(np.int64) >> 3
+    top = np.asarray(resolution, np.float64) - 1
+    outside = np.any(g_lo > top + VOXEL_MARGIN, axis=1) | np.any(g_hi < -VOXEL_MARGIN, axis=1)
+    b0 = np.clip(lo, 0, top).astype(np.int64) >> 3
+    b1 = np.clip(hi, 0, top).astype(np.int64) >> 3
+    b1[outside] = b0[outside] - 1
+    return b0, b1
+
+
+def _bricks_in_ranges(b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+    out = [np.stack(np.meshgrid(*[np.arange(a, b + 1) for a, b in zip(lo, hi)], indexing="ij"), -1).reshape(-1, 3)
+           for lo, hi in zip(b0, b1) if np.all(hi >= lo)]
+    if not out:
+        return np.zeros((0, 3), np.int64)
+    return np.unique(np.concatenate(out), axis=0)
+
+
+def mark_bricks(depth_m: np.ndarray, intr: Intrinsics, T_world_cam: np.ndarray, origin_m, voxel_size_m: float,
+                truncation_m: float, resolution=None) -> MarkedBricks:
+    """Bricks of 8^3 voxels that tsdf_brick_mark (dense, `resolution` = the volume's) or
+    block_request (sparse, resolution None: unbounded, origin_m = the world origin) marks for one
+    depth image: every brick holding a voxel centre inside the world box of a frustum piece
+    (`_piece_boxes`, pixel squares dilated by PIXEL_MARGIN) dilated by VOXEL_MARGIN voxels."""
+    uv_lo, uv_hi, z = _piece_boxes(np.asarray(depth_m), truncation_m)
+    if len(z) == 0:
+        empty = np.zeros((0, 3), np.int64)
+        return MarkedBricks(empty, empty)
+    T = np.asarray(T_world_cam, np.float64)
+    g = []
+    for c in range(8):
+        u = uv_hi[:, 0] + PIXEL_MARGIN if c & 1 else uv_lo[:, 0] - PIXEL_MARGIN
+        v = uv_hi[:, 1] + PIXEL_MARGIN if c & 2 else uv_lo[:, 1] - PIXEL_MARGIN
+        zc = z[:, c >> 2]
+        p_c = np.stack([(u - intr.cx) * zc / intr.fx, (v - intr.cy) * zc / intr.fy, zc], -1)
+        p_w = p_c @ T[:3, :3].T + T[:3, 3]
+        g.append((p_w - np.asarray(origin_m, np.float64)) / voxel_size_m - 0.5)
+    g = np.stack(g)
+    g_lo, g_hi = g.min(axis=0), g.max(axis=0)
+    sure = _bricks_in_ranges(*_brick_ranges(g_lo, g_hi, VOXEL_MARGIN - AMBIGUOUS_VOXELS, resolution))
+    maybe = _bricks_in_ranges(*_brick_ranges(g_lo, g_hi, VOXEL_MARGIN + AMBIGUOUS_VOXELS, resolution))
+    return MarkedBricks(sure, maybe)
+
+
+def brick_mask(bricks: np.ndarray, resolution) -> np.ndarray:
+    """(X, Y, Z) bool: voxels of the listed bricks ((N, 3) brick coordinates)."""
+    B = brick_resolution(resolution)
+    m = np.zeros(B, bool)
+    if len(bricks):
+        m[bricks[:, 0], bricks[:, 1], bricks[:, 2]] = True
+    full = np.repeat(np.repeat(np.repeat(m, BRICK_SIZE, 0), BRICK_SIZE, 1), BRICK_SIZE, 2)
+    return full[:resolution[0], :resolution[1], :resolution[2]]
 
 
 def voxel_centres(resolution, origin_m, voxel_size_m) -> np.ndarray:
@@ -113,12 +216,17 @@ def integrate(
     color: Optional[np.ndarray] = None,
     color_weight: Optional[np.ndarray] = None,
     color_image: Optional[np.ndarray] = None,
+    bricks: Optional[MarkedBricks] = None,
 ) -> IntegrateResult:
-    """One projective narrow-band integration (unquantised): sdf = depth(nearest pixel) - z_cam;
-    only voxels with -truncation_m <= sdf <= truncation_m are averaged, with tsdf_obs =
-    sdf / truncation_m (free space beyond the band is not carved). Colour (0..255 floats, weight
-    capped at min(max_weight, 255 / 8)) is averaged into the same voxels. `updated` in the result
-    marks the voxels the rule changed."""
+    """One projective integration (unquantised) of a dense volume under the module's rule:
+    voxels of the marked bricks (`bricks`, default `mark_bricks` of this volume) with sdf =
+    depth(nearest pixel) - z_cam >= -truncation_m are averaged with tsdf_obs =
+    min(sdf / truncation_m, 1). Colour (0..255 floats, weight capped at min(max_weight, 255 / 8))
+    is averaged into the voxels with |sdf| <= truncation_m. `updated` in the result marks the
+    voxels the rule changed; `ambiguous` those where float32 rounding (pixel choice, band edge,
+    brick marking) may decide differently on the GPU."""
+    if bricks is None:
+        bricks = mark_bricks(depth_m, intr, T_world_cam, origin_m, voxel_size_m, truncation_m, tsdf.shape)
     p_c = voxel_centres(tsdf.shape, origin_m, voxel_size_m) @ inverse(T_world_cam)[:3, :3].T
     p_c += inverse(T_world_cam)[:3, 3]
     inside, vi, ui, ambiguous = _project(p_c, intr, depth_m)
@@ -126,15 +234,19 @@ def integrate(
     sdf = d - p_c[..., 2]
     w_img = cos_depth_weights(depth_m, intr) if weighting == "cos_depth" else np.ones(depth_m.shape)
     w_obs = w_img[vi, ui]
-    update = inside & (d > 0) & (np.abs(sdf) <= truncation_m) & (w_obs > 0)
+    observed = inside & (d > 0) & (w_obs > 0)
+    band = observed & (np.abs(sdf) <= truncation_m)
+    sure, maybe = brick_mask(bricks.sure, tsdf.shape), brick_mask(bricks.maybe, tsdf.shape)
+    front = observed & (sdf > truncation_m)
+    update = band | (front & sure)
     ambiguous |= inside & (d > 0) & (np.abs(np.abs(sdf) - truncation_m) < AMBIGUOUS_METRES)
+    ambiguous |= front & maybe & ~sure
     w = weight.astype(np.float64)
-    t_obs = sdf / truncation_m
+    t_obs = np.minimum(sdf / truncation_m, 1.0)
     new_t = np.where(update, (w * tsdf + w_obs * t_obs) / np.where(update, w + w_obs, 1.0), tsdf)
     new_w = np.where(update, np.minimum(w + w_obs, max_weight), w)
     out_c = out_cw = None
     if color is not None and color_image is not None:
-        band = update
         cw = color_weight.astype(np.float64)
         c_obs = color_image[vi, ui].astype(np.float64)
         denom = np.where(band, cw + w_obs, 1.0)[..., None]

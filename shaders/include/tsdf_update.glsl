@@ -1,0 +1,74 @@
+// The per-voxel projective TSDF update (KinectFusion §3.3), written once for the dense and the
+// sparse integration kernels. Include after camera.glsl and tsdf_voxel.glsl; the including kernel
+// defines `float depth_at(ivec2 px)` (metres, 0 = invalid) for its depth image.
+//
+// Rule: a voxel of a marked brick / visible block whose centre (camera point p_c, z > 0) projects
+// to a pixel (nearest) with valid depth and sdf = depth - z >= -truncation is averaged into the
+// running Curless–Levoy mean with tsdf_obs = min(sdf / truncation, 1): in the band
+// |sdf| <= truncation it is the truncated distance, in front of it +1 (free space is carved within
+// the bricks the band touches). Colour is averaged only inside the band.
+// Reference: vkfusion.reference.tsdf.integrate
+#ifndef VKF_TSDF_UPDATE_GLSL
+#define VKF_TSDF_UPDATE_GLSL
+
+const uint FLAG_COS_DEPTH = 1u;   // w_obs = |cos θ| / depth instead of 1
+const uint FLAG_COLOR = 2u;       // integrate colour
+const float COLOR_WEIGHT_SCALE = 8.0;  // the colour weight is stored in the alpha byte in 1/8 units
+
+float depth_at(ivec2 px);
+
+struct Observation {
+    ivec2 px;     // the pixel the voxel projects to
+    float sdf;    // depth - z_cam, metres
+    float w_obs;  // weight of this observation (> 0)
+    bool band;    // |sdf| <= truncation: colour is averaged too
+};
+
+// |cos θ| / depth (1 for a fronto-parallel surface at 1 m on the optical axis), normal from
+// central differences of back-projected neighbours; 0 at the border or next to invalid depth.
+float cos_depth_weight(vec4 intr, ivec2 image, ivec2 px, float depth) {
+    if (px.x < 1 || px.y < 1 || px.x >= image.x - 1 || px.y >= image.y - 1) return 0.0;
+    ivec2 ex = ivec2(1, 0), ey = ivec2(0, 1);
+    float l = depth_at(px - ex), r = depth_at(px + ex), u = depth_at(px - ey), d = depth_at(px + ey);
+    if (min(min(l, r), min(u, d)) <= 0.0) return 0.0;
+    vec3 dx = backproject(intr, vec2(px + ex), r) - backproject(intr, vec2(px - ex), l);
+    vec3 dy = backproject(intr, vec2(px + ey), d) - backproject(intr, vec2(px - ey), u);
+    vec3 n = cross(dx, dy);
+    vec3 ray = backproject(intr, vec2(px), depth);
+    float len = length(n) * length(ray);
+    return len > 0.0 ? abs(dot(n, ray)) / len / depth : 0.0;
+}
+
+// The observation of the voxel at camera point p_c; false when the rule leaves the voxel alone.
+bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, uint flags, out Observation o) {
+    o = Observation(ivec2(0), 0.0, 0.0, false);
+    if (p_c.z <= 0.0) return false;
+    o.px = ivec2(floor(project(intr, p_c) + 0.5));
+    if (any(lessThan(o.px, ivec2(0))) || any(greaterThanEqual(o.px, image))) return false;
+    float depth = depth_at(o.px);
+    o.sdf = depth - p_c.z;
+    if (!(depth > 0.0) || o.sdf < -truncation_m) return false;
+    o.w_obs = (flags & FLAG_COS_DEPTH) != 0u ? cos_depth_weight(intr, image, o.px, depth) : 1.0;
+    o.band = o.sdf <= truncation_m;
+    return o.w_obs > 0.0;
+}
+
+// The packed voxel after averaging in observation o.
+uint tsdf_update(uint voxel, Observation o, float truncation_m, float max_weight) {
+    float w = voxel_weight(voxel, max_weight);
+    float tsdf = (w * voxel_tsdf(voxel) + o.w_obs * min(o.sdf / truncation_m, 1.0)) / (w + o.w_obs);
+    return pack_voxel(tsdf, min(w + o.w_obs, max_weight), max_weight);
+}
+
+// The packed RGBA8 colour (alpha = colour weight in 1/8 units, capped at min(max_weight, 31.875))
+// after averaging in rgba_obs with weight w_obs.
+uint color_update(uint color, uint rgba_obs, float w_obs, float max_weight) {
+    vec4 c = unpackUnorm4x8(color);
+    float w = c.a * (255.0 / COLOR_WEIGHT_SCALE);
+    vec3 rgb = (w * c.rgb + w_obs * unpackUnorm4x8(rgba_obs).rgb) / (w + w_obs);
+    float w_new = min(min(w + w_obs, max_weight), 255.0 / COLOR_WEIGHT_SCALE);
+    uvec4 q = uvec4(round(clamp(vec4(rgb, w_new * (COLOR_WEIGHT_SCALE / 255.0)), 0.0, 1.0) * 255.0));
+    return q.r | (q.g << 8) | (q.b << 16) | (q.a << 24);
+}
+
+#endif

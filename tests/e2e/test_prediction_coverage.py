@@ -1,0 +1,44 @@
+"""Prediction coverage (issue: sparse map): after integrating one frame, a raycast from the same
+pose returns a surface for >= 95 % of its valid depth pixels away from depth edges, at 1 cm voxels,
+on real frames and on synthetic rooms with Kinect-like noise and missing pixels."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from data_paths import dataset
+
+from vkfusion import TSDFVolume
+from vkfusion.eval.coverage import prediction_coverage
+from vkfusion.loaders import SevenScenesLoader, SyntheticLoader, TUMLoader
+from vkfusion.synthetic import NoiseModel
+
+VOXEL_M = 0.01
+DEPTH_MAX_M = 5.0  # the dense volume below reaches 5.12 m ahead of the camera
+
+
+def _dense(truncation_m: float) -> TSDFVolume:
+    side = 512 * VOXEL_M
+    return TSDFVolume(512, VOXEL_M, (-side / 2, -side / 2, 0.0), truncation_m, max_weight=128.0)
+
+
+def _coverage(volume, frame, intrinsics) -> float:
+    depth = np.where(frame.depth_m <= DEPTH_MAX_M, frame.depth_m, 0.0).astype(np.float32)
+    volume.integrate(depth, intrinsics, np.eye(4))
+    _, _, predicted = volume.raycast(intrinsics, np.eye(4))
+    return prediction_coverage(depth, predicted)
+
+
+@pytest.mark.parametrize("seed,missing", [(0, 0.005), (3, 0.02)])
+def test_synthetic_room_with_noise_and_missing_pixels(ctx, seed, missing):
+    loader = SyntheticLoader(n_frames=1, seed=seed, noise=NoiseModel(missing_fraction=missing))
+    coverage = _coverage(_dense(0.04), next(iter(loader)), loader.intrinsics)
+    assert coverage >= 0.95, coverage
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name,cls", [("7scenes-redkitchen", SevenScenesLoader),
+                                      ("tum-fr3-long-office-household-16", TUMLoader)])
+def test_real_first_frame(ctx, name, cls):
+    with cls(dataset(name), max_frames=1) as loader:
+        coverage = _coverage(_dense(0.04), next(iter(loader)), loader.intrinsics)
+    assert coverage >= 0.95, coverage
