@@ -13,7 +13,8 @@
 // surface lies within about one truncation of it). hint_window_m = 0: no hint, full rays.
 // Bindings: 0 vertex (vec4[W*H], world, w = 1 hit / all 0 miss), 1 normal (vec4[W*H], world, same
 //   rule), 2 depth_m (float[W*H], camera z, 0 = miss), 3..6 TSDF slabs (read only), 7 brick
-//   occupancy flags (uint[brick count], read only), 8 hint depth (float[W*H] metres, 0 = none).
+//   occupancy flags (uint[brick count], read only), 8 hint depth (float[W*H] metres, 0 = none),
+//   9 voxel (uint[W*H]: linear index of the voxel holding the hit, 0xffffffff = miss).
 // Push constants: mat4 T_world_cam; vec4 intr (fx, fy, cx, cy); vec4 grid (origin_m xyz, voxel_m);
 //   uvec4 res_size (X, Y, Z, W | H << 16); float hint_window_m; float truncation_m;
 //   float min_depth_m; float max_depth_m (128 bytes).
@@ -31,11 +32,13 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #include "tsdf_sample.glsl"
 #include "camera.glsl"
 #include "maps.glsl"
+#include "raycast_hint.glsl"
 
 layout(std430, binding = 0) writeonly buffer Vertex { vec4 vertex_w[]; };
 layout(std430, binding = 1) writeonly buffer Normal { vec4 normal_w[]; };
 layout(std430, binding = 2) writeonly buffer Depth { float depth_m[]; };
 layout(std430, binding = 8) readonly buffer Hint { float hint_depth_m[]; };
+layout(std430, binding = 9) writeonly buffer VoxelIndex { uint voxel_index[]; };
 
 
 layout(push_constant) uniform Push {
@@ -133,19 +136,7 @@ float march(Grid g, vec3 c, vec3 d, vec2 window) {
     return 0.0;
 }
 
-// Smallest valid hint depth in the 3x3 neighbourhood of px, 0 when there is none.
-float nearest_hint(uvec2 px, uint width, uint height) {
-    float best = 0.0;
-    for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-            ivec2 q = ivec2(px) + ivec2(dx, dy);
-            if (q.x < 0 || q.y < 0 || q.x >= int(width) || q.y >= int(height)) continue;
-            float h = hint_depth_m[uint(q.y) * width + uint(q.x)];
-            if (h > 0.0 && (best == 0.0 || h < best)) best = h;
-        }
-    }
-    return best;
-}
+float hint_at(ivec2 px) { return hint_depth_m[uint(px.y) * (pc.res_size.w & 0xffffu) + uint(px.x)]; }
 
 void main() {
     uvec2 px = gl_GlobalInvocationID.xy;
@@ -164,9 +155,12 @@ void main() {
         vertex_w[index] = vec4(c + z * d, 1.0);
         normal_w[index] = vec4(normalize(grad), 1.0);
         depth_m[index] = z;
+        uvec3 i = uvec3(clamp(ivec3(floor((c + z * d - g.origin_m) / g.voxel_m)), ivec3(0), ivec3(g.res) - 1));
+        voxel_index[index] = i.x + g.res.x * (i.y + g.res.y * i.z);
     } else {
         vertex_w[index] = INVALID_VEC4;
         normal_w[index] = INVALID_VEC4;
         depth_m[index] = 0.0;
+        voxel_index[index] = 0xffffffffu;
     }
 }

@@ -3,7 +3,7 @@
 #include "../engine/buffer.hpp"
 #include "../engine/command_stream.hpp"
 #include "../engine/context.hpp"
-#include "../stages/raycast_targets.hpp"
+#include "../stages/surface_prediction.hpp"
 #include "../stages/tsdf_volume.hpp"
 #include "stages.hpp"
 

@@ -52,39 +52,11 @@ struct RaycastPush {
 };
 static_assert(sizeof(RaycastPush) == 128);
 
-struct RenderPush {
-    float eye_near[4];
-    float light_far[4];
-    float grid[4];
-    uint32_t res_width[4];
-    uint32_t height_mode[4];
-};
-static_assert(sizeof(RenderPush) == 80);
-
 constexpr uint32_t kFlagCosDepth = 1;
 constexpr uint32_t kFlagColor = 2;
-constexpr uint64_t kMaxPixels = uint64_t(65535) * 64;  // one-dimensional dispatches of 64 threads
 // Workgroups of tsdf_integrate; each loops over the listed bricks with this stride (lavapipe pays
 // per workgroup: of 64..4096, 128 was fastest on the 7-Scenes kitchen).
 constexpr uint64_t kIntegrateGroups = 128;
-
-using Vec3 = std::array<float, 3>;
-
-// Row-major 4x4 -> GLSL column-major mat4.
-void to_column_major(const std::array<float, 16>& row_major, float* out) {
-    for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) out[c * 4 + r] = row_major[r * 4 + c];
-}
-
-std::array<float, 16> rigid_inverse(const std::array<float, 16>& T) {
-    std::array<float, 16> out{};
-    for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) out[r * 4 + c] = T[c * 4 + r];
-        out[r * 4 + 3] = -(T[0 * 4 + r] * T[3] + T[1 * 4 + r] * T[7] + T[2 * 4 + r] * T[11]);
-    }
-    out[15] = 1.0f;
-    return out;
-}
 
 void grid_push(const GridDesc& d, float* grid, uint32_t* res) {
     for (int a = 0; a < 3; ++a) {
@@ -94,50 +66,7 @@ void grid_push(const GridDesc& d, float* grid, uint32_t* res) {
     grid[3] = d.voxel_size_m;
 }
 
-void check_image(uint32_t width, uint32_t height) {
-    if (width == 0 || height == 0 || uint64_t(width) * height > kMaxPixels)
-        throw std::invalid_argument("image must have 1 to " + std::to_string(kMaxPixels) + " pixels, got " +
-                                    std::to_string(width) + " x " + std::to_string(height));
-}
-
-void check_size(const Buffer& b, uint64_t bytes, const char* what) {
-    if (b.size() < bytes)
-        throw std::invalid_argument(std::string(what) + " buffer holds " + std::to_string(b.size()) +
-                                    " bytes, the image needs " + std::to_string(bytes));
-}
-
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-Vec3 normalized(const Vec3& a, const char* what) {
-    float n = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    if (!(n > 1e-12f) || !std::isfinite(n)) throw std::invalid_argument(what);
-    return {a[0] / n, a[1] / n, a[2] / n};
-}
-
 }  // namespace
-
-Pinhole look_at_pinhole(const LookAtCamera& cam, uint32_t width, uint32_t height) {
-    check_image(width, height);
-    if (!(cam.fov_y_deg > 0.0f && cam.fov_y_deg < 180.0f))
-        throw std::invalid_argument("fov_y_deg must be in (0, 180)");
-    if (!(cam.near_m > 0.0f && cam.far_m > cam.near_m && std::isfinite(cam.far_m)))
-        throw std::invalid_argument("need 0 < near_m < far_m < inf");
-    Vec3 f = normalized(sub(cam.target_m, cam.eye_m), "target_m must differ from eye_m");
-    Vec3 r = normalized(cross(f, cam.up), "up must not be parallel to the viewing direction");
-    Vec3 u = cross(r, f);
-    float focal = 0.5f * float(height) / std::tan(0.5f * cam.fov_y_deg * float(M_PI) / 180.0f);
-    Pinhole p{{focal, focal, 0.5f * float(width) - 0.5f, 0.5f * float(height) - 0.5f}, {}};
-    for (int a = 0; a < 3; ++a) {
-        p.T_world_cam[a * 4 + 0] = r[a];
-        p.T_world_cam[a * 4 + 1] = -u[a];
-        p.T_world_cam[a * 4 + 2] = f[a];
-        p.T_world_cam[a * 4 + 3] = cam.eye_m[a];
-    }
-    p.T_world_cam[15] = 1.0f;
-    return p;
-}
 
 TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
     : context_(std::move(context)),
@@ -146,7 +75,7 @@ TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
       brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush), {grid_->slab_count()})),
       integrate_(load_kernel(context_, "tsdf_integrate", sizeof(IntegratePush), {grid_->slab_count()})),
       raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush), {grid_->slab_count()})),
-      render_(load_kernel(context_, "render", sizeof(RenderPush), {grid_->slab_count()})),
+      shading_(context_, grid_->slab_count()),
       brick_marks_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
                                             "tsdf brick marks")),
       brick_list_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
@@ -216,9 +145,7 @@ std::vector<uint32_t> TsdfVolume::download_integrated_bricks() const {
 void TsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
                                 const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m,
                                 const Buffer* hint_depth_m, float hint_window_m) const {
-    check_image(targets.width, targets.height);
-    if (targets.width > 0xffff || targets.height > 0xffff)
-        throw std::invalid_argument("raycast images are limited to 65535 pixels per side");
+    check_raycast_image(targets.width, targets.height);
     if (hint_depth_m && !(hint_window_m > 0.0f))
         throw std::invalid_argument("hint_window_m must be > 0 when a depth hint is given");
     if (hint_depth_m) check_size(*hint_depth_m, uint64_t(targets.width) * targets.height * 4, "hint_depth_m");
@@ -236,6 +163,7 @@ void TsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets, 
     for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
     buffers.push_back(&grid_->brick_flags());
     buffers.push_back(hint_depth_m ? hint_depth_m : no_hint_.get());
+    buffers.push_back(targets.voxel.get());
     stream.begin_stage("raycast");
     stream.barrier();
     stream.dispatch_threads(*raycast_, buffers, &p, sizeof(p), targets.width, targets.height);
@@ -249,26 +177,8 @@ void TsdfVolume::record_render(CommandStream& stream, RenderTargets& targets, co
     if (mode == RenderMode::Color && !grid_->desc().color)
         throw std::invalid_argument("mode 'color' needs a volume with colour");
     record_raycast(stream, targets.raycast, pin.intrinsics, pin.T_world_cam, camera.near_m, camera.far_m);
-    RenderPush p{};
-    for (int a = 0; a < 3; ++a) {
-        p.eye_near[a] = camera.eye_m[a];
-        p.light_far[a] = light_dir[a];
-    }
-    p.eye_near[3] = camera.near_m;
-    p.light_far[3] = camera.far_m;
-    grid_push(grid_->desc(), p.grid, p.res_width);
-    p.res_width[3] = rc.width;
-    p.height_mode[0] = rc.height;
-    p.height_mode[1] = static_cast<uint32_t>(mode);
-    p.height_mode[2] = headlight ? 1 : 0;
-    std::vector<const Buffer*> buffers{rc.vertex_w.get(), rc.normal_w.get(), rc.depth_m.get(), targets.image.get(),
-                                       targets.gl_depth.get()};
-    for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
-    for (const Buffer* b : grid_->color_bindings()) buffers.push_back(b);
-    stream.begin_stage("render");
-    stream.barrier();
-    stream.dispatch_threads(*render_, buffers, &p, sizeof(p), rc.width * rc.height);
-    stream.end_stage();
+    shading_.record(stream, targets, camera, mode, light_dir, headlight, grid_->tsdf_bindings(),
+                    grid_->color_bindings());
 }
 
 }  // namespace vkf

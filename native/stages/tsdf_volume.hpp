@@ -1,10 +1,7 @@
-// KinectFusion surface reconstruction (§3.3, TSDF integration) and surface prediction (§3.4,
-// raycast) on a VoxelGrid, plus a graphics render of the volume. Work is recorded into a caller's
-// CommandStream; nothing here waits.
-//
-// Poses are rigid 4x4 transforms given as 16 floats in row-major order (numpy's T.ravel()):
-// p_world = T_world_cam * p_cam. Intrinsics are (fx, fy, cx, cy) in pixels, pixel centres at
-// integer coordinates (shaders/include/camera.glsl).
+// The dense map: KinectFusion surface reconstruction (§3.3, TSDF integration) and surface
+// prediction (§3.4, raycast; shared parts in surface_prediction.hpp) on a VoxelGrid, plus a
+// graphics render of the volume. Work is recorded into a caller's CommandStream; nothing here
+// waits. Poses and intrinsics as surface_prediction.hpp says.
 #pragma once
 
 #include <array>
@@ -12,7 +9,7 @@
 #include <memory>
 #include <vector>
 
-#include "raycast_targets.hpp"
+#include "surface_prediction.hpp"
 #include "voxel_grid.hpp"
 
 namespace vkf {
@@ -25,27 +22,6 @@ class Kernel;
 // Per-observation weight: 1, or |cos θ| / depth_m (θ between the viewing ray and the normal of the
 // depth image; border pixels and pixels next to invalid depth give 0 and are skipped).
 enum class Weighting : uint32_t { Constant = 0, CosDepth = 1 };
-
-enum class RenderMode : uint32_t { Shaded = 0, Normals = 1, Color = 2 };
-
-// A graphics look-at camera: x right, y up (towards `up`), looking from eye_m at target_m.
-struct LookAtCamera {
-    std::array<float, 3> eye_m{0.0f, 0.0f, 0.0f};
-    std::array<float, 3> target_m{0.0f, 0.0f, 1.0f};
-    std::array<float, 3> up{0.0f, 1.0f, 0.0f};
-    float fov_y_deg = 60.0f;
-    float near_m = 0.1f;
-    float far_m = 10.0f;
-};
-
-struct Pinhole {
-    std::array<float, 4> intrinsics;   // fx, fy, cx, cy
-    std::array<float, 16> T_world_cam;  // row-major, vision camera (x right, y down, z forward)
-};
-
-// The vision pinhole camera whose rays are those of `camera` at width x height pixels.
-// Throws std::invalid_argument for a degenerate camera (eye == target, up parallel, bad fov/clip).
-Pinhole look_at_pinhole(const LookAtCamera& camera, uint32_t width, uint32_t height);
 
 class TsdfVolume {
 public:
@@ -84,7 +60,7 @@ private:
     std::shared_ptr<Kernel> brick_compact_;
     std::shared_ptr<Kernel> integrate_;
     std::shared_ptr<Kernel> raycast_;
-    std::shared_ptr<Kernel> render_;
+    Shading shading_;
     std::shared_ptr<Buffer> brick_marks_;  // uint per brick: 1 = the frame may change it
     std::shared_ptr<Buffer> brick_list_;   // uint per brick: linear indices of the marked bricks
     std::shared_ptr<Buffer> brick_count_;  // one uint: number of listed bricks

@@ -1,10 +1,11 @@
-// Trilinear sampling of the packed TSDF (tsdf_voxel.glsl must be included first).
+// Trilinear sampling of the packed TSDF (tsdf_voxel.glsl must be included first); the sparse map
+// samples its blocks with trilinear_observed too (sparse_raycast.comp).
 // Grid geometry: origin_m is the corner of voxel (0, 0, 0); voxel (i, j, k) has its centre at
-// origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_m. A sample is the trilinear interpolation over
-// the observed (weight > 0) of its 8 surrounding voxel centres, their interpolation weights
-// renormalised to sum to 1; it is defined where the 8 centres exist and at least one is observed
-// (unobserved voxels are unknown, not surface; requiring all 8 left holes around every missing
-// depth pixel, at depth edges and on slanted surfaces).
+// origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_m. A sample interpolates its 8 surrounding voxel
+// centres axis by axis over the observed ones (weight > 0; trilinear_observed); it is defined
+// where the 8 centres exist and at least one is observed (unobserved voxels are unknown, not
+// surface; requiring all 8 left holes around every missing depth pixel, at depth edges and on
+// slanted surfaces).
 // Reference: vkfusion.reference.raycast.sample_tsdf
 #ifndef VKF_TSDF_SAMPLE_GLSL
 #define VKF_TSDF_SAMPLE_GLSL
@@ -26,6 +27,19 @@ bool lerp_observed(uint v0, uint v1, float t, out float f) {
     return lerp_known(voxel_tsdf(v0), (v0 >> 16) != 0u, voxel_tsdf(v1), (v1 >> 16) != 0u, t, f);
 }
 
+// Trilinear interpolation over the observed of 8 packed corner voxels (corner n at offset
+// (n & 1, (n >> 1) & 1, n >> 2), fractional position a in the cell), axis by axis: x, then y, then
+// z, each lerp falling back to its one known end; false when no corner is observed.
+bool trilinear_observed(uint v[8], vec3 a, out float f) {
+    float e[4];
+    bool e_ok[4];
+    for (uint q = 0u; q < 4u; ++q) e_ok[q] = lerp_observed(v[2u * q], v[2u * q + 1u], a.x, e[q]);
+    float fy[2];
+    bool fy_ok[2];
+    for (uint q = 0u; q < 2u; ++q) fy_ok[q] = lerp_known(e[2u * q], e_ok[2u * q], e[2u * q + 1u], e_ok[2u * q + 1u], a.y, fy[q]);
+    return lerp_known(fy[0], fy_ok[0], fy[1], fy_ok[1], a.z, f);
+}
+
 // Trilinear TSDF at world point p_w over its observed corners; false when a corner is outside the
 // grid or none is observed.
 bool sample_tsdf(Grid g, vec3 p_w, out float f) {
@@ -40,13 +54,7 @@ bool sample_tsdf(Grid g, vec3 p_w, out float f) {
     uint b = i.x + sy * i.y + sz * i.z;
     uint v[8];
     for (uint n = 0u; n < 8u; ++n) v[n] = load_voxel(b + (n & 1u) + sy * ((n >> 1) & 1u) + sz * (n >> 2));
-    float e[4];
-    bool e_ok[4];
-    for (uint q = 0u; q < 4u; ++q) e_ok[q] = lerp_observed(v[2u * q], v[2u * q + 1u], a.x, e[q]);
-    float fy[2];
-    bool fy_ok[2];
-    for (uint q = 0u; q < 2u; ++q) fy_ok[q] = lerp_known(e[2u * q], e_ok[2u * q], e[2u * q + 1u], e_ok[2u * q + 1u], a.y, fy[q]);
-    return lerp_known(fy[0], fy_ok[0], fy[1], fy_ok[1], a.z, f);
+    return trilinear_observed(v, a, f);
 }
 
 // Central-difference gradient of the trilinear TSDF (step one voxel); false where undefined.

@@ -30,29 +30,38 @@ class Grid:
         self.bricks = padded.reshape(B[0], BRICK_SIZE, B[1], BRICK_SIZE, B[2], BRICK_SIZE).any(axis=(1, 3, 5))
 
 
+def _lerp_known(f0, ok0, f1, ok1, t):
+    """Linear interpolation where both ends are known, the known end where one is."""
+    return np.where(ok0 & ok1, f0 + (f1 - f0) * t, np.where(ok0, f0, f1)), ok0 | ok1
+
+
+def trilinear_observed(values: np.ndarray, observed: np.ndarray, a: np.ndarray):
+    """Axis-by-axis trilinear interpolation over the observed corners (tsdf_sample.glsl):
+    values, observed (N, 2, 2, 2) indexed [n, dx, dy, dz]; a (N, 3) fractional position ->
+    (f (N,), ok (N,)); each lerp (x, then y, then z) falls back to its one known end."""
+    e, e_ok = _lerp_known(values[:, 0], observed[:, 0], values[:, 1], observed[:, 1], a[:, 0, None, None])
+    f, f_ok = _lerp_known(e[:, 0], e_ok[:, 0], e[:, 1], e_ok[:, 1], a[:, 1, None])
+    g, g_ok = _lerp_known(f[:, 0], f_ok[:, 0], f[:, 1], f_ok[:, 1], a[:, 2])
+    return np.where(g_ok, g, 0.0), g_ok
+
+
 def sample_tsdf(g: Grid, p_w: np.ndarray):
-    """Trilinear TSDF at (N, 3) world points over the observed (weight > 0) corners, their
-    interpolation weights renormalised -> (f (N,), ok (N,)); ok is False where a corner is
-    outside the grid or none is observed."""
+    """Trilinear TSDF at (N, 3) world points over the observed (weight > 0) corners
+    (`trilinear_observed`) -> (f (N,), ok (N,)); ok is False where a corner is outside the grid or
+    none is observed."""
     c = (p_w - g.origin_m) / g.voxel_size_m - 0.5
     c0 = np.floor(c)
-    ok = np.all(c0 >= 0, axis=1) & np.all(c0 + 1 <= g.res - 1, axis=1)
-    i = np.where(ok[:, None], c0, 0).astype(np.int64)
-    a = c - c0
-    f = np.zeros(len(p_w))
-    w_sum = np.zeros(len(p_w))
-    for dx in (0, 1):
-        for dy in (0, 1):
-            for dz in (0, 1):
-                idx = (i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz)
-                wx = a[:, 0] if dx else 1 - a[:, 0]
-                wy = a[:, 1] if dy else 1 - a[:, 1]
-                wz = a[:, 2] if dz else 1 - a[:, 2]
-                w = np.where(g.weight[idx] > 0, wx * wy * wz, 0.0)
-                f += w * g.tsdf[idx]
-                w_sum += w
-    ok &= w_sum > 0
-    return np.where(ok, f / np.where(ok, w_sum, 1.0), 0.0), ok
+    inside = np.all(c0 >= 0, axis=1) & np.all(c0 + 1 <= g.res - 1, axis=1)
+    i = np.where(inside[:, None], c0, 0).astype(np.int64)
+    values = np.zeros((len(p_w), 2, 2, 2))
+    observed = np.zeros((len(p_w), 2, 2, 2), bool)
+    for dx, dy, dz in np.ndindex(2, 2, 2):
+        idx = (i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz)
+        values[:, dx, dy, dz] = g.tsdf[idx]
+        observed[:, dx, dy, dz] = g.weight[idx] > 0
+    f, ok = trilinear_observed(values, observed, c - c0)
+    ok &= inside
+    return np.where(ok, f, 0.0), ok
 
 
 def tsdf_gradient(g: Grid, p_w: np.ndarray):
