@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Optional
 
 
@@ -16,6 +16,47 @@ def _triple(name: str, value: Any, kind: type) -> tuple:
 
 
 PREDICTION_MIN_WIDTH_PX = 160  # automatic prediction_level: the prediction stays at least this wide
+MAPS = ("sparse", "dense")
+DEFAULT_VOXEL_SIZE_M = 0.01  # sparse map (and a dense map given only its resolution or size takes 256 voxels)
+DENSE_DEFAULT_RESOLUTION = 256  # dense map: voxels per axis unless the size and voxel size say otherwise
+DENSE_DEFAULT_SIZE_M = 3.0  # dense map: box edge when neither its voxel size nor its size is given
+TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
+MIN_TRUNCATION_M = 0.025  # ... and at least this (depth noise of a Kinect-class sensor at 2-3 m)
+DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
+DENSE_ONLY = ("volume_resolution", "volume_size_m", "volume_origin_m", "volume_near_m")
+
+
+def default_truncation_m(voxel_size_m: float) -> float:
+    """The TSDF truncation used when none is given: TRUNCATION_VOXELS voxels, at least MIN_TRUNCATION_M."""
+    return max(TRUNCATION_VOXELS * voxel_size_m, MIN_TRUNCATION_M)
+
+
+def dense_geometry(resolution, size_m, voxel_size_m) -> tuple[tuple, tuple, float]:
+    """(resolution, size_m, voxel_size_m) of a dense box from any of them (None = not given):
+    the missing ones follow from the given ones, resolution first defaulting to
+    DENSE_DEFAULT_RESOLUTION and size to DENSE_DEFAULT_SIZE_M. ValueError when all three are given
+    and disagree, or when the voxels would not be cubic."""
+    if voxel_size_m is not None and not (voxel_size_m > 0 and math.isfinite(voxel_size_m)):
+        raise ValueError(f"FusionConfig: voxel_size_m must be a positive number of metres, got {voxel_size_m}")
+    res = None if resolution is None else _triple("volume_resolution", resolution, int)
+    size = None if size_m is None else _triple("volume_size_m", size_m, float)
+    if size is not None and not all(s > 0 and math.isfinite(s) for s in size):
+        raise ValueError(f"FusionConfig: volume_size_m must be positive, got {size}")
+    if res is not None and size is not None and voxel_size_m is not None:
+        if any(abs(s / r - voxel_size_m) > 1e-6 * voxel_size_m for r, s in zip(res, size)):
+            raise ValueError(f"FusionConfig: volume_resolution {res}, volume_size_m {size} and voxel_size_m "
+                             f"{voxel_size_m} disagree (size = resolution x voxel size)")
+    if res is None:
+        res = (tuple(max(2, round(s / voxel_size_m)) for s in size) if size is not None and voxel_size_m
+               else (DENSE_DEFAULT_RESOLUTION,) * 3)
+    if size is None:
+        v = voxel_size_m if voxel_size_m is not None else DENSE_DEFAULT_SIZE_M / res[0]
+        size = tuple(r * v for r in res)
+    voxels = [s / r for s, r in zip(size, res)]
+    if max(voxels) - min(voxels) > 1e-6 * max(voxels):
+        raise ValueError(f"FusionConfig: voxels must be cubic: volume_size_m / volume_resolution = {voxels}; "
+                         f"give a cubic size, or the voxel size with the size")
+    return res, size, voxels[0]
 
 
 @dataclass(frozen=True)
@@ -34,16 +75,23 @@ class HealthThresholds:
 class FusionConfig:
     """Configuration of `vkfusion.KinectFusion`. All fields are validated on construction.
 
-    The world frame is the first camera's frame. Unless `volume_origin_m` is given, the volume is
-    centred on the first camera's optical axis with its near face `volume_near_m` in front of it.
+    The world frame is the first camera's frame. map "sparse" (the default) allocates voxel
+    blocks wherever depth is observed: the scene has no edge within +-100 m of the first camera.
+    map "dense" fuses into a fixed box (volume_* fields, dense only): volume_resolution,
+    volume_size_m and voxel_size_m, any of them given, the others follow (resolution 256, size 3 m
+    by default); unless volume_origin_m is given the box is centred on the first camera's optical
+    axis with its near face volume_near_m in front of it. Resolved values are stored; `with_`
+    re-resolves from the values originally given plus the changes.
     """
 
-    volume_resolution: tuple[int, int, int] = (256, 256, 256)  # voxels per axis (each <= 512 in total budget)
-    volume_size_m: tuple[float, float, float] = (3.0, 3.0, 3.0)  # edge lengths of the volume in metres
-    volume_origin_m: Optional[tuple[float, float, float]] = None  # world corner of voxel (0,0,0); None = auto
-    volume_near_m: float = 0.0  # auto placement: distance of the volume's near face from the first camera
-    truncation_m: Optional[float] = None  # TSDF truncation; None = 4 voxels (at least 2.5 cm)
-    max_weight: float = 128.0  # cap of the running TSDF weight (larger = slower adaptation, less noise)
+    map: str = "sparse"  # "sparse" (voxel blocks where depth is observed) or "dense" (a fixed box)
+    voxel_size_m: Optional[float] = None  # voxel edge in metres; None = DEFAULT_VOXEL_SIZE_M (dense: from the box)
+    volume_resolution: Optional[tuple[int, int, int]] = None  # dense: voxels per axis (at most 512^3 in all)
+    volume_size_m: Optional[tuple[float, float, float]] = None  # dense: edge lengths of the box in metres
+    volume_origin_m: Optional[tuple[float, float, float]] = None  # dense: world corner of voxel (0,0,0); None = auto
+    volume_near_m: float = 0.0  # dense, auto placement: distance of the box's near face from the first camera
+    truncation_m: Optional[float] = None  # TSDF truncation; None = default_truncation_m (4 voxels, at least 2.5 cm)
+    max_weight: float = DEFAULT_MAX_WEIGHT  # cap of the running TSDF weight (larger = slower adaptation, less noise)
     weighting: str = "constant"  # per-observation weight: "constant" or "cos_depth"
     color: bool = True  # integrate colour when frames carry it
     depth_min_m: float = 0.2  # measurements nearer than this are invalid
@@ -66,10 +114,27 @@ class FusionConfig:
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("volume_resolution", _triple("volume_resolution", self.volume_resolution, int))
-        set_("volume_size_m", _triple("volume_size_m", self.volume_size_m, float))
-        if self.volume_origin_m is not None:
-            set_("volume_origin_m", _triple("volume_origin_m", self.volume_origin_m, float))
+        object.__setattr__(self, "_given", {f.name: getattr(self, f.name) for f in fields(self)})
+        if self.map not in MAPS:
+            raise ValueError(f"FusionConfig: map must be one of {MAPS}, got {self.map!r}")
+        if self.map == "dense":
+            res, size, voxel = dense_geometry(self.volume_resolution, self.volume_size_m, self.voxel_size_m)
+            set_("volume_resolution", res)
+            set_("volume_size_m", size)
+            set_("voxel_size_m", voxel)
+            if self.volume_origin_m is not None:
+                set_("volume_origin_m", _triple("volume_origin_m", self.volume_origin_m, float))
+        else:
+            given = [n for n in DENSE_ONLY if getattr(self, n) != (0.0 if n == "volume_near_m" else None)]
+            if given:
+                raise ValueError(f"FusionConfig: {', '.join(given)} apply to map='dense' only; the sparse map "
+                                 f"has no box (give voxel_size_m, or map='dense')")
+            if self.voxel_size_m is None:
+                set_("voxel_size_m", DEFAULT_VOXEL_SIZE_M)
+            voxel = float(self.voxel_size_m)
+            if not (voxel > 0 and math.isfinite(voxel)):
+                raise ValueError(f"FusionConfig: voxel_size_m must be a positive number of metres, got {voxel}")
+            set_("voxel_size_m", voxel)
         set_("icp_iterations", tuple(int(i) for i in self.icp_iterations))
         self._validate()
 
@@ -78,11 +143,11 @@ class FusionConfig:
             if not ok:
                 raise ValueError(f"FusionConfig: {what}")
 
-        need(all(r >= 2 for r in self.volume_resolution), f"volume_resolution must be >= 2 per axis, got {self.volume_resolution}")
-        need(math.prod(self.volume_resolution) <= 512**3, f"volume_resolution {self.volume_resolution} exceeds 512^3 voxels")
-        need(all(s > 0 and math.isfinite(s) for s in self.volume_size_m), f"volume_size_m must be positive, got {self.volume_size_m}")
-        sizes = [s / r for s, r in zip(self.volume_size_m, self.volume_resolution)]
-        need(max(sizes) - min(sizes) <= 1e-6 * max(sizes), f"voxels must be cubic: volume_size_m / volume_resolution = {sizes}")
+        if self.map == "dense":
+            need(all(r >= 2 for r in self.volume_resolution),
+                 f"volume_resolution must be >= 2 per axis, got {self.volume_resolution}")
+            need(math.prod(self.volume_resolution) <= 512**3,
+                 f"volume_resolution {self.volume_resolution} exceeds 512^3 voxels")
         need(self.truncation_m is None or self.truncation_m > 0, f"truncation_m must be positive, got {self.truncation_m}")
         need(self.max_weight > 0, f"max_weight must be positive, got {self.max_weight}")
         need(self.weighting in ("constant", "cos_depth"), f"weighting must be 'constant' or 'cos_depth', got {self.weighting!r}")
@@ -104,13 +169,8 @@ class FusionConfig:
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 
     @property
-    def voxel_size_m(self) -> float:
-        """Edge of one (cubic) voxel in metres."""
-        return self.volume_size_m[0] / self.volume_resolution[0]
-
-    @property
     def effective_truncation_m(self) -> float:
-        return self.truncation_m if self.truncation_m is not None else max(4.0 * self.voxel_size_m, 0.025)
+        return self.truncation_m if self.truncation_m is not None else default_truncation_m(self.voxel_size_m)
 
     def effective_prediction_level(self, image_width_px: int) -> int:
         """Pyramid level at which the model is raycast for tracking (level l has 1/4^l of the rays;
@@ -125,15 +185,17 @@ class FusionConfig:
         return level
 
     def origin_m(self) -> tuple[float, float, float]:
-        """World position of voxel (0, 0, 0)'s corner."""
+        """Dense map: world position of voxel (0, 0, 0)'s corner."""
+        if self.map != "dense":
+            raise ValueError("FusionConfig.origin_m() is the dense box's corner; this config's map is 'sparse'")
         if self.volume_origin_m is not None:
             return self.volume_origin_m
         sx, sy, _ = self.volume_size_m
         return (-sx / 2.0, -sy / 2.0, self.volume_near_m)
 
     def with_(self, **changes: Any) -> "FusionConfig":
-        """A copy with `changes` applied (validated)."""
-        return replace(self, **changes)
+        """A copy with `changes` applied to the values originally given (validated and resolved)."""
+        return FusionConfig(**{**self._given, **changes})
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -3,21 +3,13 @@
 
 #include "../engine/context.hpp"
 #include "../stages/marching_cubes.hpp"
+#include "numpy_util.hpp"
 #include "stages.hpp"
 
 namespace py = pybind11;
 
 namespace vkf::bindings {
 namespace {
-
-template <typename T>
-py::array_t<T> rows(std::vector<T>&& v, py::ssize_t width) {
-    auto* owned = new std::vector<T>(std::move(v));
-    py::capsule free_when_done(owned, [](void* p) { delete static_cast<std::vector<T>*>(p); });
-    py::ssize_t n = static_cast<py::ssize_t>(owned->size()) / width;
-    if (width == 1) return py::array_t<T>({n}, owned->data(), free_when_done);
-    return py::array_t<T>({n, width}, owned->data(), free_when_done);
-}
 
 py::dict to_dict(HostMesh&& m) {
     py::dict out;

@@ -8,6 +8,7 @@ void register_stages(pybind11::module_& m) {
     register_surface_measurement(m);
     register_marching_cubes(m);
     register_tsdf_volume(m);
+    register_sparse_tsdf_volume(m);
     register_icp(m);
 }
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..tsdf import TSDFVolume
+from ..maps import TSDFMap
 
 
 @dataclass(frozen=True)

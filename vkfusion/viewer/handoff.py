@@ -11,11 +11,11 @@ from typing import Optional
 import numpy as np
 
 from ..camera import Intrinsics
-from ..tsdf import TSDFVolume
+from ..maps import TSDFMap
 from .camera import ViewCamera
 
 
-def model_view_images(volume: TSDFVolume, camera: ViewCamera, mode: str = "shaded",
+def model_view_images(volume: TSDFMap, camera: ViewCamera, mode: str = "shaded",
                       light_dir: Optional[tuple] = None) -> tuple[np.ndarray, np.ndarray]:
     """The fused model seen by `camera` -> (rgb, depth).
 
@@ -29,7 +29,7 @@ def model_view_images(volume: TSDFVolume, camera: ViewCamera, mode: str = "shade
     return np.ascontiguousarray(rgb), np.ascontiguousarray(depth)
 
 
-def model_surface_maps(volume: TSDFVolume, intrinsics: Intrinsics, T_world_cam: np.ndarray,
+def model_surface_maps(volume: TSDFMap, intrinsics: Intrinsics, T_world_cam: np.ndarray,
                        min_depth_m: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Predicted surface of the model for a pinhole camera -> (vertex, normal, depth_m).
 

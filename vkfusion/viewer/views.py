@@ -14,7 +14,7 @@ import numpy as np
 from ..frame import Frame
 from ..fusion import KinectFusion, TrackingResult
 from ..se3 import inverse
-from ..tsdf import RENDER_MODES
+from ..maps.base import RENDER_MODES
 from .camera import OrbitCamera, ViewCamera, tracked_camera
 from .handoff import model_view_images
 

@@ -1,56 +1,42 @@
-"""TSDFVolume: KinectFusion surface reconstruction (§3.3) and surface prediction (§3.4) on Vulkan.
+"""TSDFMap: what KinectFusion, the viewer, the AR demo and the CLI use of a map, dense or sparse.
 
-A dense grid of resolution (X, Y, Z); voxel (i, j, k) has its centre at
-origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m in world metres. TSDF values are normalised
-to [-1, 1] (positive in front of the surface, +1 and weight 0 where never observed), weights are
-running sums capped at max_weight. Storage: vkfusion.voxel_grid / shaders/include/tsdf_voxel.glsl.
+A map stores a truncated signed distance function on cubic voxels: TSDF values normalised to
+[-1, 1] (positive in front of the surface, +1 and weight 0 where never observed), weights that are
+running sums capped at max_weight, optionally an RGB colour per voxel. Both maps integrate with the
+same per-voxel rule (shaders/include/tsdf_update.glsl) and predict the surface the same way
+(`raycast`, `render`). Subclasses: `TSDFVolume` (a dense box) and `SparseTSDFVolume` (voxel
+blocks allocated where depth is observed).
+
+The pipeline side (KinectFusion records a whole frame into one command stream): `record_integrate`
+and `record_raycast` take native buffers; after the submission finishes, `finish_integration()`
+says whether the integration is complete or must be recorded again (the sparse map grew).
 """
 from __future__ import annotations
 
 import os
-from typing import Optional, Sequence, Union
+from abc import ABC, abstractmethod
+from typing import Any, Optional, Union
 
 import numpy as np
 
-from . import _native
-from .camera import Intrinsics
-from .checks import check_positive
-from .engine import default_context
-from .se3 import check_rigid
-from .voxel_grid import pack_colors, to_grid, unpack_colors, unpack_voxels
+from .. import _native
+from ..camera import Intrinsics
+from ..engine import default_context
+from ..se3 import check_rigid
+from ..voxel_grid import pack_colors, unpack_colors
 
 WEIGHTINGS = ("constant", "cos_depth")
 RENDER_MODES = ("shaded", "normals", "color")
+PathLike = Union[str, "os.PathLike[str]"]
 
 
-def _vec3(name: str, value) -> tuple[float, float, float]:
-    a = np.asarray(value, dtype=np.float64)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
-    return tuple(float(x) for x in a)
+class TSDFMap(ABC):
+    """The interface and the shared host side of both maps (see the module docstring)."""
 
+    kind: str = ""  # "dense" or "sparse"
 
-def _resolution(value) -> tuple[int, int, int]:
-    r = (value,) * 3 if np.isscalar(value) else tuple(value)
-    if len(r) != 3 or any(int(n) != n or n < 1 for n in r):
-        raise ValueError(f"resolution must be a positive int or 3 positive ints, got {value!r}")
-    return tuple(int(n) for n in r)
-
-
-class TSDFVolume:
-    """Dense TSDF volume on the GPU (optionally with per-voxel RGB)."""
-
-    def __init__(self, resolution: Union[int, Sequence[int]], voxel_size_m: float, origin_m=(0.0, 0.0, 0.0),
-                 truncation_m: float = 0.04, max_weight: float = 128.0, color: bool = False, device=None):
-        desc = _native.GridDesc()
-        desc.resolution = _resolution(resolution)
-        desc.voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
-        desc.origin_m = _vec3("origin_m", origin_m)
-        desc.truncation_m = check_positive("truncation_m", truncation_m)
-        desc.max_weight = check_positive("max_weight", max_weight)
-        desc.color = bool(color)
+    def __init__(self, device=None) -> None:
         self._ctx = default_context(device)
-        self._native = _native.TsdfVolume(self._ctx, desc)
         self._stream = _native.CommandStream(self._ctx)
         self._inputs: dict[tuple[int, int], tuple] = {}
         self._raycast_targets: dict[tuple[int, int], object] = {}
@@ -58,40 +44,73 @@ class TSDFVolume:
         self.last_stage_ms: dict[str, float] = {}
         self.last_render_eye_depth_m: Optional[np.ndarray] = None
 
-    # -- properties -------------------------------------------------------------------------
+    # -- what a map is ----------------------------------------------------------------------
     @property
-    def resolution(self) -> tuple[int, int, int]:
-        return tuple(self._native.desc.resolution)
-
-    @property
+    @abstractmethod
     def voxel_size_m(self) -> float:
-        return float(self._native.desc.voxel_size_m)
+        """Edge of one cubic voxel in metres."""
 
     @property
-    def origin_m(self) -> tuple[float, float, float]:
-        return tuple(self._native.desc.origin_m)
+    @abstractmethod
+    def truncation_m(self) -> float: ...
 
     @property
-    def truncation_m(self) -> float:
-        return float(self._native.desc.truncation_m)
+    @abstractmethod
+    def max_weight(self) -> float: ...
 
     @property
-    def max_weight(self) -> float:
-        return float(self._native.desc.max_weight)
+    @abstractmethod
+    def has_color(self) -> bool: ...
 
     @property
-    def has_color(self) -> bool:
-        return bool(self._native.desc.color)
+    @abstractmethod
+    def memory_bytes(self) -> int:
+        """Bytes of device memory the map holds."""
 
-    @property
-    def native(self) -> "_native.TsdfVolume":
-        """The native vkf::TsdfVolume (record_* methods for the pipeline)."""
-        return self._native
+    @abstractmethod
+    def bounds_m(self) -> Optional[tuple[np.ndarray, np.ndarray]]:
+        """World box (lo (3,), hi (3,)) metres that holds every observed voxel, None when empty."""
 
-    @property
-    def grid(self) -> "_native.VoxelGrid":
-        """The native VoxelGrid (consumed by marching cubes)."""
-        return self._native.grid
+    @abstractmethod
+    def summary(self) -> dict[str, Any]:
+        """Map figures for summary.json: map, voxel_size_m, map_memory_bytes and the map's own."""
+
+    @abstractmethod
+    def extract_mesh(self):
+        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh."""
+
+    @abstractmethod
+    def save(self, path: PathLike) -> None:
+        """Write the map to an .npz file (`load` reads it back)."""
+
+    @abstractmethod
+    def tsdf_region(self, origin_m, shape) -> np.ndarray:
+        """(X, Y, Z) float32 TSDF of the voxels whose centres are origin + (i + 0.5) * voxel_size_m,
+        origin = origin_m rounded to the nearest voxel corner; +1 where never observed."""
+
+    @abstractmethod
+    def weight_region(self, origin_m, shape) -> np.ndarray:
+        """(X, Y, Z) float32 weights of the voxels of `tsdf_region` (0 = never observed)."""
+
+    # -- the pipeline side ------------------------------------------------------------------
+    @abstractmethod
+    def record_integrate(self, stream, depth_m, color, width: int, height: int, intrinsics, T_world_cam,
+                         weighting) -> None: ...
+
+    @abstractmethod
+    def record_raycast(self, stream, targets, intrinsics, T_world_cam, min_depth_m: float, max_depth_m: float,
+                       hint_depth_m=None, hint_window_m: float = 0.0) -> None: ...
+
+    @abstractmethod
+    def record_render(self, stream, targets, camera, mode, light_dir, headlight) -> None: ...
+
+    @abstractmethod
+    def record_reset(self, stream) -> None: ...
+
+    def finish_integration(self) -> bool:
+        """After a recorded integration's submission: True when it is complete; False when it must
+        be recorded again (the sparse map grew to fit the frame)."""
+        return True
 
     # -- GPU work ---------------------------------------------------------------------------
     def _run(self, record) -> None:
@@ -102,15 +121,15 @@ class TSDFVolume:
         self.last_stage_ms = dict(self._stream.stage_ms)
 
     def reset(self) -> None:
-        """Every voxel back to TSDF +1, weight 0 (and colour 0)."""
-        self._run(self._native.record_reset)
+        """Forget everything observed (every voxel back to TSDF +1, weight 0, colour 0)."""
+        self._run(self.record_reset)
 
     def _input_buffers(self, width: int, height: int):
         key = (width, height)
         if key not in self._inputs:
             n = width * height * 4
-            self._inputs[key] = (_native.Buffer(self._ctx, n, "upload", "tsdf depth_m"),
-                                 _native.Buffer(self._ctx, n, "upload", "tsdf color") if self.has_color else None)
+            self._inputs[key] = (_native.Buffer(self._ctx, n, "upload", "map depth_m"),
+                                 _native.Buffer(self._ctx, n, "upload", "map color") if self.has_color else None)
         return self._inputs[key]
 
     def integrate(self, depth_m: np.ndarray, intrinsics: Intrinsics, T_world_cam: np.ndarray,
@@ -120,9 +139,12 @@ class TSDFVolume:
         depth_m: (H, W) float32 metres along the optical axis, finite, >= 0; 0 = invalid.
         intrinsics: Intrinsics of the image (H, W must match). T_world_cam: (4, 4) rigid camera pose.
         color: optional (H, W, 3) uint8 RGB, averaged into voxels with |sdf| <= truncation_m
-            (ignored when the volume has no colour). weighting: "constant" (w_obs = 1) or
+            (ignored when the map has no colour). weighting: "constant" (w_obs = 1) or
             "cos_depth" (w_obs = |cos θ| / depth_m, 1 for a fronto-parallel surface at 1 m on the
             optical axis; pixels on the image border or next to invalid depth are skipped).
+        Rule (both maps): every voxel of the bricks / blocks the image's truncation band reaches
+        whose centre projects to a valid pixel with sdf >= -truncation_m is averaged with
+        min(sdf / truncation_m, 1): the band, and free space in front of it inside those bricks.
         """
         if not isinstance(intrinsics, Intrinsics):
             raise ValueError(f"intrinsics must be a vkfusion.Intrinsics, got {type(intrinsics).__name__}")
@@ -130,15 +152,22 @@ class TSDFVolume:
         T = check_rigid("T_world_cam", T_world_cam)
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
-        rgba = None if color is None else pack_colors(_check_color(color, intrinsics))
+        rgba = None if color is None else pack_colors(check_color(color, intrinsics))
         depth_buf, color_buf = self._input_buffers(intrinsics.width, intrinsics.height)
         depth_buf.upload(depth_m)
         use_color = rgba is not None and color_buf is not None
         if use_color:
             color_buf.upload(rgba)
-        self._run(lambda s: self._native.record_integrate(
-            s, depth_buf, color_buf if use_color else None, intrinsics.width, intrinsics.height,
-            intrinsics.as_array(), T.astype(np.float32).ravel(), getattr(_native.Weighting, weighting)))
+        stage_ms: dict[str, float] = {}
+        while True:
+            self._run(lambda s: self.record_integrate(
+                s, depth_buf, color_buf if use_color else None, intrinsics.width, intrinsics.height,
+                intrinsics.as_array(), T.astype(np.float32).ravel(), getattr(_native.Weighting, weighting)))
+            for k, v in self.last_stage_ms.items():
+                stage_ms[k] = stage_ms.get(k, 0.0) + v
+            if self.finish_integration():
+                break
+        self.last_stage_ms = stage_ms
 
     def _targets(self, cache: dict, kind, width: int, height: int):
         if (width, height) not in cache:
@@ -172,9 +201,9 @@ class TSDFVolume:
             hint, _ = self._input_buffers(intrinsics.width, intrinsics.height)
             hint.upload(intrinsics.check_depth("depth_hint_m", depth_hint_m))
         t = self._targets(self._raycast_targets, _native.RaycastTargets, intrinsics.width, intrinsics.height)
-        self._run(lambda s: self._native.record_raycast(s, t, intrinsics.as_array(), T.astype(np.float32).ravel(),
-                                                        lo, hi, hint, float(hint_window_m)))
-        return _download_maps(t)
+        self._run(lambda s: self.record_raycast(s, t, intrinsics.as_array(), T.astype(np.float32).ravel(), lo, hi,
+                                                hint, float(hint_window_m)))
+        return download_maps(t)
 
     def render(self, eye_m, target_m, up=(0.0, 1.0, 0.0), fov_y_deg: float = 60.0, width: int = 640,
                height: int = 480, near_m: float = 0.1, far_m: float = 10.0, mode: str = "shaded",
@@ -190,80 +219,32 @@ class TSDFVolume:
         no surface. Surfaces outside eye depth [near_m, far_m] are not drawn. The linear eye depth
         of the last render is `last_render_eye_depth_m` ((H, W) float32 metres, 0 = none).
         """
-        cam = _look_at(eye_m, target_m, up, fov_y_deg, near_m, far_m)
+        cam = look_at(eye_m, target_m, up, fov_y_deg, near_m, far_m)
         if mode not in RENDER_MODES:
             raise ValueError(f"mode must be one of {RENDER_MODES}, got {mode!r}")
         if mode == "color" and not self.has_color:
-            raise ValueError("mode 'color' needs a volume created with color=True")
+            raise ValueError("mode 'color' needs a map created with color=True")
         headlight = light_dir is None
-        light = (0.0, 0.0, 1.0) if headlight else _unit("light_dir", light_dir)
+        light = (0.0, 0.0, 1.0) if headlight else unit("light_dir", light_dir)
         for name, v in (("width", width), ("height", height)):
             if int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
         t = self._targets(self._render_targets, _native.RenderTargets, int(width), int(height))
-        self._run(lambda s: self._native.record_render(s, t, cam, getattr(_native.RenderMode, mode), light, headlight))
+        self._run(lambda s: self.record_render(s, t, cam, getattr(_native.RenderMode, mode), light, headlight))
         n = int(width) * int(height)
         rgba = t.image.download(n * 4).view(np.uint32).reshape(int(height), int(width))
         self.last_render_eye_depth_m = t.raycast.depth_m.download(n * 4).view(np.float32).reshape(rgba.shape)
         return unpack_colors(rgba), t.gl_depth.download(n * 4).view(np.float32).reshape(rgba.shape)
 
-    # -- host access ------------------------------------------------------------------------
-    def _unpacked(self):
-        t, w = unpack_voxels(self.grid.download_tsdf(), self.max_weight)
-        return to_grid(t, self.resolution), to_grid(w, self.resolution)
-
-    def tsdf(self) -> np.ndarray:
-        """(X, Y, Z) float32 TSDF in [-1, 1] (+1 where never observed)."""
-        return self._unpacked()[0]
-
-    def weight(self) -> np.ndarray:
-        """(X, Y, Z) float32 weights in [0, max_weight] (0 = never observed)."""
-        return self._unpacked()[1]
-
-    def color(self) -> np.ndarray:
-        """(X, Y, Z, 3) uint8 RGB (0 where never coloured); ValueError without colour."""
-        if not self.has_color:
-            raise ValueError("this volume was created with color=False")
-        return unpack_colors(to_grid(self.grid.download_color(), self.resolution))
-
-    def color_weight(self) -> np.ndarray:
-        """(X, Y, Z) float32 colour weights (alpha byte / 8, capped at min(max_weight, 31.875))."""
-        if not self.has_color:
-            raise ValueError("this volume was created with color=False")
-        return to_grid((self.grid.download_color() >> 24).astype(np.float32) / 8.0, self.resolution)
-
-    def save(self, path: Union[str, os.PathLike]) -> None:
-        """Write an .npz with all metadata and the packed voxels (GPU linear order)."""
-        arrays = dict(resolution=np.array(self.resolution), voxel_size_m=self.voxel_size_m,
-                      origin_m=np.array(self.origin_m), truncation_m=self.truncation_m,
-                      max_weight=self.max_weight, color=self.has_color, tsdf_packed=self.grid.download_tsdf())
-        if self.has_color:
-            arrays["color_packed"] = self.grid.download_color()
-        np.savez_compressed(path, **arrays)
-
-    @classmethod
-    def load(cls, path: Union[str, os.PathLike], device=None) -> "TSDFVolume":
-        """Volume written by save(); ValueError when the file lacks a field or sizes disagree."""
-        with np.load(path) as f:
-            missing = {"resolution", "voxel_size_m", "origin_m", "truncation_m", "max_weight", "color",
-                       "tsdf_packed"} - set(f.files)
-            if missing:
-                raise ValueError(f"path {os.fspath(path)!r} is not a saved TSDFVolume (missing {sorted(missing)})")
-            vol = cls(tuple(int(n) for n in f["resolution"]), float(f["voxel_size_m"]), tuple(f["origin_m"]),
-                      float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]), device)
-            vol.grid.upload_tsdf(f["tsdf_packed"].astype(np.uint32))
-            if vol.has_color:
-                vol.grid.upload_color(f["color_packed"].astype(np.uint32))
-        return vol
-
-    def extract_mesh(self):
-        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh."""
-        from .mesh_extraction import extract_mesh
-
-        return extract_mesh(self.grid)
+    # -- shared helpers ---------------------------------------------------------------------
+    def _region_origin(self, origin_m, shape) -> tuple[np.ndarray, tuple[int, int, int]]:
+        """(integer world voxel index of the region's first voxel, shape) for tsdf_region & co."""
+        origin = np.asarray(vec3("origin_m", origin_m))
+        dims = check_resolution(shape, "shape")
+        return np.round(origin / self.voxel_size_m).astype(np.int64), dims
 
 
-def _check_color(color, intr: Intrinsics) -> np.ndarray:
+def check_color(color, intr: Intrinsics) -> np.ndarray:
     if not isinstance(color, np.ndarray) or color.dtype != np.uint8 or color.ndim != 3 or color.shape[2] != 3:
         raise ValueError(f"color must be an (H, W, 3) uint8 array, got "
                          f"{getattr(color, 'dtype', type(color).__name__)} {getattr(color, 'shape', '')}")
@@ -271,21 +252,35 @@ def _check_color(color, intr: Intrinsics) -> np.ndarray:
     return color
 
 
-def _unit(name: str, value) -> tuple[float, float, float]:
-    v = np.array(_vec3(name, value))
+def vec3(name: str, value) -> tuple[float, float, float]:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
+    return tuple(float(x) for x in a)
+
+
+def check_resolution(value, name: str = "resolution") -> tuple[int, int, int]:
+    r = (value,) * 3 if np.isscalar(value) else tuple(value)
+    if len(r) != 3 or any(int(n) != n or n < 1 for n in r):
+        raise ValueError(f"{name} must be a positive int or 3 positive ints, got {value!r}")
+    return tuple(int(n) for n in r)
+
+
+def unit(name: str, value) -> tuple[float, float, float]:
+    v = np.array(vec3(name, value))
     n = np.linalg.norm(v)
     if n == 0:
         raise ValueError(f"{name} must be non-zero")
     return tuple(float(x) for x in v / n)
 
 
-def _look_at(eye_m, target_m, up, fov_y_deg, near_m, far_m) -> "_native.LookAtCamera":
+def look_at(eye_m, target_m, up, fov_y_deg, near_m, far_m) -> "_native.LookAtCamera":
     cam = _native.LookAtCamera()
-    cam.eye_m, cam.target_m, cam.up = _vec3("eye_m", eye_m), _vec3("target_m", target_m), _vec3("up", up)
+    cam.eye_m, cam.target_m, cam.up = vec3("eye_m", eye_m), vec3("target_m", target_m), vec3("up", up)
     f = np.subtract(cam.target_m, cam.eye_m)
     if np.linalg.norm(f) == 0:
         raise ValueError("target_m must differ from eye_m")
-    if np.linalg.norm(np.cross(f / np.linalg.norm(f), _unit("up", up))) < 1e-6:
+    if np.linalg.norm(np.cross(f / np.linalg.norm(f), unit("up", up))) < 1e-6:
         raise ValueError("up must not be parallel to target_m - eye_m")
     if not (0 < float(fov_y_deg) < 180):
         raise ValueError(f"fov_y_deg must be in (0, 180), got {fov_y_deg!r}")
@@ -295,7 +290,7 @@ def _look_at(eye_m, target_m, up, fov_y_deg, near_m, far_m) -> "_native.LookAtCa
     return cam
 
 
-def _download_maps(t):
+def download_maps(t):
     h, w = t.height, t.width
     n = w * h
     vertex = t.vertex_w.download(n * 16).view(np.float32).reshape(h, w, 4)

@@ -1,0 +1,125 @@
+// The sparse voxel-block map's storage (layout in shaders/include/block_map.glsl): a pool of blocks
+// of 8^3 voxels allocated on the GPU as depth observes them, a hash from block coordinates to pool
+// slots, the block neighbourhood, and the per-integration lists and counters. Shared by the sparse
+// integration, raycast, render and marching cubes, as VoxelGrid is for the dense map.
+//
+// The pool grows when it fills (a new, larger last page; the contents are copied), in pages of
+// 65536 blocks (2^25 voxels, 128 MiB of TSDF: the dense slab size, so the pool shares the slab
+// addressing of tsdf_voxel.glsl), up to 4 pages or `max_blocks`. Blocks are never freed; reset()
+// empties the map. The hash table has a fixed 2^19 entries (at most half full), each with the key
+// of the block claiming it during an allocation round (entry_keys).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace vkf {
+
+class Buffer;
+class Context;
+
+struct SparseDesc {
+    float voxel_size_m = 0.01f;
+    float truncation_m = 0.04f;
+    float max_weight = 128.0f;
+    bool color = false;
+    uint32_t max_blocks = 0;          // the most blocks the pool may hold; 0 = as many as 4 pages hold
+    uint32_t initial_blocks = 8192;  // pool capacity at construction and after reset
+};
+
+// Counters of the last finished integration submission (shaders/include/block_stats.glsl).
+struct IntegrationStats {
+    uint32_t allocated = 0;      // blocks in the pool
+    uint32_t visible = 0;        // blocks that submission integrated
+    uint32_t new_blocks = 0;     // blocks it allocated
+    uint32_t pool_full = 0;      // blocks it could not allocate: the pool was full
+    uint32_t list_full = 0;      // requests it dropped: a claims or deferred list was full
+    uint32_t deferred_left = 0;  // requests still deferred after the last allocation round
+};
+
+class BlockMap {
+public:
+    static constexpr uint32_t kBlockVoxels = 512;
+    static constexpr uint32_t kPageBlocks = 65536;
+    static constexpr uint32_t kMaxPages = 4;
+    static constexpr uint32_t kTableEntries = 1u << 19;
+    static constexpr uint32_t kNeighbors = 27;
+    static constexpr uint32_t kStats = 16;
+    static constexpr uint32_t kEmptyEntry = 0xffffffffu;
+    static constexpr uint32_t kNoBlock = 0xffffffffu;
+
+    // Throws std::invalid_argument for a non-positive voxel size, truncation or weight.
+    BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc);
+    ~BlockMap();
+
+    const SparseDesc& desc() const { return desc_; }
+    Context& context() const { return *context_; }
+    uint32_t capacity() const { return capacity_; }
+    // The most blocks the pool may ever hold (max_blocks, or 4 pages).
+    uint32_t max_capacity() const;
+    // Blocks allocated, as of the last finished integration or upload.
+    uint32_t allocated() const { return allocated_; }
+    // Bytes of device memory the map holds (pool, colour, hash, neighbourhood, lists).
+    uint64_t memory_bytes() const;
+
+    const Buffer& table() const { return *table_; }
+    const Buffer& entry_keys() const { return *entry_keys_; }
+    const Buffer& keys() const { return *keys_; }
+    const Buffer& neighbors() const { return *neighbors_; }
+    const Buffer& last_frame() const { return *last_frame_; }
+    const Buffer& visible() const { return *visible_; }
+    const Buffer& new_blocks() const { return *new_blocks_; }
+    const Buffer& claims() const { return *claims_; }
+    const Buffer& deferred(int list) const { return *deferred_[list]; }
+    const Buffer& stats() const { return *stats_; }
+    const Buffer& stats_readback() const { return *stats_readback_; }
+    uint32_t deferred_capacity() const { return deferred_capacity_; }
+    uint32_t claims_capacity() const { return capacity_; }
+    // Four buffers for the four TSDF / colour bindings (absent pages repeat page 0, never accessed;
+    // the TSDF pages stand in for colour when the map has none).
+    std::vector<const Buffer*> tsdf_bindings() const;
+    std::vector<const Buffer*> color_bindings() const;
+
+    // Grows the pool (and the per-slot buffers) to hold at least `blocks` blocks, contents kept.
+    // Returns false, changing nothing, when max_capacity() or the device's memory does not allow it.
+    bool grow(uint32_t blocks);
+    // Doubles the deferred lists (a list ran full); false when they cannot grow.
+    bool grow_deferred();
+    // Reads the counters of the last finished integration submission (stats_readback).
+    IntegrationStats read_stats();
+    // Empties the map (capacity back to initial_blocks); immediate.
+    void clear();
+
+    // Host access (waits): the block coordinates of slots [0, allocated()) (3 ints each), their
+    // packed voxels (512 per block, slot order) and colours; upload replaces the whole map.
+    std::vector<int32_t> download_keys() const;
+    std::vector<uint32_t> download_tsdf() const;
+    std::vector<uint32_t> download_color() const;
+    // keys: 3 ints per block; tsdf / color: 512 per block (color empty without colour). Throws
+    // std::invalid_argument when the sizes disagree or the blocks do not fit max_capacity().
+    // The hash and the neighbourhood are rebuilt by the caller (SparseTsdfVolume::record_rebuild).
+    void upload(const std::vector<int32_t>& keys, const std::vector<uint32_t>& tsdf,
+                const std::vector<uint32_t>& color);
+
+private:
+    std::shared_ptr<Context> context_;
+    SparseDesc desc_;
+    uint32_t capacity_ = 0;
+    uint32_t allocated_ = 0;
+    uint32_t deferred_capacity_ = 0;
+    std::vector<std::shared_ptr<Buffer>> tsdf_pages_;
+    std::vector<std::shared_ptr<Buffer>> color_pages_;
+    std::shared_ptr<Buffer> table_, entry_keys_, keys_, neighbors_, last_frame_, visible_, new_blocks_, claims_;
+    std::array<std::shared_ptr<Buffer>, 2> deferred_;
+    std::shared_ptr<Buffer> stats_, stats_readback_;
+
+    void allocate(uint32_t blocks);
+    void resize_pages(std::vector<std::shared_ptr<Buffer>>& pages, uint32_t blocks, uint32_t empty, const char* label);
+    std::vector<const Buffer*> four(const std::vector<std::shared_ptr<Buffer>>& pages) const;
+    template <typename T>
+    std::vector<T> download_pages(const std::vector<std::shared_ptr<Buffer>>& pages) const;
+};
+
+}  // namespace vkf

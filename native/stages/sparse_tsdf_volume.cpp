@@ -1,0 +1,363 @@
+#include "sparse_tsdf_volume.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+#include "buffer.hpp"
+#include "command_stream.hpp"
+#include "context.hpp"
+#include "kernel.hpp"
+#include "voxel_grid.hpp"
+
+namespace vkf {
+namespace {
+
+struct RequestPush {
+    float T_world_cam[16];
+    float intr[4];
+    float geom[4];            // voxel_m, truncation_m, 0, 0
+    uint32_t image_frame[4];  // W, H, frame, table_mask
+    uint32_t caps[4];         // claims_cap, deferred_cap, stat_out, 0
+};
+static_assert(sizeof(RequestPush) == 128);
+
+struct RetryPush {
+    uint32_t alloc[4];  // frame, table_mask, claims_cap, deferred_cap
+    uint32_t lists[4];  // stat_in, stat_out, 0, 0
+};
+static_assert(sizeof(RetryPush) == 32);
+
+struct ParamsPush {
+    uint32_t params[4];
+};
+static_assert(sizeof(ParamsPush) == 16);
+
+struct IntegratePush {
+    float T_cam_world[16];
+    float intr[4];
+    float geom[4];            // voxel_m, truncation_m, max_weight, 0
+    uint32_t image_flags[4];  // W, H, flags, 0
+};
+static_assert(sizeof(IntegratePush) == 112);
+
+struct RangePush {
+    float T_cam_world[16];
+    float intr[4];
+    float geom[4];      // voxel_m, near_m, far_m, 0
+    uint32_t image[4];  // W, H, tiles_x, tiles_y
+};
+static_assert(sizeof(RangePush) == 112);
+
+struct GatherPush {
+    int32_t origin[4];
+    uint32_t box[4];   // X, Y, Z, table_mask
+    uint32_t fill[4];  // empty value, 0, 0, 0
+};
+static_assert(sizeof(GatherPush) == 48);
+
+struct RaycastPush {
+    float T_world_cam[16];
+    float intr[4];
+    float geom[4];      // voxel_m, truncation_m, min_depth_m, max_depth_m
+    uint32_t image[4];  // W | H << 16, table_mask, flags, tiles_x
+    float hint_window_m;
+    float pad[3];
+};
+static_assert(sizeof(RaycastPush) == 128);
+
+// Counters of shaders/include/block_stats.glsl and their byte offsets in the stats buffer.
+constexpr uint32_t kStatVisible = 1, kStatClaims = 2, kStatDeferredA = 3, kStatDeferredB = 4, kStatNew = 5;
+constexpr uint64_t stat_offset(uint32_t stat) { return uint64_t(stat) * 4; }
+constexpr uint32_t kRetryRounds = 3;  // A -> B, B -> A, A -> B: the last round writes list B
+constexpr uint32_t kLoopGroups = 32;  // workgroups of the kernels that loop over a list
+// Workgroups of sparse_tsdf_integrate (as tsdf_integrate: lavapipe pays per workgroup).
+constexpr uint32_t kIntegrateGroups = 128;
+constexpr uint32_t kRangeTile = 8;  // sparse_raycast.comp / block_range.comp RANGE_TILE
+constexpr uint32_t kFlagCosDepth = 1, kFlagColor = 2;
+constexpr uint32_t kRaycastHint = 1, kRaycastRange = 2;
+constexpr uint32_t kMinHeadroom = 1024;  // blocks kept free ahead of the next frame
+
+}  // namespace
+
+SparseTsdfVolume::SparseTsdfVolume(std::shared_ptr<Context> context, const SparseDesc& desc)
+    : context_(std::move(context)),
+      map_(std::make_shared<BlockMap>(context_, desc)),
+      request_(load_kernel(context_, "block_request", sizeof(RequestPush))),
+      retry_(load_kernel(context_, "block_retry", sizeof(RetryPush))),
+      publish_(load_kernel(context_, "block_publish", sizeof(ParamsPush))),
+      neighbors_(load_kernel(context_, "block_neighbors", sizeof(ParamsPush))),
+      integrate_(load_kernel(context_, "sparse_tsdf_integrate", sizeof(IntegratePush), {BlockMap::kMaxPages})),
+      insert_(load_kernel(context_, "block_insert", sizeof(ParamsPush))),
+      range_(load_kernel(context_, "block_range", sizeof(RangePush))),
+      raycast_(load_kernel(context_, "sparse_raycast", sizeof(RaycastPush), {BlockMap::kMaxPages})),
+      gather_(load_kernel(context_, "block_gather", sizeof(GatherPush), {BlockMap::kMaxPages})),
+      shading_(context_, BlockMap::kMaxPages),
+      no_hint_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "sparse raycast no-hint")) {}
+
+SparseTsdfVolume::~SparseTsdfVolume() = default;
+
+void SparseTsdfVolume::record_publish(CommandStream& stream) {
+    ParamsPush p{{frame_, map_->capacity(), map_->claims_capacity(), 0}};
+    stream.dispatch(*publish_, {&map_->table(), &map_->keys(), &map_->last_frame(), &map_->visible(), &map_->stats(),
+                                &map_->claims(), &map_->new_blocks()},
+                    &p, sizeof(p), kLoopGroups);
+    stream.barrier();
+}
+
+void SparseTsdfVolume::record_neighbors(CommandStream& stream) {
+    ParamsPush p{{BlockMap::kTableEntries - 1, 0, 0, 0}};
+    stream.dispatch(*neighbors_, {&map_->table(), &map_->keys(), &map_->neighbors(), &map_->stats(),
+                                  &map_->new_blocks()},
+                    &p, sizeof(p), kLoopGroups);
+    stream.barrier();
+}
+
+void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& depth_m, uint32_t width,
+                                         uint32_t height, const std::array<float, 4>& intrinsics,
+                                         const std::array<float, 16>& T_world_cam) {
+    const SparseDesc& d = map_->desc();
+    const uint32_t mask = BlockMap::kTableEntries - 1;
+    std::vector<const Buffer*> alloc{&map_->table(),  &map_->keys(),   &map_->last_frame(), &map_->visible(),
+                                     &map_->stats(),  &map_->claims(), &map_->deferred(0), &map_->entry_keys()};
+    stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(8) - stat_offset(kStatVisible));
+    stream.barrier();
+    RequestPush r{};
+    to_column_major(T_world_cam, r.T_world_cam);
+    std::copy(intrinsics.begin(), intrinsics.end(), r.intr);
+    r.geom[0] = d.voxel_size_m;
+    r.geom[1] = d.truncation_m;
+    r.image_frame[0] = width;
+    r.image_frame[1] = height;
+    r.image_frame[2] = frame_;
+    r.image_frame[3] = mask;
+    r.caps[0] = map_->claims_capacity();
+    r.caps[1] = map_->deferred_capacity();
+    r.caps[2] = kStatDeferredA;
+    std::vector<const Buffer*> request{&depth_m};
+    request.insert(request.end(), alloc.begin(), alloc.end());
+    stream.dispatch_threads(*request_, request, &r, sizeof(r), (width + 1) / 2, (height + 1) / 2);
+    stream.barrier();
+    record_publish(stream);
+    for (uint32_t round = 0; round < kRetryRounds; ++round) {
+        int in = round % 2, out = 1 - in;
+        uint32_t stat_out = out ? kStatDeferredB : kStatDeferredA;
+        stream.fill(map_->stats(), 0, stat_offset(kStatClaims), 4);
+        stream.fill(map_->stats(), 0, stat_offset(stat_out), 4);
+        stream.barrier();
+        RetryPush p{{frame_, mask, map_->claims_capacity(), map_->deferred_capacity()},
+                    {in ? kStatDeferredB : kStatDeferredA, stat_out, 0, 0}};
+        std::vector<const Buffer*> retry{&map_->deferred(in)};
+        retry.insert(retry.end(), alloc.begin(), alloc.end());
+        retry[7] = &map_->deferred(out);
+        stream.dispatch(*retry_, retry, &p, sizeof(p), kLoopGroups);
+        stream.barrier();
+        record_publish(stream);
+    }
+    record_neighbors(stream);
+}
+
+void SparseTsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, const Buffer* color,
+                                        uint32_t width, uint32_t height, const std::array<float, 4>& intrinsics,
+                                        const std::array<float, 16>& T_world_cam, Weighting weighting) {
+    check_image(width, height);
+    const uint64_t pixels = uint64_t(width) * height;
+    check_size(depth_m, pixels * 4, "depth_m");
+    if (color) check_size(*color, pixels * 4, "color");
+    if (pending_)
+        throw std::logic_error("SparseTsdfVolume: call finish_integration() after each integration's submission");
+    if (frame_complete_) {
+        ++frame_;
+        frame_new_ = 0;
+    }
+    pending_ = true;
+    const SparseDesc& d = map_->desc();
+    stream.begin_stage("block_alloc");
+    stream.barrier();
+    record_allocation(stream, depth_m, width, height, intrinsics, T_world_cam);
+    stream.begin_stage("tsdf_integrate");
+    IntegratePush p{};
+    to_column_major(rigid_inverse(T_world_cam), p.T_cam_world);
+    std::copy(intrinsics.begin(), intrinsics.end(), p.intr);
+    p.geom[0] = d.voxel_size_m;
+    p.geom[1] = d.truncation_m;
+    p.geom[2] = d.max_weight;
+    p.image_flags[0] = width;
+    p.image_flags[1] = height;
+    p.image_flags[2] = (weighting == Weighting::CosDepth ? kFlagCosDepth : 0) | (color && d.color ? kFlagColor : 0);
+    std::vector<const Buffer*> buffers{&depth_m, color ? color : &depth_m, &map_->visible(), &map_->stats(),
+                                       &map_->keys()};
+    for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
+    for (const Buffer* b : map_->color_bindings()) buffers.push_back(b);
+    stream.dispatch(*integrate_, buffers, &p, sizeof(p), kIntegrateGroups);
+    stream.barrier();
+    stream.copy(map_->stats(), map_->stats_readback(), BlockMap::kStats * 4);
+    stream.end_stage();
+}
+
+bool SparseTsdfVolume::finish_integration() {
+    if (!pending_) throw std::logic_error("SparseTsdfVolume::finish_integration without an integration");
+    pending_ = false;
+    stats_ = map_->read_stats();
+    frame_new_ += stats_.new_blocks;
+    bool retry = stats_.deferred_left > 0;
+    if (stats_.list_full > 0) retry = map_->grow_deferred() || retry;
+    if (stats_.pool_full > 0) {
+        uint32_t want = std::max(2 * map_->capacity(), stats_.allocated + 2 * stats_.pool_full + kMinHeadroom);
+        uint32_t target = std::min(want, map_->max_capacity());
+        bool grown = false;
+        while (target > map_->capacity() && !(grown = map_->grow(target)))
+            target = map_->capacity() + (target - map_->capacity()) / 2;
+        if (!grown) {
+            dropped_ += stats_.pool_full;  // nothing more fits: those blocks stay unfused, reported
+            retry = false;
+        } else {
+            retry = true;
+        }
+    }
+    frame_complete_ = !retry;
+    if (frame_complete_) {
+        max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);
+        grow_ahead();
+    }
+    return frame_complete_;
+}
+
+void SparseTsdfVolume::grow_ahead() {
+    uint32_t headroom = std::max(kMinHeadroom, 2 * max_new_per_frame_);
+    if (map_->capacity() - map_->allocated() >= headroom || map_->capacity() >= map_->max_capacity()) return;
+    uint32_t want = std::max(2 * map_->capacity(), map_->allocated() + headroom);
+    map_->grow(std::min(want, map_->max_capacity()));  // a failure shows as pool_full in the next frame
+}
+
+const Buffer& SparseTsdfVolume::range_buffer(uint32_t width, uint32_t height) {
+    auto key = std::make_pair(width, height);
+    auto it = ranges_.find(key);
+    if (it == ranges_.end()) {
+        uint64_t tiles = uint64_t((width + kRangeTile - 1) / kRangeTile) * ((height + kRangeTile - 1) / kRangeTile);
+        it = ranges_.emplace(key, std::make_shared<Buffer>(context_, tiles * 8, MemoryKind::Device, "block range"))
+                 .first;
+    }
+    return *it->second;
+}
+
+void SparseTsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& targets,
+                                      const std::array<float, 4>& intrinsics, const std::array<float, 16>& T_world_cam,
+                                      float min_depth_m, float max_depth_m, const Buffer* hint_depth_m,
+                                      float hint_window_m) {
+    check_raycast_image(targets.width, targets.height);
+    if (hint_depth_m && !(hint_window_m > 0.0f))
+        throw std::invalid_argument("hint_window_m must be > 0 when a depth hint is given");
+    if (hint_depth_m) check_size(*hint_depth_m, uint64_t(targets.width) * targets.height * 4, "hint_depth_m");
+    const SparseDesc& d = map_->desc();
+    const uint32_t tiles_x = (targets.width + kRangeTile - 1) / kRangeTile;
+    const Buffer& range = range_buffer(targets.width, targets.height);
+    stream.begin_stage("raycast");
+    stream.barrier();
+    if (!hint_depth_m) {
+        stream.fill(range, 0xffffffffu);
+        stream.barrier();
+        RangePush r{};
+        to_column_major(rigid_inverse(T_world_cam), r.T_cam_world);
+        std::copy(intrinsics.begin(), intrinsics.end(), r.intr);
+        r.geom[0] = d.voxel_size_m;
+        r.geom[1] = std::max(min_depth_m, 1e-4f);
+        r.geom[2] = max_depth_m;
+        r.image[0] = targets.width;
+        r.image[1] = targets.height;
+        r.image[2] = tiles_x;
+        r.image[3] = (targets.height + kRangeTile - 1) / kRangeTile;
+        stream.dispatch(*range_, {&map_->keys(), &map_->stats(), &range}, &r, sizeof(r), kLoopGroups);
+        stream.barrier();
+    }
+    RaycastPush p{};
+    to_column_major(T_world_cam, p.T_world_cam);
+    std::copy(intrinsics.begin(), intrinsics.end(), p.intr);
+    p.geom[0] = d.voxel_size_m;
+    p.geom[1] = d.truncation_m;
+    p.geom[2] = min_depth_m;
+    p.geom[3] = max_depth_m;
+    p.image[0] = targets.width | (targets.height << 16);
+    p.image[1] = BlockMap::kTableEntries - 1;
+    p.image[2] = hint_depth_m ? kRaycastHint : kRaycastRange;
+    p.image[3] = tiles_x;
+    p.hint_window_m = hint_depth_m ? hint_window_m : 0.0f;
+    std::vector<const Buffer*> buffers{targets.vertex_w.get(), targets.normal_w.get(), targets.depth_m.get(),
+                                       targets.voxel.get(),    &map_->table(),         &map_->keys(),
+                                       &map_->neighbors()};
+    for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
+    buffers.push_back(hint_depth_m ? hint_depth_m : no_hint_.get());
+    buffers.push_back(&range);
+    stream.dispatch_threads(*raycast_, buffers, &p, sizeof(p), targets.width, targets.height);
+    stream.end_stage();
+}
+
+void SparseTsdfVolume::record_render(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera,
+                                     RenderMode mode, const std::array<float, 3>& light_dir, bool headlight) {
+    const RaycastTargets& rc = targets.raycast;
+    Pinhole pin = look_at_pinhole(camera, rc.width, rc.height);
+    if (mode == RenderMode::Color && !map_->desc().color)
+        throw std::invalid_argument("mode 'color' needs a map with colour");
+    record_raycast(stream, targets.raycast, pin.intrinsics, pin.T_world_cam, camera.near_m, camera.far_m);
+    shading_.record(stream, targets, camera, mode, light_dir, headlight, map_->tsdf_bindings(),
+                    map_->color_bindings());
+}
+
+std::vector<uint32_t> SparseTsdfVolume::gather(const std::array<int32_t, 3>& origin,
+                                               const std::array<uint32_t, 3>& box, bool color) {
+    if (color && !map_->desc().color) throw std::invalid_argument("this map has no colour");
+    uint64_t slice = uint64_t(box[0]) * box[1];
+    if (slice == 0 || box[2] == 0) throw std::invalid_argument("the region must have at least one voxel");
+    const uint64_t chunk_voxels = uint64_t(65535) * 64;  // one dispatch of 64-thread workgroups
+    if (slice > chunk_voxels) throw std::invalid_argument("a region's x-y slice must hold at most 4194240 voxels");
+    uint32_t slices = static_cast<uint32_t>(std::max<uint64_t>(1, chunk_voxels / slice));
+    std::vector<uint32_t> out(slice * box[2]);
+    auto staging = std::make_shared<Buffer>(context_, std::min<uint64_t>(slices, box[2]) * slice * 4,
+                                            MemoryKind::Readback, "block gather");
+    CommandStream stream(context_);
+    for (uint32_t z = 0; z < box[2]; z += slices) {
+        uint32_t n = std::min(slices, box[2] - z);
+        GatherPush p{{origin[0], origin[1], origin[2] + int32_t(z), 0},
+                     {box[0], box[1], n, BlockMap::kTableEntries - 1},
+                     {color ? VoxelGrid::kEmptyColor : VoxelGrid::kEmptyVoxel, 0, 0, 0}};
+        std::vector<const Buffer*> buffers{staging.get(), &map_->table(), &map_->keys()};
+        for (const Buffer* b : color ? map_->color_bindings() : map_->tsdf_bindings()) buffers.push_back(b);
+        stream.begin();
+        stream.dispatch_threads(*gather_, buffers, &p, sizeof(p), static_cast<uint32_t>(slice * n));
+        stream.submit();
+        stream.wait();
+        staging->download(out.data() + slice * z, slice * n * 4);
+    }
+    return out;
+}
+
+void SparseTsdfVolume::reset() {
+    if (pending_) throw std::logic_error("SparseTsdfVolume::reset while an integration awaits finish_integration()");
+    map_->clear();
+    frame_ = 0;
+    frame_complete_ = true;
+    max_new_per_frame_ = 0;
+    dropped_ = 0;
+    stats_ = IntegrationStats{};
+}
+
+void SparseTsdfVolume::upload(const std::vector<int32_t>& keys, const std::vector<uint32_t>& tsdf,
+                              const std::vector<uint32_t>& color) {
+    reset();
+    map_->upload(keys, tsdf, color);
+    uint32_t n = map_->allocated();
+    CommandStream stream(context_);
+    stream.begin();
+    stream.fill(map_->stats(), n, stat_offset(kStatNew), 4);
+    stream.barrier();
+    ParamsPush p{{BlockMap::kTableEntries - 1, 0, 0, 0}};
+    stream.dispatch(*insert_, {&map_->table(), &map_->keys(), &map_->stats(), &map_->new_blocks()}, &p, sizeof(p),
+                    kLoopGroups);
+    stream.barrier();
+    record_neighbors(stream);
+    stream.submit();
+    stream.wait();
+    stats_.allocated = n;
+}
+
+}  // namespace vkf

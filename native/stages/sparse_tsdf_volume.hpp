@@ -1,0 +1,96 @@
+// The sparse map: KinectFusion surface reconstruction (§3.3) and surface prediction (§3.4) on a
+// BlockMap of 8^3-voxel blocks allocated as depth observes them, plus a graphics render. World
+// voxel v has its centre at (v + 0.5) * voxel_size_m (world origin = a voxel corner). Work is
+// recorded into a caller's CommandStream; nothing here waits except finish_integration (one
+// readback of the counters). Poses and intrinsics as surface_prediction.hpp says.
+//
+// An integration (record_integrate, shaders/block_*.comp then sparse_tsdf_integrate.comp):
+// block_request requests the blocks the depth image's truncation band can reach (the dense
+// map's brick-marking rule on the world block grid), block_publish allocates the new ones,
+// block_retry rounds settle requests that met a claim in progress, block_neighbors links the new
+// blocks to their neighbours, and the listed (visible) blocks are integrated with the dense map's
+// per-voxel rule. After the submission, finish_integration() reads the counters: when the pool or
+// a list ran full it grows them and returns false, and the caller records the same integration
+// again, which integrates only the blocks still missing (the frame id is kept until an
+// integration completes). When the pool cannot grow (max_blocks, or the device's memory), the
+// blocks that did not fit are counted in dropped_blocks() and the integration completes.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "block_map.hpp"
+#include "surface_prediction.hpp"
+#include "tsdf_volume.hpp"
+
+namespace vkf {
+
+class SparseTsdfVolume {
+public:
+    SparseTsdfVolume(std::shared_ptr<Context> context, const SparseDesc& desc);
+    ~SparseTsdfVolume();
+
+    const SparseDesc& desc() const { return map_->desc(); }
+    std::shared_ptr<BlockMap> map() const { return map_; }
+
+    // Records one integration (see the header). depth_m: float[width * height] metres, 0 invalid;
+    // color: uint[width * height] packed RGBA8 or nullptr (used only when the map has colour).
+    void record_integrate(CommandStream& stream, const Buffer& depth_m, const Buffer* color, uint32_t width,
+                          uint32_t height, const std::array<float, 4>& intrinsics,
+                          const std::array<float, 16>& T_world_cam, Weighting weighting);
+    // After the recorded integration's submission finished: true when it fused every block it
+    // requested (or reported those that could not fit in dropped_blocks()); false when the map grew
+    // and the same integration must be recorded again to fuse the blocks still missing.
+    bool finish_integration();
+    // Counters of the last finished integration submission.
+    const IntegrationStats& last_stats() const { return stats_; }
+    // Blocks requested by integrations but never allocated because the pool could not grow.
+    uint64_t dropped_blocks() const { return dropped_; }
+
+    // As TsdfVolume::record_raycast. Without a hint the rays first take the z range of the
+    // allocated blocks per 8 x 8 pixel tile (block_range.comp).
+    void record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
+                        const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m,
+                        const Buffer* hint_depth_m = nullptr, float hint_window_m = 0.0f);
+    void record_render(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera, RenderMode mode,
+                       const std::array<float, 3>& light_dir, bool headlight);
+    // Packed voxels (TSDF, or colour with `color`) of the box of world voxels origin + [0, box),
+    // x fastest; unallocated voxels read as empty (waits). Throws std::invalid_argument for an
+    // empty box or colour on a map without.
+    std::vector<uint32_t> gather(const std::array<int32_t, 3>& origin, const std::array<uint32_t, 3>& box,
+                                 bool color);
+    // Empties the map (immediate).
+    void reset();
+    // Replaces the map's blocks (BlockMap::upload) and rebuilds the hash and the neighbourhood
+    // (immediate).
+    void upload(const std::vector<int32_t>& keys, const std::vector<uint32_t>& tsdf,
+                const std::vector<uint32_t>& color);
+
+private:
+    std::shared_ptr<Context> context_;
+    std::shared_ptr<BlockMap> map_;
+    std::shared_ptr<Kernel> request_, retry_, publish_, neighbors_, integrate_, insert_, range_, raycast_, gather_;
+    Shading shading_;
+    std::shared_ptr<Buffer> no_hint_;
+    std::map<std::pair<uint32_t, uint32_t>, std::shared_ptr<Buffer>> ranges_;  // per image size
+    IntegrationStats stats_;
+    uint32_t frame_ = 0;           // id of the frame being integrated (block_alloc.glsl last_frame)
+    bool frame_complete_ = true;   // the next record_integrate starts a new frame
+    bool pending_ = false;         // an integration was recorded; finish_integration is due
+    uint32_t frame_new_ = 0;       // blocks the current frame allocated so far
+    uint32_t max_new_per_frame_ = 0;
+    uint64_t dropped_ = 0;
+
+    void record_allocation(CommandStream& stream, const Buffer& depth_m, uint32_t width, uint32_t height,
+                           const std::array<float, 4>& intrinsics, const std::array<float, 16>& T_world_cam);
+    void record_publish(CommandStream& stream);
+    void record_neighbors(CommandStream& stream);
+    const Buffer& range_buffer(uint32_t width, uint32_t height);
+    void grow_ahead();
+};
+
+}  // namespace vkf

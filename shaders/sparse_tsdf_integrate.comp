@@ -1,0 +1,66 @@
+// sparse_tsdf_integrate: projective TSDF integration of one depth image (KinectFusion §3.3) into
+// the blocks block_request / block_retry / block_publish listed visible for it, under the rule of
+// shaders/include/tsdf_update.glsl (the dense tsdf_integrate's rule, the same voxels updated).
+// Each workgroup takes listed blocks gl_WorkGroupID.x, + gl_NumWorkGroups.x, ...; invocation
+// (x, y) walks the 8 voxels of its block column in z.
+// Bindings: 0 depth_m (float[W*H], metres, 0 = invalid), 1 color (uint[W*H] RGBA8, read only with
+//   FLAG_COLOR), 2 visible (uint[]: slots), 3 stats (uint[16]: STAT_VISIBLE listed slots),
+//   4 keys (ivec4[capacity]: block coordinates), 5..8 TSDF pool pages, 9..12 colour pool pages
+//   (tsdf_voxel.glsl slabs; pool index = slot * 512 + local index, block_map.glsl).
+// Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, truncation_m,
+//   max_weight, 0); uvec4 image_flags (W, H, flags, 0) (112 bytes). flags: tsdf_update.glsl FLAG_*.
+// Local size: 8 x 8 x 1, one workgroup per block at a time.
+// Reference: vkfusion.reference.sparse_tsdf.integrate
+#version 450
+#extension GL_GOOGLE_include_directive : require
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+#define TSDF_BINDING 5
+#define COLOR_BINDING 9
+#include "tsdf_voxel.glsl"
+#include "camera.glsl"
+#include "tsdf_update.glsl"
+#include "block_stats.glsl"
+
+layout(std430, binding = 0) readonly buffer Depth { float depth_m[]; };
+layout(std430, binding = 1) readonly buffer Color { uint color_rgba[]; };
+layout(std430, binding = 2) readonly buffer Visible { uint visible[]; };
+layout(std430, binding = 3) readonly buffer Stats { uint stats[]; };
+layout(std430, binding = 4) readonly buffer Keys { ivec4 block_keys[]; };
+
+layout(push_constant) uniform Push {
+    mat4 T_cam_world;
+    vec4 intr;
+    vec4 geom;
+    uvec4 image_flags;
+} pc;
+
+float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image_flags.x + uint(px.x)]; }
+
+void integrate_voxel(uint index, vec3 p_c) {
+    float truncation_m = pc.geom.y, max_weight = pc.geom.z;
+    uint flags = pc.image_flags.z;
+    Observation o;
+    if (!observe(p_c, pc.intr, ivec2(pc.image_flags.xy), truncation_m, flags, o)) return;
+    uint v = load_voxel(index);
+    uint packed = tsdf_update(v, o, truncation_m, max_weight);
+    if (packed != v) store_voxel(index, packed);
+    if ((flags & FLAG_COLOR) != 0u && o.band)
+        store_color(index, color_update(load_color(index), color_rgba[uint(o.px.y) * pc.image_flags.x + uint(o.px.x)],
+                                        o.w_obs, max_weight));
+}
+
+void main() {
+    float voxel = pc.geom.x;
+    vec3 dz = rotate_vector(pc.T_cam_world, vec3(0.0, 0.0, voxel));
+    uint count = stats[STAT_VISIBLE];
+    uvec2 l = gl_LocalInvocationID.xy;
+    for (uint n = gl_WorkGroupID.x; n < count; n += gl_NumWorkGroups.x) {
+        uint slot = visible[n];
+        ivec3 v0 = block_keys[slot].xyz * int(BRICK_SIZE) + ivec3(l, 0);
+        vec3 p = transform_point(pc.T_cam_world, (vec3(v0) + 0.5) * voxel);
+        uint index = slot * 512u + l.x + BRICK_SIZE * l.y;
+        for (uint k = 0u; k < BRICK_SIZE; ++k, index += BRICK_SIZE * BRICK_SIZE, p += dz) integrate_voxel(index, p);
+    }
+}

@@ -1,0 +1,206 @@
+"""SparseTSDFVolume: the sparse map, voxel blocks allocated on the GPU where depth is observed.
+
+The world is cut into blocks of 8^3 voxels (the world origin is a voxel corner: world voxel
+(i, j, k) has its centre at ((i, j, k) + 0.5) * voxel_size_m). Each integration allocates the
+blocks its truncation band reaches (in a GPU hash from block coordinates to pool slots) and fuses
+them with the dense map's rule; the scene has no edge (block coordinates are 32-bit integers, far
+beyond +-100 m at any voxel size >= 2 mm) and memory follows the observed surface. The pool grows
+when it fills, up to 4 pages of 65536 blocks (4 x 128 MiB of TSDF) or `block_capacity` blocks;
+when it cannot grow (that limit, or the device out of memory) the blocks that do not fit are not
+fused and are counted (`dropped_blocks`, `map_full`), never silently. Native side:
+native/stages/sparse_tsdf_volume.hpp and block_map.hpp; values and rules as vkfusion.maps.base.
+"""
+from __future__ import annotations
+
+import os
+from typing import Any, Optional
+
+import numpy as np
+
+from .. import _native
+from ..checks import check_positive
+from ..config import DEFAULT_MAX_WEIGHT, default_truncation_m
+from ..voxel_grid import unpack_colors, unpack_voxels
+from .base import PathLike, TSDFMap
+
+BLOCK_SIZE = 8  # voxels per block edge
+BLOCK_VOXELS = BLOCK_SIZE**3
+SAVE_FIELDS = {"map", "voxel_size_m", "truncation_m", "max_weight", "color", "block_keys", "tsdf_packed"}
+
+
+class SparseTSDFVolume(TSDFMap):
+    """Sparse voxel-block TSDF on the GPU (optionally with per-voxel RGB).
+
+    voxel_size_m: voxel edge in metres. truncation_m: TSDF truncation (None: 4 voxels, at least
+    2.5 cm, as FusionConfig). max_weight: cap of the running weights. color: keep an RGB colour
+    per voxel. block_capacity: the most blocks the map may hold (None: as many as the device's
+    memory and the 4-page pool allow). device: Vulkan device index, name substring or Context.
+    """
+
+    kind = "sparse"
+
+    def __init__(self, voxel_size_m: float, truncation_m: Optional[float] = None,
+                 max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
+                 block_capacity: Optional[int] = None, device=None) -> None:
+        super().__init__(device)
+        desc = _native.SparseDesc()
+        desc.voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
+        desc.truncation_m = (default_truncation_m(desc.voxel_size_m) if truncation_m is None
+                             else check_positive("truncation_m", truncation_m))
+        desc.max_weight = check_positive("max_weight", max_weight)
+        desc.color = bool(color)
+        if block_capacity is not None:
+            if int(block_capacity) != block_capacity or not 1 <= block_capacity < 2**32:
+                raise ValueError(f"block_capacity must be None or a positive integer, got {block_capacity!r}")
+            desc.max_blocks = int(block_capacity)
+            desc.initial_blocks = min(desc.initial_blocks, int(block_capacity))
+        self._native = _native.SparseTsdfVolume(self._ctx, desc)
+
+    # -- properties -------------------------------------------------------------------------
+    @property
+    def voxel_size_m(self) -> float:
+        return float(self._native.desc.voxel_size_m)
+
+    @property
+    def truncation_m(self) -> float:
+        return float(self._native.desc.truncation_m)
+
+    @property
+    def max_weight(self) -> float:
+        return float(self._native.desc.max_weight)
+
+    @property
+    def has_color(self) -> bool:
+        return bool(self._native.desc.color)
+
+    @property
+    def block_capacity(self) -> int:
+        """The most blocks the map may hold."""
+        return int(self._native.map.max_capacity)
+
+    @property
+    def allocated_blocks(self) -> int:
+        """Blocks allocated so far (as of the last integration)."""
+        return int(self._native.map.allocated)
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes of device memory the map holds now (pool, colour, hash, neighbourhood, lists)."""
+        return int(self._native.map.memory_bytes)
+
+    @property
+    def dropped_blocks(self) -> int:
+        """Block allocations refused because the map could not grow (each refused request counts
+        once per integration that wanted it); 0 while everything fits."""
+        return int(self._native.dropped_blocks)
+
+    @property
+    def map_full(self) -> bool:
+        """True once an integration could not allocate every block it reached."""
+        return self.dropped_blocks > 0
+
+    @property
+    def native(self) -> "_native.SparseTsdfVolume":
+        """The native vkf::SparseTsdfVolume (record_* methods for the pipeline)."""
+        return self._native
+
+    def block_keys(self) -> np.ndarray:
+        """(N, 3) int32 block coordinates of the allocated blocks in slot order (block b holds
+        world voxels 8 b .. 8 b + 7)."""
+        return np.asarray(self._native.map.download_keys(), np.int32).reshape(-1, 3)
+
+    def bounds_m(self) -> Optional[tuple[np.ndarray, np.ndarray]]:
+        """World box (lo, hi) of the allocated blocks in metres, None while there is none."""
+        keys = self.block_keys()
+        if len(keys) == 0:
+            return None
+        side = BLOCK_SIZE * self.voxel_size_m
+        return keys.min(axis=0) * side, (keys.max(axis=0) + 1) * side
+
+    def summary(self) -> dict[str, Any]:
+        out = {"map": self.kind, "voxel_size_m": self.voxel_size_m, "allocated_blocks": self.allocated_blocks,
+               "map_memory_bytes": self.memory_bytes, "block_capacity": self.block_capacity,
+               "map_full": self.map_full, "dropped_blocks": self.dropped_blocks}
+        return out
+
+    # -- the pipeline side ------------------------------------------------------------------
+    def record_integrate(self, stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting) -> None:
+        self._native.record_integrate(stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting)
+
+    def finish_integration(self) -> bool:
+        return bool(self._native.finish_integration())
+
+    def record_raycast(self, stream, targets, intrinsics, T_world_cam, min_depth_m, max_depth_m, hint_depth_m=None,
+                       hint_window_m=0.0) -> None:
+        self._native.record_raycast(stream, targets, intrinsics, T_world_cam, min_depth_m, max_depth_m, hint_depth_m,
+                                    hint_window_m)
+
+    def record_render(self, stream, targets, camera, mode, light_dir, headlight) -> None:
+        self._native.record_render(stream, targets, camera, mode, light_dir, headlight)
+
+    def record_reset(self, stream) -> None:
+        self._native.reset()
+
+    # -- host access ------------------------------------------------------------------------
+    def _gather(self, origin_m, shape, color: bool) -> np.ndarray:
+        first, dims = self._region_origin(origin_m, shape)
+        if np.any(np.abs(first) >= 2**31 - 2 * max(dims)):
+            raise ValueError(f"origin_m {origin_m!r} is beyond the map's coordinates")
+        flat = self._native.gather(tuple(int(v) for v in first), dims, color)
+        return np.asarray(flat, np.uint32).reshape(dims[::-1]).transpose(2, 1, 0)
+
+    def tsdf_region(self, origin_m, shape) -> np.ndarray:
+        """(X, Y, Z) float32 TSDF in [-1, 1] of the voxels whose centres are
+        origin + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m, origin = origin_m rounded to the
+        nearest voxel corner (a multiple of voxel_size_m); +1 where never observed. shape: one or
+        three positive ints (each x-y slice at most 4194240 voxels)."""
+        return unpack_voxels(self._gather(origin_m, shape, False), self.max_weight)[0]
+
+    def weight_region(self, origin_m, shape) -> np.ndarray:
+        """(X, Y, Z) float32 weights in [0, max_weight] of the voxels of `tsdf_region`."""
+        return unpack_voxels(self._gather(origin_m, shape, False), self.max_weight)[1]
+
+    def color_region(self, origin_m, shape) -> np.ndarray:
+        """(X, Y, Z, 3) uint8 RGB of the voxels of `tsdf_region` (0 where never coloured)."""
+        if not self.has_color:
+            raise ValueError("this map was created with color=False")
+        return unpack_colors(self._gather(origin_m, shape, True))
+
+    def save(self, path: PathLike) -> None:
+        """Write an .npz: metadata, block_keys (N, 3) int32 and the packed voxels (N, 512) uint32
+        (TSDF and, with colour, colour; local voxel index x + 8 (y + 8 z))."""
+        m = self._native.map
+        arrays = dict(map=self.kind, voxel_size_m=self.voxel_size_m, truncation_m=self.truncation_m,
+                      max_weight=self.max_weight, color=self.has_color, block_keys=self.block_keys(),
+                      tsdf_packed=np.asarray(m.download_tsdf(), np.uint32))
+        if self.has_color:
+            arrays["color_packed"] = np.asarray(m.download_color(), np.uint32)
+        np.savez_compressed(path, **arrays)
+
+    @classmethod
+    def load(cls, path: PathLike, device=None, block_capacity: Optional[int] = None) -> "SparseTSDFVolume":
+        """Map written by save(); ValueError when the file lacks a field or sizes disagree."""
+        with np.load(path) as f:
+            missing = SAVE_FIELDS - set(f.files)
+            if missing or str(f["map"]) != "sparse":
+                raise ValueError(f"path {os.fspath(path)!r} is not a saved SparseTSDFVolume "
+                                 f"(missing {sorted(missing)})" if missing else
+                                 f"path {os.fspath(path)!r} holds a {str(f['map'])!r} map, not a sparse one")
+            vol = cls(float(f["voxel_size_m"]), float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]),
+                      block_capacity, device)
+            keys = np.ascontiguousarray(f["block_keys"], np.int32)
+            tsdf = np.ascontiguousarray(f["tsdf_packed"], np.uint32)
+            color = np.ascontiguousarray(f["color_packed"], np.uint32) if vol.has_color else None
+        if keys.ndim != 2 or keys.shape[1] != 3 or tsdf.shape != (len(keys), BLOCK_VOXELS) or \
+                (color is not None and color.shape != tsdf.shape):
+            raise ValueError(f"path {os.fspath(path)!r}: block_keys {keys.shape} and voxels {tsdf.shape} disagree")
+        vol._native.upload(keys.ravel(), tsdf.ravel(), None if color is None else color.ravel())
+        return vol
+
+    def extract_mesh(self):
+        """Triangle mesh of the zero level set (GPU marching cubes over the allocated blocks,
+        welded across block seams) as a trimesh.Trimesh."""
+        from ..mesh_extraction import extract_sparse_mesh
+
+        return extract_sparse_mesh(self._native.map)
+
