@@ -18,7 +18,7 @@ import numpy as np
 
 from vkfusion import TSDFVolume
 from vkfusion.config import FusionConfig
-from vkfusion.mesh_extraction import last_stage_ms
+from vkfusion.marching_cubes import last_stage_ms
 from vkfusion.surface_measurement import SurfaceMeasurement
 from vkfusion.synthetic import SyntheticSequence
 

@@ -3,6 +3,7 @@
 
 #include "../engine/context.hpp"
 #include "../stages/marching_cubes.hpp"
+#include "../stages/sparse_marching_cubes.hpp"
 #include "numpy_util.hpp"
 #include "stages.hpp"
 
@@ -38,6 +39,20 @@ void register_marching_cubes(py::module_& m) {
             py::arg("grid"), py::arg("min_weight") = 0.0f)
         .def_property_readonly("stage_ms", &MarchingCubes::stage_ms)
         .def_static("min_weight_raw", &MarchingCubes::min_weight_raw, py::arg("min_weight"), py::arg("max_weight"));
+    py::class_<SparseMarchingCubes, std::shared_ptr<SparseMarchingCubes>>(m, "SparseMarchingCubes")
+        .def(py::init<std::shared_ptr<Context>>(), py::arg("context"))
+        .def(
+            "extract",
+            [](SparseMarchingCubes& mc, const BlockMap& map, float min_weight) {
+                HostMesh mesh;
+                {
+                    py::gil_scoped_release release;
+                    mesh = mc.extract(map, min_weight);
+                }
+                return to_dict(std::move(mesh));
+            },
+            py::arg("map"), py::arg("min_weight") = 0.0f)
+        .def_property_readonly("stage_ms", &SparseMarchingCubes::stage_ms);
 }
 
 }  // namespace vkf::bindings

@@ -14,9 +14,6 @@ namespace vkf {
 namespace {
 
 constexpr uint32_t kWordBits = 32;
-constexpr uint32_t kScanBlock = 1024;
-constexpr MeshCounts kInitialCapacity{1u << 16, 1u << 17};
-constexpr uint64_t kTableBytes = 32 * 4 + 256 * 8;  // McTable of shaders/include/mc_table_buffer.glsl
 
 uint32_t blocks(uint64_t n, uint32_t per) { return static_cast<uint32_t>((n + per - 1) / per); }
 
@@ -24,14 +21,17 @@ std::shared_ptr<Buffer> device_buffer(const std::shared_ptr<Context>& c, uint64_
     return std::make_shared<Buffer>(c, std::max<uint64_t>(bytes, 16), MemoryKind::Device, label);
 }
 
-std::shared_ptr<Buffer> readback_buffer(const std::shared_ptr<Context>& c, uint64_t bytes, const char* label) {
-    return std::make_shared<Buffer>(c, std::max<uint64_t>(bytes, 16), MemoryKind::Readback, label);
+uint64_t grid_words(const GridDesc& d) {
+    return uint64_t(blocks(d.resolution[0], kWordBits)) * d.resolution[1] * d.resolution[2];
 }
 
 }  // namespace
 
 MarchingCubes::MarchingCubes(std::shared_ptr<Context> context, const GridDesc& desc)
-    : context_(std::move(context)), resolution_(desc.resolution) {
+    : context_(std::move(context)),
+      resolution_(desc.resolution),
+      scan_(context_, grid_words(desc)),
+      output_(context_) {
     words_x_ = blocks(resolution_[0], kWordBits);
     uint64_t words = uint64_t(words_x_) * resolution_[1] * resolution_[2];
     uint64_t range = context_->limits().maxStorageBufferRange;
@@ -45,26 +45,12 @@ MarchingCubes::MarchingCubes(std::shared_ptr<Context> context, const GridDesc& d
     std::vector<uint32_t> slabs{static_cast<uint32_t>((voxels + VoxelGrid::kSlabVoxels - 1) / VoxelGrid::kSlabVoxels)};
     classify_ = load_kernel(context_, "marching_cubes_classify", sizeof(MarchingCubesPush), slabs);
     edges_ = load_kernel(context_, "marching_cubes_edges", sizeof(MarchingCubesPush));
-    scan_ = load_kernel(context_, "marching_cubes_scan", sizeof(MarchingCubesScanPush));
-    scan_add_ = load_kernel(context_, "marching_cubes_scan_add", sizeof(MarchingCubesScanPush));
     vertices_ = load_kernel(context_, "marching_cubes_vertices", sizeof(MarchingCubesPush), slabs);
     triangles_ = load_kernel(context_, "marching_cubes_triangles", sizeof(MarchingCubesPush), slabs);
-    tables_ = load_kernel(context_, "marching_cubes_tables", 0);
     flags_ = device_buffer(context_, words * 16, "mc flags");
     valid_ = device_buffer(context_, words * 4, "mc valid cells");
-    for (uint64_t n = words;; n = blocks(n, kScanBlock)) {
-        level_sizes_.push_back(static_cast<uint32_t>(n));
-        scan_levels_.push_back(device_buffer(context_, n * 8, "mc scan level"));
-        if (n == 1 && level_sizes_.size() > 1) break;
-    }
-    totals_ = readback_buffer(context_, 8, "mc totals");
-    table_ = device_buffer(context_, kTableBytes, "mc case table");
-    allocate_outputs(kInitialCapacity);
+    table_ = make_case_table(context_);
     stream_ = std::make_unique<CommandStream>(context_);
-    stream_->begin();
-    stream_->dispatch(*tables_, {table_.get()}, nullptr, 0, 1);
-    stream_->submit();
-    stream_->wait();
 }
 
 MarchingCubes::~MarchingCubes() = default;
@@ -90,68 +76,27 @@ MarchingCubesPush MarchingCubes::push(const VoxelGrid& grid, float min_weight) c
     return p;
 }
 
-void MarchingCubes::record_scan(CommandStream& stream) const {
-    size_t levels = scan_levels_.size();
-    for (size_t l = 0; l + 1 < levels; ++l) {
-        MarchingCubesScanPush p{level_sizes_[l]};
-        stream.dispatch(*scan_, {scan_levels_[l].get(), scan_levels_[l + 1].get()}, &p, sizeof(p),
-                        blocks(level_sizes_[l], kScanBlock));
-        stream.barrier();
-    }
-    for (size_t l = levels - 2; l-- > 0;) {
-        MarchingCubesScanPush p{level_sizes_[l]};
-        stream.dispatch(*scan_add_, {scan_levels_[l].get(), scan_levels_[l + 1].get()}, &p, sizeof(p),
-                        blocks(level_sizes_[l], kScanBlock));
-        stream.barrier();
-    }
-}
-
 void MarchingCubes::record_count(CommandStream& stream, const VoxelGrid& grid, float min_weight) const {
     check_grid(grid);
     MarchingCubesPush p = push(grid, min_weight);
     std::vector<const Buffer*> b = grid.tsdf_bindings();
-    b.insert(b.end(), {flags_.get(), valid_.get(), scan_levels_[0].get(), table_.get()});
+    b.insert(b.end(), {flags_.get(), valid_.get(), &scan_.counts(), table_.get()});
     stream.begin_stage("mc_classify");
     stream.dispatch_threads(*classify_, b, &p, sizeof(p), word_count_);
     stream.barrier();
     stream.end_stage();
     stream.begin_stage("mc_edges");
-    stream.dispatch_threads(*edges_, {flags_.get(), valid_.get(), scan_levels_[0].get()}, &p, sizeof(p), word_count_);
+    stream.dispatch_threads(*edges_, {flags_.get(), valid_.get(), &scan_.counts()}, &p, sizeof(p), word_count_);
     stream.barrier();
     stream.end_stage();
     stream.begin_stage("mc_scan");
-    record_scan(stream);
-    stream.copy(*scan_levels_.back(), *totals_, 8);
+    scan_.record(stream, word_count_);
     stream.end_stage();
 }
 
-MeshCounts MarchingCubes::read_counts() const {
-    uint32_t t[2];
-    totals_->download(t, sizeof(t));
-    return {t[0], t[1]};
-}
+MeshCounts MarchingCubes::read_counts() const { return scan_.totals(); }
 
-void MarchingCubes::allocate_outputs(const MeshCounts& c) {
-    positions_ = readback_buffer(context_, uint64_t(c.vertices) * 12, "mc positions");
-    normals_ = readback_buffer(context_, uint64_t(c.vertices) * 12, "mc normals");
-    colors_ = readback_buffer(context_, uint64_t(c.vertices) * 4, "mc colours");
-    triangles_out_ = readback_buffer(context_, uint64_t(c.triangles) * 12, "mc triangles");
-    capacity_ = c;
-}
-
-void MarchingCubes::reserve(const MeshCounts& c) {
-    uint64_t range = context_->limits().maxStorageBufferRange;
-    if (uint64_t(c.vertices) * 12 > range || uint64_t(c.triangles) * 12 > range)
-        throw std::invalid_argument("marching cubes: a mesh of " + std::to_string(c.vertices) + " vertices and " +
-                                    std::to_string(c.triangles) + " triangles needs 12-byte arrays over " +
-                                    "maxStorageBufferRange (" + std::to_string(range) + " bytes)");
-    if (c.vertices <= capacity_.vertices && c.triangles <= capacity_.triangles) return;
-    auto grow = [&](uint32_t have, uint32_t need) {
-        uint64_t g = std::max<uint64_t>(have, uint64_t(need) + need / 4);
-        return static_cast<uint32_t>(std::min<uint64_t>(g, range / 12));
-    };
-    allocate_outputs({grow(capacity_.vertices, c.vertices), grow(capacity_.triangles, c.triangles)});
-}
+void MarchingCubes::reserve(const MeshCounts& c) { output_.reserve(c); }
 
 void MarchingCubes::record_emit(CommandStream& stream, const VoxelGrid& grid, float min_weight) const {
     check_grid(grid);
@@ -159,32 +104,18 @@ void MarchingCubes::record_emit(CommandStream& stream, const VoxelGrid& grid, fl
     std::vector<const Buffer*> v = grid.tsdf_bindings();
     std::vector<const Buffer*> colour = grid.color_bindings();
     v.insert(v.end(), colour.begin(), colour.end());
-    v.insert(v.end(), {flags_.get(), scan_levels_[0].get(), positions_.get(), normals_.get(), colors_.get()});
+    v.insert(v.end(), {flags_.get(), &scan_.counts(), &output_.positions(), &output_.normals(), &output_.colors()});
     stream.begin_stage("mc_vertices");
     stream.dispatch_threads(*vertices_, v, &p, sizeof(p), word_count_);
     stream.end_stage();
     std::vector<const Buffer*> t = grid.tsdf_bindings();
-    t.insert(t.end(), {flags_.get(), scan_levels_[0].get(), triangles_out_.get(), table_.get()});
+    t.insert(t.end(), {flags_.get(), &scan_.counts(), &output_.triangles(), table_.get()});
     stream.begin_stage("mc_triangles");
     stream.dispatch_threads(*triangles_, t, &p, sizeof(p), word_count_);
     stream.end_stage();
 }
 
-HostMesh MarchingCubes::download(const MeshCounts& c, bool color) const {
-    HostMesh m;
-    m.positions.resize(size_t(c.vertices) * 3);
-    m.normals.resize(size_t(c.vertices) * 3);
-    m.triangles.resize(size_t(c.triangles) * 3);
-    if (c.vertices == 0) return m;
-    positions_->download(m.positions.data(), m.positions.size() * 4);
-    normals_->download(m.normals.data(), m.normals.size() * 4);
-    triangles_out_->download(m.triangles.data(), m.triangles.size() * 4);
-    if (color) {
-        m.colors.resize(c.vertices);
-        colors_->download(m.colors.data(), m.colors.size() * 4);
-    }
-    return m;
-}
+HostMesh MarchingCubes::download(const MeshCounts& c, bool color) const { return output_.download(c, color); }
 
 HostMesh MarchingCubes::extract(const VoxelGrid& grid, float min_weight) {
     stage_ms_.clear();

@@ -3,7 +3,8 @@
 // normals point to positive TSDF, cells with an unobserved corner (weight <= min_weight) skipped.
 //
 // Two submissions: record_count (classify, edges, scan; then read_counts waits for the totals),
-// then record_emit into output buffers sized by reserve(). extract() does all of it.
+// then record_emit into output buffers sized by reserve(). extract() does all of it. The sparse
+// map's marching cubes (sparse_marching_cubes.hpp) shares the scan, the outputs and the tables.
 #pragma once
 
 #include <array>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_output.hpp"
 #include "voxel_grid.hpp"
 
 namespace vkf {
@@ -32,25 +34,6 @@ struct MarchingCubesPush {
     uint32_t pad;
 };
 static_assert(sizeof(MarchingCubesPush) == 48);
-
-struct MarchingCubesScanPush {
-    uint32_t count;
-};
-static_assert(sizeof(MarchingCubesScanPush) == 4);
-
-struct MeshCounts {
-    uint32_t vertices = 0;
-    uint32_t triangles = 0;
-};
-
-// Host copy of a mesh: positions in metres and unit normals (3 floats per vertex), colours packed
-// RGBA8 (empty without colour), triangles (3 vertex indices each).
-struct HostMesh {
-    std::vector<float> positions;
-    std::vector<float> normals;
-    std::vector<uint32_t> colors;
-    std::vector<uint32_t> triangles;
-};
 
 class MarchingCubes {
 public:
@@ -82,19 +65,15 @@ private:
     std::array<uint32_t, 3> resolution_;
     uint32_t words_x_ = 0;
     uint32_t word_count_ = 0;
-    std::shared_ptr<Kernel> classify_, edges_, scan_, scan_add_, vertices_, triangles_, tables_;
-    std::shared_ptr<Buffer> flags_, valid_, totals_, table_;
-    std::vector<std::shared_ptr<Buffer>> scan_levels_;  // [0] = per-word counts, last = 1 total
-    std::vector<uint32_t> level_sizes_;
-    std::shared_ptr<Buffer> positions_, normals_, colors_, triangles_out_;
-    MeshCounts capacity_;
+    std::shared_ptr<Kernel> classify_, edges_, vertices_, triangles_;
+    std::shared_ptr<Buffer> flags_, valid_, table_;
+    PrefixScan scan_;  // per-word (vertices, triangles) counts
+    MeshOutput output_;
     std::unique_ptr<CommandStream> stream_;
     std::map<std::string, double> stage_ms_;
 
     MarchingCubesPush push(const VoxelGrid& grid, float min_weight) const;
     void check_grid(const VoxelGrid& grid) const;
-    void record_scan(CommandStream& stream) const;
-    void allocate_outputs(const MeshCounts& capacity);
 };
 
 }  // namespace vkf

@@ -12,7 +12,7 @@
 // Neighbours: neighbors[27 slot + n] is the slot of block b + offset(n) or NO_BLOCK, n =
 // (dx + 1) + 3 (dy + 1) + 9 (dz + 1) (n = 13 is the block itself).
 //
-// Define BLOCK_TABLE_BINDING, BLOCK_KEYS_BINDING (and BLOCK_NEIGHBORS_BINDING where needed)
+// Define BLOCK_KEYS_BINDING (and BLOCK_TABLE_BINDING, BLOCK_NEIGHBORS_BINDING where needed)
 // before including; BLOCK_TABLE_WRITE gives a writable table (claims), BLOCK_KEYS_WRITE writable keys.
 #ifndef VKF_BLOCK_MAP_GLSL
 #define VKF_BLOCK_MAP_GLSL
@@ -23,10 +23,12 @@ const uint CLAIMED_ENTRY = 0xfffffffeu;
 const uint NO_BLOCK = 0xffffffffu;
 const uint SELF_NEIGHBOR = 13u;
 
+#ifdef BLOCK_TABLE_BINDING
 #ifdef BLOCK_TABLE_WRITE
 layout(std430, binding = BLOCK_TABLE_BINDING) coherent buffer BlockTable { uint block_table[]; };
 #else
 layout(std430, binding = BLOCK_TABLE_BINDING) readonly buffer BlockTable { uint block_table[]; };
+#endif
 #endif
 #ifdef BLOCK_KEYS_WRITE
 layout(std430, binding = BLOCK_KEYS_BINDING) buffer BlockKeys { ivec4 block_keys[]; };
@@ -51,6 +53,7 @@ uint local_index(ivec3 v) {
     return uint(l.x) + BRICK_SIZE * (uint(l.y) + BRICK_SIZE * uint(l.z));
 }
 
+#ifdef BLOCK_TABLE_BINDING
 // Slot of block b, or NO_BLOCK. Claimed entries count as other blocks (none exist outside the
 // allocation kernels).
 uint find_block(ivec3 b, uint mask) {
@@ -62,6 +65,7 @@ uint find_block(ivec3 b, uint mask) {
     }
     return NO_BLOCK;
 }
+#endif
 
 uint neighbor_index(ivec3 d) { return uint(d.x + 1 + 3 * (d.y + 1) + 9 * (d.z + 1)); }
 ivec3 neighbor_offset(uint n) { return ivec3(int(n % 3u), int((n / 3u) % 3u), int(n / 9u)) - 1; }

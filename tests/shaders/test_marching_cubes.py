@@ -11,7 +11,7 @@ from scipy.spatial import cKDTree
 from skimage.measure import marching_cubes as skimage_marching_cubes
 
 from vkfusion import _native
-from vkfusion.mesh_extraction import extract_mesh, last_stage_ms
+from vkfusion.marching_cubes import extract_mesh, last_stage_ms
 from vkfusion.reference import marching_cubes as ref
 from vkfusion.voxel_grid import pack_colors, pack_voxels, to_linear, unpack_voxels
 

@@ -200,7 +200,7 @@ class SparseTSDFVolume(TSDFMap):
     def extract_mesh(self):
         """Triangle mesh of the zero level set (GPU marching cubes over the allocated blocks,
         welded across block seams) as a trimesh.Trimesh."""
-        from ..mesh_extraction import extract_sparse_mesh
+        from ..marching_cubes import extract_sparse_mesh
 
         return extract_sparse_mesh(self._native.map)
 

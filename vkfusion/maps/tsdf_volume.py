@@ -173,6 +173,6 @@ class TSDFVolume(TSDFMap):
 
     def extract_mesh(self):
         """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh."""
-        from ..mesh_extraction import extract_mesh
+        from ..marching_cubes import extract_mesh
 
         return extract_mesh(self.grid)
