@@ -12,7 +12,7 @@ import warnings
 from typing import Optional, Sequence
 
 from . import __version__
-from .cli_fusion import add_fusion_arguments, add_run_parser, add_demo_parser
+from .cli_fusion import add_demo_parser, add_fusion_arguments, add_run_parser, normalise_argv
 
 
 def _mib(n: int) -> str:
@@ -71,7 +71,7 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(normalise_argv(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="vkfusion: %(message)s")
     warnings.formatwarning = _one_line_warning
     try:

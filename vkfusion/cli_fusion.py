@@ -3,19 +3,21 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Sequence
 
-from .config import FusionConfig
+from .config import (DEFAULT_VOXEL_SIZE_M, DENSE_DEFAULT_RESOLUTION, DENSE_DEFAULT_SIZE_M, MAPS, MIN_TRUNCATION_M,
+                     TRUNCATION_VOXELS, FusionConfig, dense_geometry)
 
 
-def _numbers(text: str, kind: type, name: str) -> tuple:
+def _numbers(text: str, kind: type, name: str, counts=(1, 3), form: str = "a number or X,Y,Z") -> tuple:
     try:
         values = tuple(kind(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{name} must be a number or X,Y,Z, got {text!r}") from None
-    if len(values) not in (1, 3):
-        raise argparse.ArgumentTypeError(f"{name} must be a number or X,Y,Z, got {text!r}")
+        raise argparse.ArgumentTypeError(f"{name} must be {form}, got {text!r}") from None
+    if len(values) not in counts:
+        raise argparse.ArgumentTypeError(f"{name} must be {form}, got {text!r}")
     return values * 3 if len(values) == 1 else values
 
 
@@ -27,64 +29,101 @@ def _size(text: str) -> tuple:
     return _numbers(text, float, "--volume-size")
 
 
+def _origin(text: str) -> tuple:
+    return _numbers(text, float, "--volume-origin", (3,), "X,Y,Z metres")
+
+
 def _intrinsics(text: str) -> tuple:
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != 4:
-        raise argparse.ArgumentTypeError(f"--intrinsics must be fx,fy,cx,cy, got {text!r}")
-    return values
+    return _numbers(text, float, "--intrinsics", (4,), "fx,fy,cx,cy")
+
+
+# Flags whose values may start with a minus sign ("--volume-origin -2,-1.5,0"): argparse would take
+# such a value for an option, so normalise_argv joins it to its flag.
+NUMBER_LIST_FLAGS = ("--volume-origin", "--volume-size", "--intrinsics", "--resolution")
+DENSE_FLAGS = (("resolution", "--resolution"), ("volume_size", "--volume-size"), ("volume_origin", "--volume-origin"))
+
+
+def normalise_argv(argv: Sequence[str]) -> list[str]:
+    """argv with `FLAG -1,2,3` written as `FLAG=-1,2,3` for the NUMBER_LIST_FLAGS."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a in NUMBER_LIST_FLAGS and i + 1 < len(args) and re.fullmatch(r"-[\d.][\d.,eE+-]*", args[i + 1]):
+            out.append(f"{a}={args[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
-    """Data selection and fusion flags (the `vkfusion run` set)."""
-    p.add_argument("--frames", type=int, default=None, help="fuse at most N frames")
-    p.add_argument("--stride", type=int, default=1, help="use every K-th frame")
-    p.add_argument("--start", type=int, default=0, help="first frame index")
-    p.add_argument("--resolution", type=_resolution, default=None, help="voxels per axis: R or X,Y,Z")
-    p.add_argument("--volume-size", type=_size, default=None, help="volume edge length in metres: M or X,Y,Z")
-    p.add_argument("--voxel-size", type=float, default=None, help="voxel edge in metres")
-    p.add_argument("--volume-origin", type=_size, default=None,
-                   help="world position (first-camera frame) of the volume corner X,Y,Z (default: centred ahead)")
-    p.add_argument("--truncation", type=float, default=None, help="TSDF truncation in metres (default 5 voxels)")
-    p.add_argument("--depth-max", type=float, default=None, help="ignore depth beyond M metres (default 4)")
+    """Data selection and fusion flags (the `vkfusion run` set); defaults come from FusionConfig."""
+    d = FusionConfig()
+    p.add_argument("--frames", type=int, default=None, help="fuse at most N frames (default: all)")
+    p.add_argument("--stride", type=int, default=1, help="use every K-th frame (default 1)")
+    p.add_argument("--start", type=int, default=0, help="first frame index (default 0)")
+    p.add_argument("--map", choices=MAPS, default=d.map,
+                   help=f"'sparse': voxel blocks allocated wherever depth is observed, no box to size; "
+                        f"'dense': a fixed box of voxels (default {d.map})")
+    p.add_argument("--voxel-size", type=float, default=None,
+                   help=f"voxel edge in metres (default {DEFAULT_VOXEL_SIZE_M} for the sparse map; dense: "
+                        f"--volume-size / --resolution)")
+    g = p.add_argument_group("dense map (--map dense) only")
+    g.add_argument("--resolution", type=_resolution, default=None,
+                   help=f"voxels per axis: R or X,Y,Z (default {DENSE_DEFAULT_RESOLUTION}, or --volume-size / "
+                        f"--voxel-size)")
+    g.add_argument("--volume-size", type=_size, default=None,
+                   help=f"box edge in metres: M or X,Y,Z (default {DENSE_DEFAULT_SIZE_M:g} m, or --resolution x "
+                        f"--voxel-size)")
+    g.add_argument("--volume-origin", type=_origin, default=None,
+                   help="world position (first-camera frame, metres) of the box corner X,Y,Z (default: the box "
+                        "centred on the first camera's optical axis, its near face at the camera)")
+    p.add_argument("--truncation", type=float, default=None,
+                   help=f"TSDF truncation in metres (default {TRUNCATION_VOXELS:g} voxels, at least "
+                        f"{MIN_TRUNCATION_M * 100:g} cm)")
+    p.add_argument("--depth-max", type=float, default=None,
+                   help=f"ignore depth beyond M metres (default {d.depth_max_m:g})")
     p.add_argument("--depth-scale", type=float, default=None, help="raw depth units per metre (overrides the data set)")
     p.add_argument("--intrinsics", type=_intrinsics, default=None, help="fx,fy,cx,cy (overrides the data set)")
     p.add_argument("--no-color", action="store_true", help="do not integrate colour")
-    p.add_argument("--device", default=None, help="Vulkan device index or name substring")
-    p.add_argument("--tracking", choices=("model", "frame"), default="model", help="frame-to-model or frame-to-frame ICP")
-    p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip", help="what to do with an unreadable frame")
+    p.add_argument("--device", default=None, help="Vulkan device index or name substring (default: VKFUSION_DEVICE or best)")
+    p.add_argument("--tracking", choices=("model", "frame"), default=d.tracking,
+                   help=f"frame-to-model or frame-to-frame ICP (default {d.tracking})")
+    p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip",
+                   help="what to do with an unreadable frame (default skip)")
 
 
-def volume_geometry(resolution: Optional[tuple], size_m: Optional[tuple], voxel_m: Optional[float]) -> dict[str, Any]:
-    """Resolution and size from any two of (resolution, volume size, voxel size).
-
-    Missing values come from FusionConfig's defaults, resolution first. All three must agree.
-    """
-    defaults = FusionConfig()
-    if voxel_m is not None and not (voxel_m > 0 and math.isfinite(voxel_m)):
-        raise ValueError(f"--voxel-size must be a positive number of metres, got {voxel_m}")
-    given = sum(v is not None for v in (resolution, size_m, voxel_m))
-    if given == 3:
-        for r, s in zip(resolution, size_m):
-            if abs(s / r - voxel_m) > 1e-6 * voxel_m:
-                raise ValueError(f"--resolution {resolution}, --volume-size {size_m} and --voxel-size {voxel_m} disagree")
-    if resolution is None and size_m is not None and voxel_m is not None:
-        resolution = tuple(max(2, round(s / voxel_m)) for s in size_m)
-        size_m = tuple(r * voxel_m for r in resolution)
-    if resolution is None:
-        resolution = defaults.volume_resolution
-    if size_m is None:
-        size_m = tuple(r * voxel_m for r in resolution) if voxel_m is not None else defaults.volume_size_m
-    return {"volume_resolution": tuple(resolution), "volume_size_m": tuple(size_m)}
+def map_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """FusionConfig fields of the map flags; ValueError naming the flags when they do not fit together."""
+    if args.voxel_size is not None and not (args.voxel_size > 0 and math.isfinite(args.voxel_size)):
+        raise ValueError(f"--voxel-size must be a positive number of metres, got {args.voxel_size}")
+    given = [flag for name, flag in DENSE_FLAGS if getattr(args, name) is not None]
+    fields: dict[str, Any] = {"map": args.map, "voxel_size_m": args.voxel_size}
+    if args.map != "dense":
+        if given:
+            raise ValueError(f"{', '.join(given)} apply to --map dense only: the sparse map has no box "
+                             f"(it grows wherever depth is observed); drop them or add --map dense")
+        return fields
+    size, res = args.volume_size, args.resolution
+    if size is not None and res is None and args.voxel_size is None and len(set(size)) > 1:
+        raise ValueError(f"--volume-size {','.join(f'{v:g}' for v in size)} is not a cube: give --voxel-size too "
+                         f"(the resolution follows) or --resolution X,Y,Z")
+    fields.update(volume_resolution=res, volume_size_m=size, volume_origin_m=args.volume_origin)
+    try:
+        dense_geometry(res, size, args.voxel_size)
+    except ValueError as exc:
+        message = str(exc).replace("FusionConfig: ", "").replace("volume_resolution", "--resolution")
+        message = message.replace("volume_size_m", "--volume-size").replace("voxel_size_m", "--voxel-size")
+        raise ValueError(message) from None
+    return fields
 
 
 def config_from_args(args: argparse.Namespace, **overrides: Any) -> FusionConfig:
     """FusionConfig from the fusion flags (ValueError on inconsistent values)."""
-    fields: dict[str, Any] = volume_geometry(args.resolution, args.volume_size, args.voxel_size)
-    if args.volume_origin is not None:
-        fields["volume_origin_m"] = args.volume_origin
+    fields: dict[str, Any] = map_fields(args)
     if args.truncation is not None:
         fields["truncation_m"] = args.truncation
     if args.depth_max is not None:

@@ -11,14 +11,15 @@ from .se3 import inverse
 
 
 def room_volume_in_first_camera(sequence, resolution: int = 256, margin_m: float = 0.1) -> FusionConfig:
-    """A FusionConfig whose cubic volume covers the synthetic room, in the first camera's frame."""
+    """A dense-map FusionConfig whose cubic box covers the synthetic room, in the first camera's frame
+    (sized from the scene's true bounds: for tests of the dense map, not for benchmarks)."""
     lo, hi = sequence.scene.bounds_m
     corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     in_cam0 = (inverse(sequence.T_scene_cam0) @ corners.T).T[:, :3]
     box_lo, box_hi = in_cam0.min(axis=0) - margin_m, in_cam0.max(axis=0) + margin_m
     size = float(np.max(box_hi - box_lo))
     centre = (box_lo + box_hi) / 2.0
-    return FusionConfig(volume_resolution=resolution, volume_size_m=size,
+    return FusionConfig(map="dense", volume_resolution=resolution, volume_size_m=size,
                         volume_origin_m=tuple(centre - size / 2.0))
 
 
@@ -48,7 +49,7 @@ def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int
         raise ValueError(f"--frames must be an integer >= 2, got {frames!r}")
     out = Path(out_dir)
     loader = SyntheticLoader(n_frames=int(frames), width=width, height=height, seed=0)
-    config = room_volume_in_first_camera(loader.sequence)
+    config = FusionConfig()
     result = run_sequence(loader, config, out, device=device, keep_fusion=True)
     picture = render_overview(result.fusion, loader.sequence, out / "render.png")
     return {"mesh": result.mesh_path, "trajectory": result.trajectory_path, "summary": result.summary_path,

@@ -15,7 +15,7 @@ from .frame import Frame
 from .icp import ICP, IcpResult
 from .surface_measurement import SurfaceMeasurement
 from .tracking_health import assess
-from .tsdf import TSDFVolume
+from .maps import make_map
 from .voxel_grid import pack_colors
 
 
@@ -53,9 +53,11 @@ class KinectFusion:
     """Dense RGB-D fusion with frame-to-model ICP tracking (Newcombe et al., ISMAR 2011).
 
     intrinsics: depth camera; config: FusionConfig; device: Vulkan device index, name substring,
-    Context or None. The first frame defines the world frame (T_world_cam = identity); the volume
-    is placed in front of it as `config` says. Lost frames are reported, not integrated, and
-    re-acquired against the model from the last good pose with widened ICP thresholds.
+    Context or None. The first frame defines the world frame (T_world_cam = identity). The map
+    (`volume`: a SparseTSDFVolume, or with config.map "dense" a TSDFVolume placed in front of the
+    first camera as `config` says) is built from `config`. Lost frames are reported, not
+    integrated, and re-acquired against the model from the last good pose with widened ICP
+    thresholds.
     """
 
     def __init__(self, intrinsics: Intrinsics, config: FusionConfig = FusionConfig(), device=None) -> None:
@@ -67,8 +69,7 @@ class KinectFusion:
         self.config = config
         self.context = default_context(device)
         c = config
-        self.volume = TSDFVolume(c.volume_resolution, c.voxel_size_m, c.origin_m(), c.effective_truncation_m,
-                                 c.max_weight, color=c.color, device=self.context)
+        self.volume = make_map(c, device=self.context)
         self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
                                            c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
         self._pred_level = c.effective_prediction_level(intrinsics.width)
@@ -171,19 +172,29 @@ class KinectFusion:
                                    iterations=fine.iterations + wide.iterations)
 
     def _integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool = True) -> dict[str, float]:
+        """One submission: integrate the frame (when asked) and predict the model from T; a sparse map
+        that grew to fit the frame is given the frame again (only its missing blocks are fused)."""
+        stage_ms: dict[str, float] = {}
+        while True:
+            for k, v in self._record_integrate_and_predict(T, has_color, integrate).items():
+                stage_ms[k] = stage_ms.get(k, 0.0) + v
+            if not integrate or self.volume.finish_integration():
+                return stage_ms
+
+    def _record_integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool) -> dict[str, float]:
         s, c = self._stream, self.config
         w, h = self.intrinsics.width, self.intrinsics.height
         T32 = T.astype(np.float32).ravel()
         weighting = getattr(_native.Weighting, c.weighting)
         s.begin()
         if integrate:
-            self.volume.native.record_integrate(s, self._measure.native.raw_depth_m(),
-                                                self._color if has_color else None, w, h, self._intr, T32, weighting)
+            self.volume.record_integrate(s, self._measure.native.raw_depth_m(), self._color if has_color else None,
+                                         w, h, self._intr, T32, weighting)
         level, measured = self._pred_level, self._measure.native
         if c.tracking == "model":
             hint = measured.raw_depth_m() if level == 0 else measured.depth(level)
-            self.volume.native.record_raycast(s, self._model, self._pred_intr, T32, c.depth_min_m, np.inf, hint,
-                                              self._hint_window_m)
+            self.volume.record_raycast(s, self._model, self._pred_intr, T32, c.depth_min_m, np.inf, hint,
+                                       self._hint_window_m)
         else:
             s.begin_stage("copy_live_maps")
             s.copy(measured.vertex_map(level), self._prev_v, self._prev_v.size)

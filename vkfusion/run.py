@@ -111,7 +111,12 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "stage_ms": stage_means(stage_ms),
         "device": fusion.device_name,
         "config": config.to_dict(),
+        **fusion.volume.summary(),
     }
+    if summary.get("map_full"):
+        log.warning("the map ran out of device memory or block capacity: %d block allocations were refused "
+                    "and those parts of the scene were not fused (summary.json: dropped_blocks)",
+                    summary["dropped_blocks"])
     if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
         summary["validation_messages"] = len(engine.validation_messages())
     summary.update(_accuracy(gt_stamps, gt_poses, gt_stamps, gt_est))

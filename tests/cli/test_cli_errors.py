@@ -177,12 +177,23 @@ def c_eval_unrecognised(t):
 
 def c_inconsistent_volume(t):
     f = _seven(t)
-    return _run(f, "--resolution", "64", "--volume-size", "2", "--voxel-size", "0.5"), "", "disagree"
+    return _run(f, "--map", "dense", "--resolution", "64", "--volume-size", "2", "--voxel-size", "0.5"), "", "disagree"
 
 
 def c_non_cubic_voxels(t):
     f = _seven(t)
-    return _run(f, "--resolution", "64,64,32", "--volume-size", "2"), "", "cubic"
+    return _run(f, "--map", "dense", "--resolution", "64,64,32", "--volume-size", "2"), "", "cubic"
+
+
+def c_volume_flags_with_sparse_map(t):
+    f = _seven(t)
+    return _run(f, "--resolution", "64"), "", "--resolution apply to --map dense only"
+
+
+def c_non_cubic_size_alone(t):
+    f = _seven(t)
+    return _run(f, "--map", "dense", "--volume-size", "4,3,4"), "", "give --voxel-size too"
+
 
 
 def c_bad_device(t):
@@ -195,7 +206,8 @@ CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_u
          c_intrinsics_flag_does_not_fit, c_non_rigid_pose, c_pose_too_few_numbers, c_tum_gt_short_line,
          c_tum_gt_non_numeric, c_tum_list_bad_line, c_tum_preset_wrong_size, c_bad_json, c_json_missing_key,
          c_log_truncated, c_start_past_end, c_eval_bad_quaternion, c_eval_empty, c_eval_unrecognised,
-         c_inconsistent_volume, c_non_cubic_voxels, c_bad_device]
+         c_inconsistent_volume, c_non_cubic_voxels, c_volume_flags_with_sparse_map, c_non_cubic_size_alone,
+         c_bad_device]
 
 
 @pytest.mark.parametrize("make", CASES, ids=[c.__name__[2:] for c in CASES])

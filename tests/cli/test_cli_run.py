@@ -21,8 +21,8 @@ def test_version_and_devices():
 
 def test_run_writes_mesh_trajectory_and_summary(tmp_path, capsys):
     out = tmp_path / "run"
-    argv = ["run", "synthetic:frames=8,width=160,height=120,seed=2", "--out", str(out), "--resolution", "96",
-            "--volume-size", "4.8", "--volume-origin=-2.4,-2.4,-1.0", "--depth-max", "4.5"]
+    argv = ["run", "synthetic:frames=8,width=160,height=120,seed=2", "--out", str(out), "--map", "dense",
+            "--resolution", "96", "--volume-size", "4.8", "--volume-origin", "-2.4,-2.4,-1.0", "--depth-max", "4.5"]
     assert main(argv) == 0
     assert "fused 8 frames" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())

@@ -15,7 +15,7 @@ DOC_IMAGES = REPO_ROOT / "docs" / "images"
 def small_config():
     from vkfusion.config import FusionConfig
 
-    return FusionConfig(volume_resolution=(128, 128, 128))
+    return FusionConfig(map="dense", volume_resolution=(128, 128, 128))
 
 
 def synthetic_loader(n_frames: int):

@@ -109,13 +109,17 @@ def _cli(*args, env=None):
 
 def test_cli_view_headless_with_fusion_flags(tmp_path):
     out = _cli("view", "synthetic:frames=2,width=96,height=72", "--headless", "--save", str(tmp_path),
-               "--resolution", "48", "--volume-size", "2.4", "--depth-max", "3.5", "--size", "96x72")
+               "--map", "dense", "--resolution", "48", "--volume-size", "2.4", "--depth-max", "3.5", "--size", "96x72")
     assert out.returncode == 0, out.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_00000.png", "frame_00001.png"]
+    out = _cli("view", "synthetic:frames=2,width=96,height=72", "--headless", "--save", str(tmp_path / "sparse"),
+               "--voxel-size", "0.05", "--size", "96x72")
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_00000.png", "frame_00001.png", "sparse"]
+    assert sorted(p.name for p in (tmp_path / "sparse").iterdir()) == ["frame_00000.png", "frame_00001.png"]
 
 
 def test_cli_view_without_display_fails_with_one_line():
-    out = _cli("view", "synthetic:frames=2,width=96,height=72", "--resolution", "48",
+    out = _cli("view", "synthetic:frames=2,width=96,height=72", "--voxel-size", "0.05",
                env={"DISPLAY": "", "WAYLAND_DISPLAY": ""})
     assert out.returncode == 2
     assert len(out.stderr.strip().splitlines()) == 1 and "glfw" in out.stderr

@@ -11,6 +11,8 @@ import numpy as np
 
 from ..maps import TSDFMap
 
+MAX_FIELD_VOXELS = 1 << 24  # a field box holding more voxels is shrunk about its centre
+
 
 @dataclass(frozen=True)
 class TSDFField:
@@ -23,10 +25,19 @@ class TSDFField:
     truncation_m: float
 
     @classmethod
-    def from_volume(cls, volume: TSDFVolume) -> "TSDFField":
-        """Download the volume (one GPU -> host copy of the whole grid)."""
-        return cls(volume.tsdf() * np.float32(volume.truncation_m), np.asarray(volume.origin_m, dtype=np.float64),
-                   volume.voxel_size_m, volume.truncation_m)
+    def from_map(cls, volume: TSDFMap, lo_m, hi_m) -> "TSDFField":
+        """The map's TSDF over the world box lo_m .. hi_m ((3,) metres; one GPU gather), shrunk
+        about its centre to at most MAX_FIELD_VOXELS voxels."""
+        voxel = volume.voxel_size_m
+        lo, hi = np.asarray(lo_m, np.float64), np.asarray(hi_m, np.float64)
+        shape = np.maximum(np.ceil((hi - lo) / voxel), 1)
+        if np.prod(shape) > MAX_FIELD_VOXELS:
+            shape = np.maximum(np.floor(shape * (MAX_FIELD_VOXELS / np.prod(shape)) ** (1 / 3)), 1)
+            lo = (lo + hi) / 2 - shape * voxel / 2
+        origin = np.round(lo / voxel) * voxel
+        dims = tuple(int(n) for n in shape)
+        return cls(volume.tsdf_region(origin, dims) * np.float32(volume.truncation_m), origin, voxel,
+                   volume.truncation_m)
 
 
 def _trilinear(field: TSDFField, points_m: np.ndarray) -> np.ndarray:

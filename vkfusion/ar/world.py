@@ -13,6 +13,8 @@ from .field import TSDFField, on_solid_ground
 from .particles import Particles
 from .plane import Plane, detect_dominant_plane
 
+FIELD_MARGIN_M = 0.6  # the physics field reaches this far beyond the surface in view (balls drop 0.4 m)
+
 
 class ARWorld:
     """Per-frame AR update (worker thread): raycast the model at the tracked pose, place the anchor
@@ -39,7 +41,19 @@ class ARWorld:
 
     # -- tasks -------------------------------------------------------------------------------
     def refresh_field(self, fusion: KinectFusion) -> TSDFField:
-        self.field, self._field_age = TSDFField.from_volume(fusion.volume), 0
+        """A host copy of the model around what the physics can reach: the surface in view, the
+        anchor and the balls, FIELD_MARGIN_M around them (more above, where balls fall from)."""
+        pts = [p.reshape(-1, 3) for p in (self.maps[0] if self.maps is not None else np.zeros((0, 3)),
+                                          self.particles.positions)]
+        if self.anchor is not None:
+            pts.append(np.asarray(self.anchor.position_m, np.float64).reshape(1, 3))
+        pts = np.concatenate(pts)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) == 0:
+            pts = np.zeros((1, 3))
+        lo, hi = np.percentile(pts, 1, axis=0), np.percentile(pts, 99, axis=0)
+        self.field = TSDFField.from_map(fusion.volume, lo - FIELD_MARGIN_M, hi + FIELD_MARGIN_M)
+        self._field_age = 0
         return self.field
 
     def place(self, fusion: KinectFusion) -> dict:

@@ -1,4 +1,5 @@
-"""A TSDF volume that covers a recorded scene, sized from its ground truth (shared by the bench tools).
+"""A dense TSDF box that covers a recorded scene, sized from its ground truth: for tests and tools of the
+dense map only (benchmarks must not size the measured run from ground truth; the sparse map needs no box).
 
 The box is found in the first camera's frame (vkfusion's world): every `every`-th frame's depth
 is back-projected (a pixel subsample) with its ground-truth pose relative to frame 0, the 1st to
@@ -162,7 +163,7 @@ def config_for(fit: VolumeFit, **overrides):
 
 def config_fields(fit: VolumeFit, **overrides) -> dict:
     """The FusionConfig keyword arguments of `config_for` (plain JSON-able values)."""
-    fields = {"volume_resolution": list(fit.resolution), "volume_size_m": list(fit.size_m),
+    fields = {"map": "dense", "volume_resolution": list(fit.resolution), "volume_size_m": list(fit.size_m),
               "volume_origin_m": list(fit.origin_m), "color": False}
     fields.update(overrides)
     return fields

@@ -15,6 +15,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
+
 from ..config import FusionConfig
 from ..loaders.base import DataLoader
 
@@ -29,9 +31,9 @@ def build_viewer(loader: DataLoader, config: FusionConfig, size: tuple = (640, 4
     from .worker import FusionWorker
 
     fusion = KinectFusion(loader.intrinsics, config, device)
-    origin, extent = fusion.volume.origin_m, config.volume_size_m
-    centre = tuple(o + s / 2 for o, s in zip(origin, extent))
-    orbit = OrbitCamera(target_m=centre, distance_m=1.2 * max(extent))
+    bounds = fusion.volume.bounds_m()  # the dense box; None for the (empty) sparse map
+    lo, hi = bounds if bounds is not None else (np.array([-1.5, -1.5, 0.0]), np.array([1.5, 1.5, 3.0]))
+    orbit = OrbitCamera(target_m=tuple((lo + hi) / 2), distance_m=1.2 * float(np.max(hi - lo)))
     state = ViewState(size[0], size[1], fusion.volume.has_color, mode, follow, orbit)
     views = ModelViews(state)
     worker = FusionWorker(fusion, iter(loader), views.after_frame)
