@@ -30,7 +30,8 @@ void register_block_map(py::module_& m) {
         .def_readonly("visible", &IntegrationStats::visible)
         .def_readonly("new_blocks", &IntegrationStats::new_blocks)
         .def_readonly("pool_full", &IntegrationStats::pool_full)
-        .def_readonly("list_full", &IntegrationStats::list_full)
+        .def_readonly("claims_full", &IntegrationStats::claims_full)
+        .def_readonly("deferred_full", &IntegrationStats::deferred_full)
         .def_readonly("deferred_left", &IntegrationStats::deferred_left);
     py::class_<BlockMap, std::shared_ptr<BlockMap>>(m, "BlockMap")
         .def_property_readonly("desc", &BlockMap::desc)

@@ -19,7 +19,8 @@ constexpr uint32_t kStatVisible = 1;
 constexpr uint32_t kStatDeferredB = 4;  // the list the last allocation round writes
 constexpr uint32_t kStatNew = 5;
 constexpr uint32_t kStatPoolFull = 6;
-constexpr uint32_t kStatListFull = 7;
+constexpr uint32_t kStatClaimsFull = 7;
+constexpr uint32_t kStatDeferredFull = 8;
 constexpr uint32_t kInitialDeferred = 65536;
 constexpr uint64_t kKeyBytes = 16;  // ivec4 per slot
 
@@ -210,7 +211,8 @@ IntegrationStats BlockMap::read_stats() {
     out.visible = s[kStatVisible];
     out.new_blocks = s[kStatNew];
     out.pool_full = s[kStatPoolFull];
-    out.list_full = s[kStatListFull];
+    out.claims_full = s[kStatClaimsFull];
+    out.deferred_full = s[kStatDeferredFull];
     out.deferred_left = s[kStatDeferredB];
     allocated_ = out.allocated;
     return out;

@@ -35,7 +35,8 @@ struct IntegrationStats {
     uint32_t visible = 0;        // blocks that submission integrated
     uint32_t new_blocks = 0;     // blocks it allocated
     uint32_t pool_full = 0;      // blocks it could not allocate: the pool was full
-    uint32_t list_full = 0;      // requests it dropped: a claims or deferred list was full
+    uint32_t claims_full = 0;    // new blocks it dropped: the claims list (as long as the pool) was full
+    uint32_t deferred_full = 0;  // requests it dropped: a deferred list was full
     uint32_t deferred_left = 0;  // requests still deferred after the last allocation round
 };
 

@@ -201,18 +201,19 @@ bool SparseTsdfVolume::finish_integration() {
     stats_ = map_->read_stats();
     frame_new_ += stats_.new_blocks;
     bool retry = stats_.deferred_left > 0;
-    if (stats_.list_full > 0) retry = map_->grow_deferred() || retry;
-    if (stats_.pool_full > 0) {
-        uint32_t want = std::max(2 * map_->capacity(), stats_.allocated + 2 * stats_.pool_full + kMinHeadroom);
+    if (stats_.deferred_full > 0) retry = map_->grow_deferred() || retry;
+    uint32_t refused = stats_.pool_full + stats_.claims_full;  // new blocks that found no room
+    if (refused > 0) {
+        uint32_t want = std::max(2 * map_->capacity(), stats_.allocated + 2 * refused + kMinHeadroom);
         uint32_t target = std::min(want, map_->max_capacity());
         bool grown = false;
         while (target > map_->capacity() && !(grown = map_->grow(target)))
             target = map_->capacity() + (target - map_->capacity()) / 2;
-        if (!grown) {
-            dropped_ += stats_.pool_full;  // nothing more fits: those blocks stay unfused, reported
-            retry = false;
-        } else {
+        if (grown) {
             retry = true;
+        } else {
+            dropped_ += refused;  // nothing more fits: those blocks stay unfused, reported
+            retry = false;
         }
     }
     frame_complete_ = !retry;

@@ -48,7 +48,8 @@ public:
     bool finish_integration();
     // Counters of the last finished integration submission.
     const IntegrationStats& last_stats() const { return stats_; }
-    // Blocks requested by integrations but never allocated because the pool could not grow.
+    // New-block allocations refused because the pool could not grow (counted once per refusal:
+    // a block refused in several frames or allocation rounds counts each time).
     uint64_t dropped_blocks() const { return dropped_; }
 
     // As TsdfVolume::record_raycast. Without a hint the rays first take the z range of the

@@ -50,7 +50,7 @@ void defer(ivec3 b, AllocParams a) {
     if (n < a.deferred_cap)
         deferred_out[n] = ivec4(b, 0);
     else
-        atomicAdd(stats[STAT_LIST_FULL], 1u);
+        atomicAdd(stats[STAT_DEFERRED_FULL], 1u);
 }
 
 // Claims the empty entry e for block b; false (s = the entry's value) when another request
@@ -64,7 +64,7 @@ bool claim(uint e, ivec3 b, AllocParams a, out uint s) {
         claims[n] = uvec4(e, uvec3(b));
     } else {
         atomicExchange(block_table[e], EMPTY_ENTRY);  // cannot be published: give the entry back
-        atomicAdd(stats[STAT_LIST_FULL], 1u);         // the host grows the pool (and the list) and repeats
+        atomicAdd(stats[STAT_CLAIMS_FULL], 1u);       // the host grows the pool (and the list) and repeats
     }
     return true;
 }

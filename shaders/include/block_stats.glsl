@@ -10,7 +10,8 @@ const uint STAT_DEFERRED_A = 3u;     // requests in deferred list A (rounds alte
 const uint STAT_DEFERRED_B = 4u;
 const uint STAT_NEW = 5u;            // blocks allocated in this submission
 const uint STAT_POOL_FULL = 6u;      // claims refused because the pool was full
-const uint STAT_LIST_FULL = 7u;      // requests dropped because a claims or deferred list was full
+const uint STAT_CLAIMS_FULL = 7u;    // claims dropped because the claims list (as long as the pool) was full
+const uint STAT_DEFERRED_FULL = 8u;  // requests dropped because a deferred list was full
 const uint STAT_COUNT = 16u;
 
 #endif

@@ -34,24 +34,30 @@ class SparseTSDFVolume(TSDFMap):
     voxel_size_m: voxel edge in metres. truncation_m: TSDF truncation (None: 4 voxels, at least
     2.5 cm, as FusionConfig). max_weight: cap of the running weights. color: keep an RGB colour
     per voxel. block_capacity: the most blocks the map may hold (None: as many as the device's
-    memory and the 4-page pool allow). device: Vulkan device index, name substring or Context.
+    memory and the 4-page pool allow). initial_blocks: pool capacity at construction and after
+    reset (it grows as needed; None = the native default, 8192). device: Vulkan device index, name
+    substring or Context.
     """
 
     kind = "sparse"
 
     def __init__(self, voxel_size_m: float, truncation_m: Optional[float] = None,
                  max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
-                 block_capacity: Optional[int] = None, device=None) -> None:
+                 block_capacity: Optional[int] = None, device=None, initial_blocks: Optional[int] = None) -> None:
         super().__init__(device)
         desc = _native.SparseDesc()
-        desc.voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
+        self._voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
+        desc.voxel_size_m = self._voxel_size_m
         desc.truncation_m = (default_truncation_m(desc.voxel_size_m) if truncation_m is None
                              else check_positive("truncation_m", truncation_m))
         desc.max_weight = check_positive("max_weight", max_weight)
         desc.color = bool(color)
+        for name, value in (("block_capacity", block_capacity), ("initial_blocks", initial_blocks)):
+            if value is not None and (int(value) != value or not 1 <= value < 2**32):
+                raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
+        if initial_blocks is not None:
+            desc.initial_blocks = int(initial_blocks)
         if block_capacity is not None:
-            if int(block_capacity) != block_capacity or not 1 <= block_capacity < 2**32:
-                raise ValueError(f"block_capacity must be None or a positive integer, got {block_capacity!r}")
             desc.max_blocks = int(block_capacity)
             desc.initial_blocks = min(desc.initial_blocks, int(block_capacity))
         self._native = _native.SparseTsdfVolume(self._ctx, desc)
@@ -59,7 +65,7 @@ class SparseTSDFVolume(TSDFMap):
     # -- properties -------------------------------------------------------------------------
     @property
     def voxel_size_m(self) -> float:
-        return float(self._native.desc.voxel_size_m)
+        return self._voxel_size_m
 
     @property
     def truncation_m(self) -> float:
@@ -90,8 +96,8 @@ class SparseTSDFVolume(TSDFMap):
 
     @property
     def dropped_blocks(self) -> int:
-        """Block allocations refused because the map could not grow (each refused request counts
-        once per integration that wanted it); 0 while everything fits."""
+        """New-block allocations refused because the map could not grow (a block refused in several
+        frames or allocation rounds counts each time); 0 while everything fits."""
         return int(self._native.dropped_blocks)
 
     @property
@@ -187,7 +193,7 @@ class SparseTSDFVolume(TSDFMap):
                                  f"(missing {sorted(missing)})" if missing else
                                  f"path {os.fspath(path)!r} holds a {str(f['map'])!r} map, not a sparse one")
             vol = cls(float(f["voxel_size_m"]), float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]),
-                      block_capacity, device)
+                      block_capacity, device, initial_blocks=max(1, len(f["block_keys"])))
             keys = np.ascontiguousarray(f["block_keys"], np.int32)
             tsdf = np.ascontiguousarray(f["tsdf_packed"], np.uint32)
             color = np.ascontiguousarray(f["color_packed"], np.uint32) if vol.has_color else None
