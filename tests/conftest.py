@@ -12,7 +12,25 @@ import pytest
 
 os.environ.setdefault("VKFUSION_VALIDATION", "1")
 
-from data_paths import REPO_ROOT
+import data_paths
+from data_paths import REPO_ROOT, set_current_item
+
+
+def pytest_runtest_setup(item):
+    """Tell data_paths which test runs (before its fixtures), so `dataset()` can check its marker."""
+    set_current_item(item)
+
+
+def pytest_runtest_teardown(item, nextitem):
+    set_current_item(None)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Name the real data sets that tests asked for and did not find."""
+    if data_paths.missing:
+        verdict = "failed" if data_paths.data_required() else "skipped"
+        terminalreporter.write_line(f"real data missing under {data_paths.data_dir()} ({verdict} the tests that need "
+                                    f"it): {', '.join(sorted(data_paths.missing))}")
 
 
 @pytest.fixture(scope="session")

@@ -11,6 +11,8 @@ from vkfusion import TSDFVolume
 from vkfusion.io.mesh import save_mesh
 from vkfusion.loaders import ReplicaLoader, SevenScenesLoader, SyntheticLoader
 
+pytestmark = pytest.mark.e2e
+
 
 def test_synthetic_room_at_1cm_is_within_3mm(output_dir):
     loader = SyntheticLoader(n_frames=20, width=640, height=480, seed=3)
@@ -30,6 +32,8 @@ def test_synthetic_room_at_1cm_is_within_3mm(output_dir):
                                              f"90th percentile {np.percentile(distance, 90) * 1000:.2f} mm\n")
 
 
+@pytest.mark.realdata
+@pytest.mark.slow
 def test_replica_office_at_1cm_is_within_1_5cm(output_dir):
     root = dataset("replica-office0-4")
     loader = ReplicaLoader(root)
@@ -45,6 +49,8 @@ def test_replica_office_at_1cm_is_within_1_5cm(output_dir):
     (output_dir / "accuracy.txt").write_text(f"median {np.median(distance) * 100:.2f} cm\n")
 
 
+@pytest.mark.realdata
+@pytest.mark.slow
 def test_7scenes_redkitchen_all_frames_gives_a_clean_mesh(output_dir):
     loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
     assert len(loader) == 1000

@@ -2,11 +2,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vkfusion import KinectFusion
 from vkfusion.demo import room_volume_in_first_camera
 from vkfusion.frame import Frame
 from vkfusion.loaders import SyntheticLoader
+
+pytestmark = pytest.mark.e2e
 
 SCALE = 1000.0  # raw units per metre
 

@@ -12,6 +12,8 @@ from vkfusion.eval.metrics import ate
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
 from vkfusion.synthetic import FailureSpec
 
+pytestmark = pytest.mark.e2e
+
 
 def _run(loader, config):
     fusion = KinectFusion(loader.intrinsics, config)
@@ -58,6 +60,8 @@ def test_tracking_failure_is_reported_and_reacquired():
     assert failure_ate <= 2.0 * clean_ate, (failure_ate, clean_ate)  # issue: within 2x of the clean run
 
 
+@pytest.mark.realdata
+@pytest.mark.slow
 def test_7scenes_redkitchen_frame_to_model_within_3cm_and_beats_frame_to_frame(output_dir):
     loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
     config = covering_config(loader)
