@@ -116,7 +116,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     with open_loader(args.data, args) as loader:
         result = run_sequence(loader, config, args.out, device=args.device)
     s = result.summary
-    ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if "ate_rmse_m" in s else ""
+    ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if s.get("ate_rmse_m") is not None else ""
     print(f"fused {s['frames']} frames ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} skipped) "
           f"at {s['fps']:.2f} fps{ate}")
     print(f"mesh: {result.mesh_path}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")

@@ -27,7 +27,8 @@ class Frame:
     """A depth frame with optional registered colour and ground truth.
 
     index: position in the source sequence (0-based, before stride/start are applied).
-    timestamp_s: capture time in seconds (source clock; frame index / fps where unknown).
+    timestamp_s: capture time in seconds (source clock; for data without one, frame number / 30 Hz,
+        vkfusion.io.trajectory.frame_time_s).
     depth_m: (H, W) float32 depth in metres along the optical axis, 0 = invalid.
     color: (H, W, 3) uint8 RGB registered to depth, or None.
     T_world_cam_gt: (4, 4) float64 camera-to-world ground truth (rotation re-orthonormalised by the

@@ -12,6 +12,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .config import FusionConfig
+from .errors import DataError
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
@@ -37,19 +38,22 @@ def stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
     return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
 
 
-def _accuracy(gt_stamps: list[float], gt_poses: list[np.ndarray], stamps: list[float], poses: list[np.ndarray]) -> dict:
-    """ATE/RPE of the estimate against the frames' ground truth (same frames, so index-matched)."""
+def accuracy(ground_truth, stamps: list[float], poses: list[np.ndarray]) -> dict:
+    """ATE/RPE of the estimate against the data set's ground-truth trajectory, computed as
+    `vkfusion eval --gt DATA trajectory.txt` does (same association, alignment and RPE step)."""
     from .eval.metrics import ate, rpe
 
-    if len(gt_poses) < 3:
+    if ground_truth is None:
         return {}
-    gt = (np.asarray(gt_stamps), np.asarray(gt_poses))
     est = (np.asarray(stamps), np.asarray(poses))
-    out: dict[str, Any] = {"ate": ate(gt, est)}
+    try:
+        out: dict[str, Any] = {"ate": ate(ground_truth, est)}
+    except DataError as exc:
+        return {"ate": None, "ate_error": str(exc)}
     out["ate_rmse_m"] = out["ate"]["rmse"]
     try:
-        out["rpe"] = rpe(gt, est, 1.0)
-    except ValueError as exc:
+        out["rpe"] = rpe(ground_truth, est, 1.0)
+    except (ValueError, DataError) as exc:
         out["rpe"] = None
         out["rpe_error"] = str(exc)
     return out
@@ -76,7 +80,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
-    stamps, poses, gt_stamps, gt_poses, gt_est, stage_ms = [], [], [], [], [], []
+    stamps, poses, stage_ms = [], [], []
     counts = {"tracked": 0, "lost": 0}
     start = time.perf_counter()
     for frame in prefetch(loader):
@@ -85,10 +89,6 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         poses.append(result.T_world_cam)
         stage_ms.append(result.stage_ms)
         counts["tracked" if result.tracked else "lost"] += 1
-        if frame.T_world_cam_gt is not None:
-            gt_stamps.append(frame.timestamp_s)
-            gt_poses.append(frame.T_world_cam_gt)
-            gt_est.append(result.T_world_cam)
         if bar:
             bar.update(result.state, counts["lost"])
     elapsed = time.perf_counter() - start
@@ -114,6 +114,6 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     }
     if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
         summary["validation_messages"] = len(engine.validation_messages())
-    summary.update(_accuracy(gt_stamps, gt_poses, gt_stamps, gt_est))
+    summary.update(accuracy(loader.ground_truth(), stamps, poses))
     summary_path.write_text(json.dumps(summary, indent=2, default=float))
     return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)

@@ -11,7 +11,7 @@ from data_paths import dataset
 from vkfusion.errors import DataError
 from vkfusion.eval import ate, plot_trajectories, rpe
 from vkfusion.eval import cli
-from vkfusion.io.trajectory import pose_from_tq, read_trajectory, write_trajectory
+from vkfusion.io.trajectory import frame_time_s, pose_from_tq, read_trajectory, write_trajectory
 
 evo_sync = pytest.importorskip("evo.core.sync", reason="evo not importable")
 from evo.core import metrics  # noqa: E402
@@ -98,13 +98,15 @@ def test_synthetic_ate_and_rpe_against_evo(tmp_path):
             assert ours[prefix + key] == pytest.approx(theirs[key], abs=1e-6)
 
 
-def test_exact_copy_has_zero_error_and_index_formats_match_by_index(tmp_path):
+def test_exact_copy_has_zero_error_and_frame_numbered_formats_match_frame_to_frame(tmp_path):
     P = synthetic_circle(30)
-    write_trajectory(tmp_path / "gt.log", np.arange(30), P)
-    write_trajectory(tmp_path / "est.txt", np.arange(30), P @ pose_from_tq([1, 2, 3], [0, 0, 0, 1]), fmt="matrix")
-    result = ate(tmp_path / "gt.log", (np.arange(30.0), P))
+    t = frame_time_s(np.arange(30))  # the clock of frame-numbered formats: frame / 30 Hz
+    write_trajectory(tmp_path / "gt.log", t, P)
+    write_trajectory(tmp_path / "est.txt", t, P @ pose_from_tq([1, 2, 3], [0, 0, 0, 1]), fmt="matrix")
+    result = ate(tmp_path / "gt.log", (t, P))
     assert result["rmse"] < 1e-9 and result["pairs"] == 30
-    assert rpe(tmp_path / "gt.log", (np.arange(30.0), P), delta_s=1)["pairs"] == 29
+    assert ate(tmp_path / "gt.log", tmp_path / "est.txt")["pairs"] == 30
+    assert rpe(tmp_path / "gt.log", (t, P), delta_s=1 / 30)["pairs"] == 29
 
 
 def test_no_matching_timestamps_is_data_error(tmp_path):

@@ -6,7 +6,7 @@ import pytest
 from data_paths import dataset
 from fake_data import poses
 
-from vkfusion.io.trajectory import interpolate_poses, pose_from_tq, read_trajectory, tq_from_pose, \
+from vkfusion.io.trajectory import frame_time_s, interpolate_poses, pose_from_tq, read_trajectory, tq_from_pose, \
     write_trajectory
 
 
@@ -14,7 +14,7 @@ from vkfusion.io.trajectory import interpolate_poses, pose_from_tq, read_traject
                                        ("folder", "poses")])
 def test_round_trip(tmp_path, fmt, name):
     P = poses(5)
-    stamps = np.arange(5.0) if fmt != "tum" else 10.0 + np.arange(5) / 30
+    stamps = frame_time_s(np.arange(5) + (fmt != "matrix") * 3) if fmt != "tum" else 10.0 + np.arange(5) / 30
     write_trajectory(tmp_path / name, stamps, P, fmt=fmt)
     t, Q = read_trajectory(tmp_path / name)
     np.testing.assert_allclose(t, stamps, atol=1e-6)

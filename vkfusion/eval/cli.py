@@ -17,7 +17,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--gt", required=True, help="ground truth: trajectory file, pose folder or data set folder")
     p.add_argument("--plot", metavar="PNG", help="also write a plot of both trajectories")
     p.add_argument("--max-difference", type=float, default=0.02, help="timestamp association tolerance, s")
-    p.add_argument("--delta", type=float, default=1.0, help="RPE step: seconds, or frames without timestamps")
+    p.add_argument("--delta", type=float, default=1.0,
+                   help="RPE step in seconds (frame-numbered formats: frame / 30 Hz) (default 1.0)")
     p.set_defaults(func=run)
     return p
 

@@ -28,7 +28,9 @@ def load(traj: TrajectoryLike) -> Tuple[np.ndarray, np.ndarray, str]:
 def matched(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02):
     """Associated (timestamps (M,), gt poses (M, 4, 4), est poses (M, 4, 4)) by TUM's rule.
 
-    Formats without timestamps carry frame indices, which then match index to index.
+    Frame-numbered formats carry frame_time_s(frame number) (vkfusion.io.trajectory), the clock
+    the loaders give such data, so they match frame to frame with each other and with the
+    trajectory `vkfusion run` wrote for that data set.
     DataError (naming the estimate) when fewer than 3 pairs match.
     """
     t_gt, p_gt, gt_name = load(gt)
@@ -93,8 +95,8 @@ def rpe(gt: TrajectoryLike, est: TrajectoryLike, delta_s: float = 1.0,
     """Relative pose error over a time step of `delta_s` (TUM evaluate_rpe.py style).
 
     For each matched pose i, j is the first matched pose with t_j >= t_i + delta_s; the error is
-    E = (G_i^-1 G_j)^-1 (P_i^-1 P_j). For formats without timestamps t is the frame index, so
-    delta_s counts frames (delta_s=1: consecutive frames, as evo_rpe --delta 1 --delta_unit f).
+    E = (G_i^-1 G_j)^-1 (P_i^-1 P_j). Frame-numbered formats are stamped frame / 30 Hz, so there
+    delta_s=1/30 pairs consecutive frames (as evo_rpe --delta 1 --delta_unit f).
     Returns trans_{rmse,mean,median,std,min,max} in metres, rot_{...} in degrees, pairs, delta.
     """
     t, p_gt, p_est = matched(gt, est, max_difference)

@@ -7,8 +7,10 @@ Formats:
   matrix: one row-major 4x4 matrix per line, 16 numbers (Replica traj.txt).
   tq:     `tx ty tz qx qy qz qw` per line (ICL-NUIM pose.txt).
   folder: a folder of `*.pose.txt` files, each a 4x4 matrix on four lines (7-Scenes).
-Formats without timestamps get the frame index as timestamp (line position for matrix/tq,
-the first header number for log, the number in the file name for folder).
+Formats without timestamps are stamped frame number / FRAME_RATE_HZ seconds (frame number: line
+position for matrix/tq, the first header number for log, the number in the file name for
+folder), the clock the loaders give frames of un-timestamped data sets, so that a data set
+folder read as ground truth pairs with the trajectory `vkfusion run` wrote for it.
 """
 from __future__ import annotations
 
@@ -28,6 +30,17 @@ Trajectory = Tuple[np.ndarray, np.ndarray]
 _POSE_FILE = re.compile(r"(\d+)\.pose\.txt$")
 _QUAT_NORM_TOL = 1e-2
 RIGID_TOL = 1e-3
+FRAME_RATE_HZ = 30.0  # clock of frame-numbered data: frame n is at n / FRAME_RATE_HZ seconds
+
+
+def frame_time_s(number) -> np.ndarray:
+    """Timestamp in seconds of frame number(s) `number` of un-timestamped data."""
+    return np.asarray(number, dtype=np.float64) / FRAME_RATE_HZ
+
+
+def frame_number(timestamp_s) -> np.ndarray:
+    """Inverse of frame_time_s, rounded to integers."""
+    return np.rint(np.asarray(timestamp_s, dtype=np.float64) * FRAME_RATE_HZ).astype(np.int64)
 
 
 def pose_from_tq(t_xyz: Sequence[float], q_xyzw: Sequence[float]) -> np.ndarray:
@@ -145,27 +158,27 @@ def read_tum(path: PathLike) -> Trajectory:
 
 
 def read_tq(path: PathLike) -> Trajectory:
-    """`tx ty tz qx qy qz qw` lines (ICL-NUIM pose.txt) -> (frame indices (N,), poses (N, 4, 4))."""
+    """`tx ty tz qx qy qz qw` lines (ICL-NUIM pose.txt) -> (frame_time_s(line index) (N,), poses (N, 4, 4))."""
     path = Path(path)
     poses = []
     for lineno, v in numeric_lines(path):
         _expect(path, lineno, v, 7, "tx ty tz qx qy qz qw")
         poses.append(_quat_pose(path, lineno, v[0:3], v[3:7]))
-    return _finish(path, list(range(len(poses))), poses)
+    return _finish(path, frame_time_s(range(len(poses))), poses)
 
 
 def read_matrix_lines(path: PathLike) -> Trajectory:
-    """One row-major 4x4 per line (Replica traj.txt) -> (line indices (N,), poses (N, 4, 4))."""
+    """One row-major 4x4 per line (Replica traj.txt) -> (frame_time_s(line index) (N,), poses (N, 4, 4))."""
     path = Path(path)
     poses = []
     for lineno, v in numeric_lines(path):
         _expect(path, lineno, v, 16, "row-major 4x4 matrix")
         poses.append(_rigid(path, f"line {lineno}", np.reshape(v, (4, 4))))
-    return _finish(path, list(range(len(poses))), poses)
+    return _finish(path, frame_time_s(range(len(poses))), poses)
 
 
 def read_log(path: PathLike) -> Trajectory:
-    """Redwood `.log` -> (frame indices from the `i i i+1` headers (N,), poses (N, 4, 4))."""
+    """Redwood `.log` -> (frame_time_s(i) of the `i i i+1` headers (N,), poses (N, 4, 4))."""
     path = Path(path)
     lines = list(numeric_lines(path))
     stamps, poses = [], []
@@ -179,7 +192,7 @@ def read_log(path: PathLike) -> Trajectory:
             _expect(path, row_lineno, row, 4, "one 4x4 matrix row")
         stamps.append(header[0])
         poses.append(_rigid(path, f"lines {block[0][0]}-{block[-1][0]}", np.array([r for _, r in block])))
-    return _finish(path, stamps, poses)
+    return _finish(path, frame_time_s(stamps), poses)
 
 
 def read_pose_file(path: PathLike) -> np.ndarray:
@@ -192,12 +205,12 @@ def read_pose_file(path: PathLike) -> np.ndarray:
 
 
 def read_pose_folder(path: PathLike) -> Trajectory:
-    """Folder of `*NNNNNN.pose.txt` files -> (numbers in the file names (N,), poses (N, 4, 4))."""
+    """Folder of `*NNNNNN.pose.txt` files -> (frame_time_s(NNNNNN) (N,), poses (N, 4, 4))."""
     path = Path(path)
     files = sorted((int(m.group(1)), p) for p in path.iterdir() if (m := _POSE_FILE.search(p.name)))
     if not files:
         raise DataError(path, "no '*NNNNNN.pose.txt' files in folder")
-    return np.array([i for i, _ in files], dtype=np.float64), np.stack([read_pose_file(p) for _, p in files])
+    return frame_time_s([i for i, _ in files]), np.stack([read_pose_file(p) for _, p in files])
 
 
 _FOLDER_FILES = ("groundtruth.txt", "trajectory.log", "pose.txt", "traj.txt")
@@ -221,8 +234,8 @@ def read_trajectory(path: PathLike) -> Trajectory:
 
     `path` may be a trajectory file (format sniffed from the first data line: 8 numbers TUM,
     16 matrix, 7 tq, 3 or suffix .log Redwood log), a folder of pose files, or a dataset folder
-    holding groundtruth.txt / trajectory.log / pose.txt / traj.txt. Timestamps are seconds for
-    TUM and frame indices otherwise. Raises DataError naming the file (and line) on bad input.
+    holding groundtruth.txt / trajectory.log / pose.txt / traj.txt. Timestamps are seconds: TUM's
+    own, frame_time_s(frame number) for the other formats. Raises DataError naming the file (and line) on bad input.
     """
     path = Path(path)
     if not path.exists():
@@ -267,23 +280,22 @@ def write_matrix_lines(path: PathLike, timestamps: Sequence[float], poses: np.nd
 
 
 def write_log(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) -> None:
-    """Write a Redwood `.log`; header `i i i+1` with i = round(timestamp)."""
+    """Write a Redwood `.log`; header `i i i+1` with i = frame_number(timestamp)."""
     t, poses = _check_poses(timestamps, poses)
     with open(path, "w", encoding="utf-8") as f:
-        for stamp, T in zip(t, poses):
-            i = int(round(stamp))
+        for i, T in zip(frame_number(t), poses):
             f.write(f"{i} {i} {i + 1}\n")
             for row in T:
                 f.write(" ".join(f"{x:.17g}" for x in row) + "\n")
 
 
 def write_pose_folder(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) -> None:
-    """Write `frame-NNNNNN.pose.txt` files (N = round(timestamp)) into folder `path` (created)."""
+    """Write `frame-NNNNNN.pose.txt` files (N = frame_number(timestamp)) into folder `path` (created)."""
     t, poses = _check_poses(timestamps, poses)
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
-    for stamp, T in zip(t, poses):
-        np.savetxt(folder / f"frame-{int(round(stamp)):06d}.pose.txt", T, fmt="%.17g")
+    for i, T in zip(frame_number(t), poses):
+        np.savetxt(folder / f"frame-{i:06d}.pose.txt", T, fmt="%.17g")
 
 
 _WRITERS = {"tum": write_tum, "matrix": write_matrix_lines, "log": write_log, "folder": write_pose_folder}

@@ -15,6 +15,7 @@ import numpy as np
 from ..camera import Intrinsics
 from ..errors import DataError, DataWarning
 from ..frame import RAW_MAX, Frame, raw_depth_to_m
+from ..io.trajectory import read_trajectory
 from ..se3 import check_rigid, orthonormalize
 
 log = logging.getLogger("vkfusion.loaders")
@@ -113,6 +114,7 @@ class DataLoader(ABC):
         self._depth_scale = float("nan")
         self._intrinsics: Optional[Intrinsics] = None
         self._closed = False
+        self.ground_truth_source: Optional[Path] = None  # the data set's ground-truth file or folder
 
     # --- subclass hooks -------------------------------------------------------------------
     @abstractmethod
@@ -144,6 +146,13 @@ class DataLoader(ABC):
     def depth_scale(self) -> float:
         """Raw depth units per metre (5000 for TUM, 1000 for millimetres)."""
         return self._depth_scale
+
+    def ground_truth(self) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """The data set's ground-truth trajectory as `vkfusion eval --gt` reads it: (timestamps (N,)
+        seconds, T_world_cam (N, 4, 4)) of `ground_truth_source`, or None when the data has none."""
+        if self.ground_truth_source is None:
+            return None
+        return read_trajectory(self.ground_truth_source)
 
     def __len__(self) -> int:
         """Frames selected by start/stride/max_frames (bad frames skipped later are not subtracted)."""

@@ -8,12 +8,11 @@ from typing import List, Optional, Union
 import numpy as np
 
 from ..errors import DataError
-from ..io.trajectory import read_tq
+from ..io.trajectory import frame_time_s, read_tq
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
 from .images import read_color, read_depth_png
 
 DEPTH_SCALE = 5000.0
-FPS = 30.0
 # ICL-NUIM renders with a negative fy. With fy = -480 the back-projected points
 # (x, (v - cy) z / fy, z) are in the camera frame its camera-to-world poses expect;
 # tests/loaders checks this against the ground truth and that +480 does not fit. (An
@@ -36,7 +35,8 @@ class ICLNUIMLoader(DataLoader):
     """ICL-NUIM living-room style folder, depth 5000 raw units per metre, registered colour.
 
     The k-th depth image (sorted by number) pairs with the k-th colour image and the k-th pose
-    line; DataError when pose.txt has fewer poses than images. Timestamps are k / 30 Hz.
+    line; DataError when pose.txt has fewer poses than images. Timestamps are frame_time_s(k)
+    (k / 30 Hz).
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True, **options) -> None:
@@ -60,6 +60,7 @@ class ICLNUIMLoader(DataLoader):
         path = self.root / "pose.txt"
         if not path.is_file():
             return [None] * len(self._depth_files)
+        self.ground_truth_source = path
         _, poses = read_tq(path)
         if len(poses) < len(self._depth_files):
             raise DataError(path, f"{len(poses)} poses for {len(self._depth_files)} depth images")
@@ -72,4 +73,5 @@ class ICLNUIMLoader(DataLoader):
         path = self._depth_files[index]
         depth_raw = read_depth_png(path)
         color = read_color(self._color_files[index]) if self._color_files else None
-        return RawFrame(index / FPS, None, color, self._poses[index], str(path), depth_raw=depth_raw)
+        return RawFrame(float(frame_time_s(index)), None, color, self._poses[index], str(path),
+                        depth_raw=depth_raw)

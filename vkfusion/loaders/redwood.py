@@ -8,14 +8,13 @@ from typing import Dict, List, Optional, Union
 import numpy as np
 
 from ..errors import DataError
-from ..io.trajectory import read_log
+from ..io.trajectory import frame_number, frame_time_s, read_log
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
 from .icl_nuim import numbered_images
 from .images import read_color, read_depth_png
 from .jsonfile import number, read_json
 
 DEPTH_SCALE = 1000.0
-FPS = 30.0
 PRIMESENSE = CameraInfo(525.0, 525.0, 319.5, 239.5, 640, 480, "Redwood PrimeSense default")
 
 
@@ -37,7 +36,8 @@ class RedwoodLoader(DataLoader):
 
     Intrinsics from camera_primesense.json (Open3D format) when present, else PrimeSense
     525 525 319.5 239.5. Ground truth from trajectory.log: the pose whose header `i i i+1` has
-    i equal to the depth image number, None when absent. Timestamps are number / 30 Hz.
+    i equal to the depth image number, None when absent. Timestamps are frame_time_s(number)
+    (number / 30 Hz).
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True, **options) -> None:
@@ -65,8 +65,9 @@ class RedwoodLoader(DataLoader):
         path = self.root / "trajectory.log"
         if not path.is_file():
             return {}
+        self.ground_truth_source = path
         stamps, poses = read_log(path)
-        return {int(i): T for i, T in zip(stamps, poses)}
+        return {int(i): T for i, T in zip(frame_number(stamps), poses)}
 
     def _num_source_frames(self) -> int:
         return len(self._depth_files)
@@ -76,4 +77,5 @@ class RedwoodLoader(DataLoader):
         number_ = int(path.stem)
         depth_raw = read_depth_png(path)
         color = read_color(self._color_files[index]) if self._color_files else None
-        return RawFrame(number_ / FPS, None, color, self._poses.get(number_), str(path), depth_raw=depth_raw)
+        return RawFrame(float(frame_time_s(number_)), None, color, self._poses.get(number_), str(path),
+                        depth_raw=depth_raw)

@@ -9,12 +9,11 @@ from typing import List, Optional, Union
 import numpy as np
 
 from ..errors import DataError
-from ..io.trajectory import read_matrix_lines
+from ..io.trajectory import frame_time_s, read_matrix_lines
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
 from .images import read_color, read_depth_png
 from .jsonfile import number, read_json
 
-FPS = 30.0
 _DEPTH = re.compile(r"^depth(\d+)\.png$")
 
 
@@ -45,7 +44,7 @@ class ReplicaLoader(DataLoader):
 
     Depth raw units per metre from cam_params.json 'scale' (6553.5), 0 invalid; colour
     frameNNNNNN.jpg registered; traj.txt line NNNNNN is the camera-to-world pose of frame NNNNNN
-    (DataError when traj.txt is shorter). Timestamps are NNNNNN / 30 Hz.
+    (DataError when traj.txt is shorter). Timestamps are frame_time_s(NNNNNN) (NNNNNN / 30 Hz).
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True, **options) -> None:
@@ -74,6 +73,7 @@ class ReplicaLoader(DataLoader):
         path = self.scene / "traj.txt"
         if not path.is_file():
             return None
+        self.ground_truth_source = path
         _, poses = read_matrix_lines(path)
         if len(poses) <= self._numbers[-1]:
             raise DataError(path, f"{len(poses)} poses but frames are numbered up to {self._numbers[-1]}")
@@ -88,4 +88,4 @@ class ReplicaLoader(DataLoader):
         depth_raw = read_depth_png(path)
         color = read_color(path.with_name(f"frame{n:06d}.jpg")) if self.load_color else None
         T = None if self._poses is None else self._poses[n]
-        return RawFrame(n / FPS, None, color, T, str(path), depth_raw=depth_raw)
+        return RawFrame(float(frame_time_s(n)), None, color, T, str(path), depth_raw=depth_raw)

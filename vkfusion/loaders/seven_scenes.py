@@ -9,13 +9,12 @@ from typing import List, Optional, Union
 import numpy as np
 
 from ..errors import DataError
-from ..io.trajectory import numeric_lines, read_pose_file
+from ..io.trajectory import frame_time_s, numeric_lines, read_pose_file
 from .base import CameraInfo, DataLoader, RawFrame, check_folder
 from .images import read_color, read_depth_png
 
 DEPTH_SCALE = 1000.0
 INVALID_RAW = 65535
-FPS = 30.0
 _DEPTH = re.compile(r"^frame-(\d+)\.depth\.png$")
 
 
@@ -36,7 +35,7 @@ class SevenScenesLoader(DataLoader):
     Intrinsics from `camera-intrinsics.txt` (3x3 K) or the `intrinsics=` override (DataError when
     neither exists). Ground truth from `frame-NNNNNN.pose.txt` (camera-to-world; None when the
     file is absent). Colour is from a different, unregistered camera: None unless load_color=True.
-    Timestamps are frame number / 30 Hz.
+    Timestamps are frame_time_s(frame number) (number / 30 Hz).
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = False, **options) -> None:
@@ -48,6 +47,8 @@ class SevenScenesLoader(DataLoader):
             raise DataError(self.root, "no 'frame-NNNNNN.depth.png' files in folder")
         self._numbers: List[int] = [n for n, _ in found]
         self._depth_files: List[Path] = [p for _, p in found]
+        if any(self.root.glob("*.pose.txt")):
+            self.ground_truth_source = self.root
         camera = self._camera()
         self._resolve_depth_scale(DEPTH_SCALE, str(self.root))
         self._setup_camera(camera, self._first_frame(self.root))
@@ -70,8 +71,8 @@ class SevenScenesLoader(DataLoader):
         stem = path.name[: -len(".depth.png")]
         pose_path = path.with_name(stem + ".pose.txt")
         T = read_pose_file(pose_path) if pose_path.is_file() else None
-        return RawFrame(self._numbers[index] / FPS, None, self._color(stem), T, str(path), depth_raw=depth_raw,
-                        depth_raw_max=INVALID_RAW - 1)
+        return RawFrame(float(frame_time_s(self._numbers[index])), None, self._color(stem), T, str(path),
+                        depth_raw=depth_raw, depth_raw_max=INVALID_RAW - 1)
 
     def _color(self, stem: str) -> Optional[np.ndarray]:
         if not self.load_color:

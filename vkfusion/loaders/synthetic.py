@@ -36,6 +36,11 @@ class SyntheticLoader(DataLoader):
         camera = CameraInfo(k.fx, k.fy, k.cx, k.cy, k.width, k.height, SOURCE)
         self._setup_camera(camera, self._first_frame(SOURCE))
 
+    def ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """(timestamps (N,) s, T_world_cam (N, 4, 4) in scene coordinates) of every frame."""
+        seq = self.sequence
+        return np.arange(len(seq)) / seq.fps, seq.poses
+
     def _num_source_frames(self) -> int:
         return len(self.sequence)
 

@@ -108,6 +108,7 @@ class TUMLoader(DataLoader):
         gt_path = self.root / "groundtruth.txt"
         if not gt_path.is_file():
             return [None] * len(self._depth_files)
+        self.ground_truth_source = gt_path
         t_gt, poses = read_tum(gt_path)
         return interpolate_poses(t_gt, poses, self._t_depth)
 
