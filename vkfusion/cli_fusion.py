@@ -8,6 +8,8 @@ from typing import Any, Optional
 
 from .config import FusionConfig
 
+INTERRUPTED_EXIT = 130  # exit status of a run stopped by SIGINT/SIGTERM (outputs written)
+
 
 def _numbers(text: str, kind: type, name: str) -> tuple:
     try:
@@ -117,10 +119,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         result = run_sequence(loader, config, args.out, device=args.device)
     s = result.summary
     ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if s.get("ate_rmse_m") is not None else ""
-    print(f"fused {s['frames']} frames ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} skipped) "
-          f"at {s['fps']:.2f} fps{ate}")
+    interrupted = " (interrupted)" if s["interrupted"] else ""
+    print(f"fused {s['frames']} frames{interrupted} ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} "
+          f"skipped) at {s['fps']:.2f} fps{ate}")
     print(f"mesh: {result.mesh_path}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")
-    return 0
+    return INTERRUPTED_EXIT if s["interrupted"] else 0
 
 
 def add_run_parser(sub) -> None:

@@ -26,12 +26,15 @@ def render_overview(fusion, sequence, path: Path, width: int = 800, height: int 
     """A shaded picture of the fused model seen from above and behind the first camera."""
     from PIL import Image
 
+    from .io.files import atomic_output
+
     up = inverse(sequence.T_scene_cam0)[:3, :3] @ np.array([0.0, 0.0, 1.0])
     target = np.array([0.0, 0.0, 2.0])
     eye = -0.2 * np.array([0.0, 0.0, 1.0]) + 1.0 * up
     image, _ = fusion.volume.render(eye, target, up=up, fov_y_deg=60.0, width=width, height=height,
                                     near_m=0.05, far_m=15.0, mode="color" if fusion.config.color else "shaded")
-    Image.fromarray(image).save(path)
+    with atomic_output(path) as tmp:
+        Image.fromarray(image).save(tmp)
     return path
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 import json
 import logging
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,11 +15,13 @@ import numpy as np
 
 from .config import FusionConfig
 from .errors import DataError
+from .io.files import atomic_output, output_folder
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
 
 log = logging.getLogger("vkfusion.run")
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @dataclass
@@ -30,6 +34,32 @@ class RunResult:
     summary_path: Path
     summary: dict[str, Any] = field(default_factory=dict)
     fusion: Any = None  # the KinectFusion object when keep_fusion=True
+
+
+class StopOnSignal:
+    """Inside the block the first SIGINT or SIGTERM only sets `requested` (the signal's name), so the
+    loop can finish its frame and write what it has; the handlers are then restored, so a second
+    signal stops the process as usual. Outside the main thread signals cannot be caught: no-op."""
+
+    def __enter__(self) -> "StopOnSignal":
+        self.requested: Optional[str] = None
+        self._previous: dict = {}
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in STOP_SIGNALS}
+        return self
+
+    def _handle(self, signum: int, _frame) -> None:
+        self.requested = signal.Signals(signum).name
+        log.warning("%s: finishing the current frame, then writing what was fused (again to abort)", self.requested)
+        self._restore()
+
+    def _restore(self) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous = {}
+
+    def __exit__(self, *exc) -> None:
+        self._restore()
 
 
 def stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
@@ -59,21 +89,28 @@ def accuracy(ground_truth, stamps: list[float], poses: list[np.ndarray]) -> dict
     return out
 
 
+def write_json(path: Path, data: dict) -> None:
+    text = json.dumps(data, indent=2, default=float)
+    with atomic_output(path) as tmp:
+        tmp.write_text(text)
+
+
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
                  device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False) -> RunResult:
     """Fuse every frame of `loader` with `config`; write mesh.ply, trajectory.txt, summary.json.
 
     The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
     tracking was lost keep the last good pose. Ground truth, where the loader has it, is
-    evaluated with ATE (SE(3)-aligned) and RPE over 1 s.
+    evaluated with ATE (SE(3)-aligned) and RPE over 1 s. A SIGINT or SIGTERM during the frames
+    stops after the current one; what was fused is written with summary["interrupted"] true.
+    Every file is written under a temporary name and renamed.
     """
     from . import engine
     from .fusion import KinectFusion
     from .io.mesh import save_mesh
     from .io.trajectory import write_tum
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     fusion = KinectFusion(loader.intrinsics, config=config, device=device)
     try:
         total = len(loader)
@@ -83,14 +120,17 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     stamps, poses, stage_ms = [], [], []
     counts = {"tracked": 0, "lost": 0}
     start = time.perf_counter()
-    for frame in prefetch(loader):
-        result = fusion.process(frame)
-        stamps.append(frame.timestamp_s)
-        poses.append(result.T_world_cam)
-        stage_ms.append(result.stage_ms)
-        counts["tracked" if result.tracked else "lost"] += 1
-        if bar:
-            bar.update(result.state, counts["lost"])
+    with StopOnSignal() as stop:
+        for frame in prefetch(loader):
+            result = fusion.process(frame)
+            stamps.append(frame.timestamp_s)
+            poses.append(result.T_world_cam)
+            stage_ms.append(result.stage_ms)
+            counts["tracked" if result.tracked else "lost"] += 1
+            if bar:
+                bar.update(result.state, counts["lost"])
+            if stop.requested:
+                break
     elapsed = time.perf_counter() - start
     if bar:
         bar.close()
@@ -106,6 +146,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "lost": counts["lost"],
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
+        "interrupted": stop.requested is not None,
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
         "wall_s": elapsed,
         "stage_ms": stage_means(stage_ms),
@@ -115,5 +156,5 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
         summary["validation_messages"] = len(engine.validation_messages())
     summary.update(accuracy(loader.ground_truth(), stamps, poses))
-    summary_path.write_text(json.dumps(summary, indent=2, default=float))
+    write_json(summary_path, summary)
     return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)

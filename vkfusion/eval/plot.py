@@ -7,6 +7,7 @@ from typing import Union
 
 import numpy as np
 
+from ..io.files import atomic_output
 from .metrics import TrajectoryLike, aligned
 
 
@@ -27,5 +28,6 @@ def plot_trajectories(gt: TrajectoryLike, est: TrajectoryLike, path: Union[str, 
     ax.set_ylabel(f"{'xyz'[b]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend()
-    fig.savefig(path, format="png", dpi=100)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
     return Path(path)

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import trimesh
 
+from .files import atomic_output
+
 _FORMATS = {".ply": "ply", ".obj": "obj", ".glb": "glb"}
 
 
@@ -14,7 +16,7 @@ def save_mesh(mesh: trimesh.Trimesh, path: "str | os.PathLike[str]") -> Path:
 
     .ply: binary little-endian PLY with vertex normals, and vertex colours when the mesh has them.
     .obj: Wavefront OBJ (with vertex normals).  .glb: binary glTF.
-    Any other extension raises ValueError.
+    Any other extension raises ValueError. The file is written under a temporary name and renamed.
     """
     path = Path(path)
     file_type = _FORMATS.get(path.suffix.lower())
@@ -27,6 +29,6 @@ def save_mesh(mesh: trimesh.Trimesh, path: "str | os.PathLike[str]") -> Path:
     else:
         data = trimesh.exchange.gltf.export_glb(trimesh.Scene(mesh))
     mode = "w" if isinstance(data, str) else "wb"
-    with open(path, mode) as f:
+    with atomic_output(path) as tmp, open(tmp, mode) as f:
         f.write(data)
     return path

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import DataError
 from ..se3 import check_rigid
+from .files import atomic_output
 
 PathLike = Union[str, "os.PathLike[str]"]
 Trajectory = Tuple[np.ndarray, np.ndarray]
@@ -266,7 +267,7 @@ def _check_poses(timestamps: Sequence[float], poses: np.ndarray) -> Tuple[np.nda
 def write_tum(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) -> None:
     """Write `timestamp tx ty tz qx qy qz qw` lines."""
     t, poses = _check_poses(timestamps, poses)
-    with open(path, "w", encoding="utf-8") as f:
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
         f.write("# timestamp tx ty tz qx qy qz qw\n")
         for stamp, T in zip(t, poses):
             xyz, q = tq_from_pose(T)
@@ -276,13 +277,14 @@ def write_tum(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) ->
 def write_matrix_lines(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) -> None:
     """Write one row-major 4x4 per line (timestamps are not stored)."""
     _, poses = _check_poses(timestamps, poses)
-    np.savetxt(path, poses.reshape(-1, 16), fmt="%.17g")
+    with atomic_output(path) as tmp:
+        np.savetxt(tmp, poses.reshape(-1, 16), fmt="%.17g")
 
 
 def write_log(path: PathLike, timestamps: Sequence[float], poses: np.ndarray) -> None:
     """Write a Redwood `.log`; header `i i i+1` with i = frame_number(timestamp)."""
     t, poses = _check_poses(timestamps, poses)
-    with open(path, "w", encoding="utf-8") as f:
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
         for i, T in zip(frame_number(t), poses):
             f.write(f"{i} {i} {i + 1}\n")
             for row in T:
@@ -295,7 +297,8 @@ def write_pose_folder(path: PathLike, timestamps: Sequence[float], poses: np.nda
     folder = Path(path)
     folder.mkdir(parents=True, exist_ok=True)
     for i, T in zip(frame_number(t), poses):
-        np.savetxt(folder / f"frame-{i:06d}.pose.txt", T, fmt="%.17g")
+        with atomic_output(folder / f"frame-{i:06d}.pose.txt") as tmp:
+            np.savetxt(tmp, T, fmt="%.17g")
 
 
 _WRITERS = {"tum": write_tum, "matrix": write_matrix_lines, "log": write_log, "folder": write_pose_folder}
@@ -303,7 +306,9 @@ _WRITERS = {"tum": write_tum, "matrix": write_matrix_lines, "log": write_log, "f
 
 def write_trajectory(path: PathLike, timestamps: Sequence[float], poses: np.ndarray,
                      fmt: Optional[str] = None) -> None:
-    """Write a trajectory; fmt one of tum, matrix, log, folder (default: log for `.log`, else tum)."""
+    """Write a trajectory; fmt one of tum, matrix, log, folder (default: log for `.log`, else tum).
+
+    Each file is written under a temporary name and renamed, so a failure leaves no partial file."""
     if fmt is None:
         fmt = "log" if Path(path).suffix.lower() == ".log" else "tum"
     if fmt not in _WRITERS:

@@ -10,6 +10,7 @@ from typing import Callable, Optional
 import numpy as np
 from PIL import Image
 
+from ..io.files import atomic_output
 from .gl import offscreen_context
 from .renderer import Canvas, Painter
 
@@ -63,7 +64,8 @@ def run_headless(scene, save_dir: Optional[Path], mp4: bool = False,
                 on_image(i, rgb)
             if save_dir is not None:
                 paths.append(save_dir / f"frame_{i:05d}.png")
-                Image.fromarray(rgb).save(paths[-1])
+                with atomic_output(paths[-1]) as tmp:
+                    Image.fromarray(rgb).save(tmp)
             if writer is not None:
                 writer.write(rgb)
             i += 1
