@@ -19,6 +19,7 @@ from .io.files import atomic_output, output_folder
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
+from .run_checks import DepthStats, run_warnings
 
 log = logging.getLogger("vkfusion.run")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -89,6 +90,18 @@ def accuracy(ground_truth, stamps: list[float], poses: list[np.ndarray]) -> dict
     return out
 
 
+def describe_data(loader: DataLoader) -> dict[str, Any]:
+    """What was read: data path, detected format, intrinsics (and where from), depth scale."""
+    k = loader.intrinsics
+    return {
+        "data": loader.source,
+        "format": loader.format_name,
+        "intrinsics": {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+                       "source": loader.intrinsics_source},
+        "depth_scale": loader.depth_scale,
+    }
+
+
 def write_json(path: Path, data: dict) -> None:
     text = json.dumps(data, indent=2, default=float)
     with atomic_output(path) as tmp:
@@ -103,7 +116,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     tracking was lost keep the last good pose. Ground truth, where the loader has it, is
     evaluated with ATE (SE(3)-aligned) and RPE over 1 s. A SIGINT or SIGTERM during the frames
     stops after the current one; what was fused is written with summary["interrupted"] true.
-    Every file is written under a temporary name and renamed.
+    Every file is written under a temporary name and renamed. Checks that name the likely cause
+    of a bad result go to summary["warnings"] and, one line each, to the log (stderr).
     """
     from . import engine
     from .fusion import KinectFusion
@@ -117,8 +131,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
-    stamps, poses, stage_ms = [], [], []
-    counts = {"tracked": 0, "lost": 0}
+    stamps, poses, stage_ms, lost_frames = [], [], [], []
+    depth = DepthStats(config.depth_min_m, config.depth_max_m)
     start = time.perf_counter()
     with StopOnSignal() as stop:
         for frame in prefetch(loader):
@@ -126,9 +140,11 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
             stamps.append(frame.timestamp_s)
             poses.append(result.T_world_cam)
             stage_ms.append(result.stage_ms)
-            counts["tracked" if result.tracked else "lost"] += 1
+            depth.add(frame)
+            if not result.tracked:
+                lost_frames.append({"index": frame.index, "timestamp_s": frame.timestamp_s, "reason": result.reason})
             if bar:
-                bar.update(result.state, counts["lost"])
+                bar.update(result.state, len(lost_frames))
             if stop.requested:
                 break
     elapsed = time.perf_counter() - start
@@ -138,23 +154,29 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         raise ValueError("the sequence yielded no frames")
 
     mesh_path, traj_path, summary_path = out / "mesh.ply", out / "trajectory.txt", out / "summary.json"
-    save_mesh(fusion.extract_mesh(), mesh_path)
+    mesh = fusion.extract_mesh()
+    save_mesh(mesh, mesh_path)
     write_tum(traj_path, stamps, np.asarray(poses))
+    warnings = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh)
     summary: dict[str, Any] = {
+        **describe_data(loader),
         "frames": len(poses),
-        "tracked": counts["tracked"],
-        "lost": counts["lost"],
+        "tracked": len(poses) - len(lost_frames),
+        "lost": len(lost_frames),
+        "lost_frames": lost_frames,
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
         "interrupted": stop.requested is not None,
+        "warnings": warnings,
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
         "wall_s": elapsed,
         "stage_ms": stage_means(stage_ms),
         "device": fusion.device_name,
         "config": config.to_dict(),
+        "validation_messages": len(engine.validation_messages()) if fusion.context.validation else None,
     }
-    if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
-        summary["validation_messages"] = len(engine.validation_messages())
     summary.update(accuracy(loader.ground_truth(), stamps, poses))
+    for warning in warnings:
+        log.warning("warning: %s", warning)
     write_json(summary_path, summary)
     return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)

@@ -96,7 +96,13 @@ class DataLoader(ABC):
     Construction raises DataError for a missing/empty folder, malformed metadata and intrinsics
     that do not fit the images; it warns (DataWarning) when the first frame's median depth is
     outside 0.1..20 m, which usually means a wrong depth scale.
+
+    What was read: `format_name` (as vkfusion.loaders.detect_format names it), `source` (the
+    folder, file or pseudo-path), `intrinsics` with `intrinsics_source` (the file or preset they
+    came from), `depth_scale`, and `ground_truth()`.
     """
+
+    format_name = ""
 
     def __init__(self, *, max_frames: Optional[int] = None, stride: int = 1, start: int = 0,
                  depth_min_m: float = 0.0, depth_max_m: Optional[float] = None, on_bad_frame: str = "skip",
@@ -115,6 +121,8 @@ class DataLoader(ABC):
         self._intrinsics: Optional[Intrinsics] = None
         self._closed = False
         self.ground_truth_source: Optional[Path] = None  # the data set's ground-truth file or folder
+        self.source = self.format_name  # subclasses reading files replace it by their path
+        self.intrinsics_source = ""
 
     # --- subclass hooks -------------------------------------------------------------------
     @abstractmethod
@@ -212,6 +220,7 @@ class DataLoader(ABC):
         if camera is None:
             raise DataError(first.source, "no intrinsics known for this data; pass intrinsics=")
         self._intrinsics = _fit_intrinsics(camera, width, height, first.source)
+        self.intrinsics_source = camera.source or first.source
         _warn_if_absurd(first, self._depth_scale)
 
     def _frames(self, indices: Iterable[int], load: Callable[[int], RawFrame]) -> Iterator[Frame]:

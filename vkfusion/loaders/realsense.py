@@ -60,6 +60,8 @@ class RealSenseLoader(DataLoader):
     in seconds. Length is unknown (len() raises TypeError). Live options: width, height, fps.
     """
 
+    format_name = "realsense"
+
     def __init__(self, path: Union[None, str, "os.PathLike[str]"] = None, *, width: int = 640, height: int = 480,
                  fps: int = 30, align_to_color: bool = True, load_color: bool = True,
                  timeout_s: float = 5.0, **options) -> None:

@@ -40,9 +40,12 @@ class RedwoodLoader(DataLoader):
     (number / 30 Hz).
     """
 
+    format_name = "redwood"
+
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True, **options) -> None:
         super().__init__(**options)
         self.root = check_folder(path)
+        self.source = str(self.root)
         self._depth_files = numbered_images(self.root / "depth")
         self._color_files = self._colors() if load_color else None
         self._poses = self._ground_truth()

@@ -47,9 +47,12 @@ class ReplicaLoader(DataLoader):
     (DataError when traj.txt is shorter). Timestamps are frame_time_s(NNNNNN) (NNNNNN / 30 Hz).
     """
 
+    format_name = "replica"
+
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True, **options) -> None:
         super().__init__(**options)
         root = check_folder(path)
+        self.source = str(root)
         self.scene = scene_folder(root)
         results = self.scene / "results"
         found = sorted((int(m.group(1)), p) for p in results.iterdir() if (m := _DEPTH.match(p.name)))

@@ -38,9 +38,12 @@ class SevenScenesLoader(DataLoader):
     Timestamps are frame_time_s(frame number) (number / 30 Hz).
     """
 
+    format_name = "7scenes"
+
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = False, **options) -> None:
         super().__init__(**options)
         self.root = check_folder(path)
+        self.source = str(self.root)
         self.load_color = load_color
         found = sorted((int(m.group(1)), p) for p in self.root.iterdir() if (m := _DEPTH.match(p.name)))
         if not found:

@@ -19,6 +19,8 @@ class SyntheticLoader(DataLoader):
     clamp, on_bad_frame, intrinsics) are keyword-only; everything else goes to the sequence.
     """
 
+    format_name = SOURCE
+
     def __init__(self, *, n_frames: int = 60, width: int = 640, height: int = 480, seed: int = 0,
                  max_frames: Optional[int] = None, stride: int = 1, start: int = 0, depth_min_m: float = 0.0,
                  depth_max_m: Optional[float] = None, on_bad_frame: str = "skip", depth_scale: Optional[float] = None,

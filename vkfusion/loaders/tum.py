@@ -77,10 +77,13 @@ class TUMLoader(DataLoader):
     Intrinsics: fr1/fr2/fr3 presets from the folder name, else 525 525 319.5 239.5.
     """
 
+    format_name = "tum"
+
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, load_color: bool = True,
                  max_difference: float = 0.02, **options) -> None:
         super().__init__(**options)
         self.root = check_folder(path)
+        self.source = str(self.root)
         if not (self.root / "depth.txt").is_file():
             raise DataError(self.root, "not a TUM RGB-D folder: depth.txt is missing")
         self._t_depth, self._depth_files = _existing(self.root, self.root / "depth.txt")

@@ -1,0 +1,76 @@
+"""summary.json says what was read and warns, naming the likely cause, when a result is bad."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from data_paths import dataset
+from fake_data import tum_folder
+
+from vkfusion.cli import main
+from vkfusion.run_checks import loss_kind, lost_frames_warning
+
+K_SMALL = "30,30,15.5,11.5"
+
+
+def _run(tmp_path, data, *flags, env=None):
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "vkfusion", "run", str(data), "--out", str(out), *flags],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, **(env or {})})
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
+    return done, summary
+
+
+def test_summary_describes_the_data_and_has_no_warning_for_a_good_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "synthetic:frames=6,width=160,height=120,seed=2", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["data"] == "synthetic" and s["format"] == "synthetic" and s["depth_scale"] == 1.0
+    assert s["intrinsics"] == {"width": 160, "height": 120, "fx": 131.25, "fy": 131.25, "cx": 79.5, "cy": 59.5,
+                               "source": "synthetic"}
+    assert s["warnings"] == [] and s["lost_frames"] == [] and s["interrupted"] is False
+    assert s["validation_messages"] == 0
+
+
+def test_validation_messages_is_null_when_validation_is_off(tmp_path):
+    done, s = _run(tmp_path, "synthetic:frames=3,width=96,height=72", env={"VKFUSION_VALIDATION": "0"})
+    assert done.returncode == 0, done.stderr
+    assert "validation_messages" in s and s["validation_messages"] is None
+
+
+def test_wrong_depth_scale_is_named_on_stderr_and_in_the_summary(tmp_path):
+    folder = tum_folder(tmp_path, n=4)  # depth about 1 m at TUM's 5000 units per metre
+    done, s = _run(tmp_path, folder, "--intrinsics", K_SMALL, "--depth-scale", "1000")
+    assert done.returncode == 0, done.stderr
+    assert s["data"] == str(folder) and s["format"] == "tum" and s["depth_scale"] == 1000.0
+    assert s["intrinsics"]["source"] == "intrinsics override"
+    depth, lost, empty = s["warnings"]
+    assert depth.startswith("100% of the depth measurements lie outside the depth range 0.2..4 m (median depth 5.")
+    assert "--depth-scale" in depth and "--depth-max" in depth
+    assert lost.startswith("3 of 4 frames were lost") and "--depth-scale" in lost
+    assert empty.startswith("the mesh is empty (0 vertices)")
+    warned = [line for line in done.stderr.splitlines() if line.startswith("vkfusion: warning: ")]
+    assert warned == [f"vkfusion: warning: {w}" for w in s["warnings"]]
+    assert [f["index"] for f in s["lost_frames"]] == [1, 2, 3] and all(f["reason"] for f in s["lost_frames"])
+
+
+@pytest.mark.realdata
+def test_tum_with_millimetre_depth_scale_warns(tmp_path):
+    """The issue's case: --depth-scale 1000 on TUM (5000 per metre) loses 15 of 16 frames silently."""
+    done, s = _run(tmp_path, dataset("tum-fr3-long-office-household-16"), "--depth-scale", "1000")
+    assert done.returncode == 0, done.stderr
+    assert s["lost"] >= 8 and len(s["lost_frames"]) == s["lost"]
+    assert any("outside the depth range" in w and "--depth-scale" in w for w in s["warnings"]), s["warnings"]
+    assert any(w.startswith(f"{s['lost']} of 16 frames were lost") for w in s["warnings"]), s["warnings"]
+
+
+def test_lost_frames_warning_threshold_and_loss_kinds():
+    lost = [{"reason": "too few inliers (12 < 300)"}, {"reason": "too few inliers (40 < 300)"},
+            {"reason": "degenerate solve"}]
+    assert lost_frames_warning(lost, 6) is None  # half lost: no warning yet
+    assert lost_frames_warning(lost, 5).startswith("3 of 5 frames were lost (most often: too few inliers, 2 frames")
+    assert loss_kind("residual 41.0 mm > 30.0 mm") == "residual"
+    assert loss_kind("ill-conditioned (condition number 2e+06)") == "ill-conditioned"
