@@ -113,3 +113,18 @@ def replica_folder(root: Path, n: int = 3) -> Path:
     (folder / "cam_params.json").write_text(
         '{"camera": {"w": 32, "h": 24, "fx": 30.0, "fy": 30.0, "cx": 15.5, "cy": 11.5, "scale": 6553.5}}')
     return folder
+
+
+def sun3d_folder(root: Path, n: int = 3, first: int = 935) -> Path:
+    """root/sun3d-fake/{camera-intrinsics.txt, seq-a/, seq-b/}: frames numbered from `first` with
+    registered colour, the intrinsics one folder up (3DMatch's SUN3D layout). Returns seq-a."""
+    top = root / "sun3d-fake"
+    for name in ("seq-a", "seq-b"):
+        folder = top / name
+        for k, T in enumerate(poses(n)):
+            i = first + k
+            write_png16(folder / f"frame-{i:06d}.depth.png", depth_raw(1500 + k))
+            write_rgb(folder / f"frame-{i:06d}.color.png", value=20 * k)
+            np.savetxt(folder / f"frame-{i:06d}.pose.txt", T)
+    np.savetxt(top / "camera-intrinsics.txt", [[30.0, 0, 15.5], [0, 30.0, 11.5], [0, 0, 1]])
+    return top / "seq-a"

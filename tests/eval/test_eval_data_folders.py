@@ -6,7 +6,7 @@ import json
 
 import pytest
 from data_paths import dataset
-from fake_data import icl_folder, redwood_folder, replica_folder, seven_scenes_folder, tum_folder
+from fake_data import icl_folder, redwood_folder, replica_folder, seven_scenes_folder, sun3d_folder, tum_folder
 
 from vkfusion.cli import main
 
@@ -17,6 +17,7 @@ FAKE = {  # folder maker, extra run flags
     "redwood": (lambda t: redwood_folder(t, n=4), []),
     "icl-nuim": (lambda t: icl_folder(t, n=4), ["--intrinsics", K_SMALL]),
     "replica": (lambda t: replica_folder(t, n=4), []),
+    "sun3d": (lambda t: sun3d_folder(t, n=4), []),
 }
 
 
@@ -36,17 +37,18 @@ def check_same_ate(summary: dict, evaluated: dict) -> None:
 @pytest.mark.parametrize("fmt", sorted(FAKE))
 def test_eval_against_the_folder_equals_the_run_summary(tmp_path, capsys, fmt):
     make, flags = FAKE[fmt]
-    summary, evaluated = run_then_eval(capsys, make(tmp_path), tmp_path / "out", "--resolution", "32", *flags)
+    summary, evaluated = run_then_eval(capsys, make(tmp_path), tmp_path / "out", *flags)
     assert summary["ate"]["pairs"] == 4
     check_same_ate(summary, evaluated)
 
 
 REAL = {  # data set, frames to fuse
-    "7scenes-redkitchen": 30,
+    "7scenes-redkitchen": 20,
     "tum-fr3-long-office-household-16": 16,
     "icl-nuim-livingroom-5": 5,
     "redwood-livingroom1-5": 5,
     "replica-office0-4": 4,
+    "sun3d-studyroom-2x50/fragment-2-rgbd-frames": 20,
 }
 
 
@@ -54,7 +56,8 @@ REAL = {  # data set, frames to fuse
 @pytest.mark.e2e
 @pytest.mark.parametrize("name", sorted(REAL))
 def test_eval_against_the_real_folder_equals_the_run_summary(tmp_path, capsys, name):
-    summary, evaluated = run_then_eval(capsys, dataset(name), tmp_path / "out", "--frames", str(REAL[name]),
-                                       "--resolution", "128")
+    set_name, _, sequence = name.partition("/")
+    summary, evaluated = run_then_eval(capsys, dataset(set_name) / sequence, tmp_path / "out",
+                                       "--frames", str(REAL[name]))
     assert summary["ate"]["pairs"] >= 3
     check_same_ate(summary, evaluated)

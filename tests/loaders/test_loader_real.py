@@ -7,7 +7,7 @@ from data_paths import dataset
 
 from vkfusion import Intrinsics
 from vkfusion import loaders
-from vkfusion.loaders import ICLNUIMLoader, RedwoodLoader, ReplicaLoader, SevenScenesLoader, TUMLoader
+from vkfusion.loaders import ICLNUIMLoader, RedwoodLoader, ReplicaLoader, SevenScenesLoader, SUN3DLoader, TUMLoader
 
 pytestmark = pytest.mark.realdata
 
@@ -55,9 +55,11 @@ def test_loader_on_real_data(cls, name, pair, size, scale):
 def test_detect_opens_every_real_format():
     expected = {"7scenes-redkitchen": SevenScenesLoader, "icl-nuim-livingroom-5": ICLNUIMLoader,
                 "redwood-livingroom1-5": RedwoodLoader, "replica-office0-4": ReplicaLoader,
-                "tum-fr3-long-office-household-16": TUMLoader}
+                "tum-fr3-long-office-household-16": TUMLoader,
+                "sun3d-studyroom-2x50/fragment-1-rgbd-frames": SUN3DLoader}
     for name, cls in expected.items():
-        with loaders.open(dataset(name), max_frames=1) as loader:
+        set_name, _, sequence = name.partition("/")
+        with loaders.open(dataset(set_name) / sequence, max_frames=1) as loader:
             assert type(loader) is cls
 
 

@@ -10,8 +10,9 @@ from .realsense import RealSenseLoader
 from .redwood import RedwoodLoader
 from .replica import ReplicaLoader
 from .seven_scenes import SevenScenesLoader
+from .sun3d import SUN3DLoader
 from .synthetic import SyntheticLoader
 from .tum import TUMLoader
 
-__all__ = ["DataLoader", "open", "detect_format", "TUMLoader", "SevenScenesLoader", "ICLNUIMLoader",
+__all__ = ["DataLoader", "open", "detect_format", "TUMLoader", "SevenScenesLoader", "SUN3DLoader", "ICLNUIMLoader",
            "RedwoodLoader", "ReplicaLoader", "RealSenseLoader", "SyntheticLoader"]

@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Dict, Union
+from typing import Any, Dict, Optional, Union
 
 from ..errors import DataError
 from .base import DataLoader
+from .frame_folder import has_frame_files
 
-LOOKED_FOR = ("rgb.txt/depth.txt (TUM)", "frame-NNNNNN.depth.png (7-Scenes)", "depth/ + pose.txt (ICL-NUIM)",
+LOOKED_FOR = ("rgb.txt/depth.txt (TUM)", "frame-NNNNNN.depth.png (7-Scenes; SUN3D when the folder or its parent "
+              "is named *sun3d*)", "depth/ + pose.txt (ICL-NUIM)",
               "depth/ + color/ (Redwood)", "results/ or cam_params.json (Replica)", ".bag/.db3 (RealSense)",
               "'synthetic[:key=value,...]'", "'realsense' (live camera)")
 _SYNTHETIC_KEYS = {"frames": "n_frames"}
@@ -42,23 +44,41 @@ def _is_realsense_recording(path: Path) -> bool:
     return path.is_dir() and any(path.glob("*.db3"))
 
 
-def detect_format(path: Path) -> str:
-    """Format name (tum, 7scenes, icl-nuim, redwood, replica, realsense) of an existing path."""
+def _format_of(path: Path) -> Optional[str]:
+    """Format name of an existing folder or recording, None when none fits."""
     if _is_realsense_recording(path):
         return "realsense"
     if not path.is_dir():
-        raise DataError(path, f"unknown format: not a folder or a .bag/.db3 recording (looked for {'; '.join(LOOKED_FOR)})")
+        return None
     names = {p.name for p in path.iterdir()}
     if "depth.txt" in names or "rgb.txt" in names:
         return "tum"
-    if any(n.startswith("frame-") and n.endswith(".depth.png") for n in names):
-        return "7scenes"
+    if has_frame_files(path):
+        return "sun3d" if any("sun3d" in p.name.lower() for p in (path, path.resolve().parent)) else "7scenes"
     if "depth" in names and "pose.txt" in names:
         return "icl-nuim"
     if "depth" in names and ("color" in names or "trajectory.log" in names or "camera_primesense.json" in names):
         return "redwood"
     if "results" in names or "cam_params.json" in names:
         return "replica"
+    return None
+
+
+def detect_format(path: Path) -> str:
+    """Format name (tum, 7scenes, sun3d, icl-nuim, redwood, replica, realsense) of an existing path.
+
+    DataError when none fits; for a folder whose subfolders are sequences, the message lists them.
+    """
+    fmt = _format_of(path)
+    if fmt is not None:
+        return fmt
+    if not path.is_dir():
+        raise DataError(path, f"unknown format: not a folder or a .bag/.db3 recording (looked for {'; '.join(LOOKED_FOR)})")
+    sequences = sorted((p.name, f) for p in path.iterdir() if p.is_dir() and (f := _format_of(p)) is not None)
+    if sequences:
+        listed = ", ".join(f"{name} ({fmt})" for name, fmt in sequences)
+        raise DataError(path, f"a folder of {len(sequences)} sequence{'s' * (len(sequences) > 1)}, not one: {listed}; "
+                              f"give one of them, e.g. {path / sequences[0][0]}")
     raise DataError(path, f"unknown format (looked for {'; '.join(LOOKED_FOR)})")
 
 
@@ -91,6 +111,8 @@ def _construct(fmt: str, path: Path, overrides: Dict[str, Any]) -> DataLoader:
         from .tum import TUMLoader as cls
     elif fmt == "7scenes":
         from .seven_scenes import SevenScenesLoader as cls
+    elif fmt == "sun3d":
+        from .sun3d import SUN3DLoader as cls
     elif fmt == "icl-nuim":
         from .icl_nuim import ICLNUIMLoader as cls
     elif fmt == "redwood":
