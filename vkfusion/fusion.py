@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+import trimesh
 
 from . import _native
 from .camera import Intrinsics
@@ -103,6 +104,7 @@ class KinectFusion:
         self._T_good: Optional[np.ndarray] = None
         self._velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
         self._since_good = 0
+        self.color_frames = 0  # integrated frames that carried colour
 
     # -- the four stages --------------------------------------------------------------------
     def _check_frame(self, frame: Frame) -> np.ndarray:
@@ -224,6 +226,7 @@ class KinectFusion:
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
             result.integrated = result.state != "reacquired"
             stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
+            self.color_frames += int(has_color and result.integrated)
             self._T_good = T
             self._since_good = 1
         else:
@@ -233,5 +236,9 @@ class KinectFusion:
         return result
 
     def extract_mesh(self):
-        """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU)."""
-        return self.volume.extract_mesh()
+        """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU), with
+        vertex colours only when some integrated frame carried colour (`color_frames` > 0)."""
+        mesh = self.volume.extract_mesh()
+        if self.color_frames == 0:  # the colour grid was never written: every vertex would be black
+            mesh.visual = trimesh.visual.ColorVisuals(mesh)
+        return mesh

@@ -173,6 +173,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "stage_ms": stage_means(stage_ms),
         "device": fusion.device_name,
         "config": config.to_dict(),
+        "color_frames": fusion.color_frames,
         "validation_messages": len(engine.validation_messages()) if fusion.context.validation else None,
     }
     summary.update(accuracy(loader.ground_truth(), stamps, poses))

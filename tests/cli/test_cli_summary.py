@@ -8,7 +8,7 @@ import sys
 
 import pytest
 from data_paths import dataset
-from fake_data import tum_folder
+from fake_data import seven_scenes_folder, tum_folder
 
 from vkfusion.cli import main
 from vkfusion.run_checks import loss_kind, lost_frames_warning
@@ -74,3 +74,36 @@ def test_lost_frames_warning_threshold_and_loss_kinds():
     assert lost_frames_warning(lost, 5).startswith("3 of 5 frames were lost (most often: too few inliers, 2 frames")
     assert loss_kind("residual 41.0 mm > 30.0 mm") == "residual"
     assert loss_kind("ill-conditioned (condition number 2e+06)") == "ill-conditioned"
+
+
+def _ply_header(path) -> str:
+    data = path.read_bytes()
+    return data[:data.index(b"end_header")].decode()
+
+
+def test_depth_only_data_gives_a_mesh_without_colour(tmp_path, capsys):
+    """7-Scenes-style data has no registered colour: no all-black vertex colours, and it is said."""
+    from vkfusion import FusionConfig, KinectFusion
+    from vkfusion.loaders import SyntheticLoader
+
+    loader = SyntheticLoader(n_frames=3, width=96, height=72)
+    fusion = KinectFusion(loader.intrinsics, FusionConfig())
+    for frame in loader:
+        frame.color = None
+        fusion.process(frame)
+    mesh = fusion.extract_mesh()
+    assert fusion.color_frames == 0 and len(mesh.vertices) > 100 and mesh.visual.kind is None
+    assert mesh.vertex_normals.shape == mesh.vertices.shape
+
+
+def test_run_writes_colour_only_when_frames_carry_it(tmp_path, capsys):
+    colour, plain = tmp_path / "colour", tmp_path / "plain"
+    assert main(["run", "synthetic:frames=3,width=96,height=72", "--out", str(colour)]) == 0
+    assert "no vertex colours" not in capsys.readouterr().out
+    assert "property uchar red" in _ply_header(colour / "mesh.ply")
+    assert json.loads((colour / "summary.json").read_text())["color_frames"] == 3
+    assert main(["run", str(seven_scenes_folder(tmp_path, n=3)), "--out", str(plain)]) == 0
+    assert "mesh.ply (no vertex colours: no frame had registered colour)" in capsys.readouterr().out
+    header = _ply_header(plain / "mesh.ply")
+    assert "element vertex 0" not in header and "red" not in header
+    assert json.loads((plain / "summary.json").read_text())["color_frames"] == 0
