@@ -76,7 +76,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     warnings.formatwarning = _one_line_warning
     try:
         return int(args.func(args))
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, ImportError) as exc:
         print(f"vkfusion: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:

@@ -7,6 +7,7 @@ to --save DIR. When no GL context or window can be made they print one line and 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -53,7 +54,18 @@ def _run(scene, args: argparse.Namespace) -> int:
         return 2
 
 
+def _gl_packages(command: str) -> None:
+    """ImportError naming what to install when moderngl or glfw cannot be imported."""
+    for module in ("moderngl", "glfw"):
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise ImportError(f"vkfusion {command} needs {module} (a dependency of vkfusion: pip install {module}, "
+                              f"or reinstall vkfusion): {exc}") from None
+
+
 def _cmd_view(args: argparse.Namespace) -> int:
+    _gl_packages("view")
     from .viewer import build_viewer
 
     config = config_from_args(args)
@@ -64,6 +76,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_ar(args: argparse.Namespace) -> int:
+    _gl_packages("ar")
     from .ar import build_ar
 
     config = config_from_args(args)

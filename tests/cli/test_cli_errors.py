@@ -185,6 +185,19 @@ def c_non_cubic_voxels(t):
     return _run(f, "--resolution", "64,64,32", "--volume-size", "2"), "", "cubic"
 
 
+def c_synthetic_unknown_option(t):
+    return ["run", "synthetic:foo=3", "--out", "OUT"], "synthetic:foo=3", "unknown synthetic option 'foo'; known: frames"
+
+
+def c_synthetic_non_integer(t):
+    return ["run", "synthetic:frames=abc", "--out", "OUT"], "synthetic:frames=abc", \
+        "synthetic option frames must be an integer, got 'abc'"
+
+
+def c_synthetic_bad_noise(t):
+    return ["run", "synthetic:noise=3", "--out", "OUT"], "synthetic:noise=3", "synthetic option noise must be on or off"
+
+
 def c_bad_device(t):
     f = _seven(t)
     return _run(f, "--device", "no-such-gpu"), "", "no-such-gpu"
@@ -195,7 +208,8 @@ CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_u
          c_intrinsics_flag_does_not_fit, c_non_rigid_pose, c_pose_too_few_numbers, c_tum_gt_short_line,
          c_tum_gt_non_numeric, c_tum_list_bad_line, c_tum_preset_wrong_size, c_bad_json, c_json_missing_key,
          c_log_truncated, c_start_past_end, c_eval_bad_quaternion, c_eval_empty, c_eval_unrecognised,
-         c_inconsistent_volume, c_non_cubic_voxels, c_bad_device]
+         c_inconsistent_volume, c_non_cubic_voxels, c_synthetic_unknown_option, c_synthetic_non_integer,
+         c_synthetic_bad_noise, c_bad_device]
 
 
 @pytest.mark.parametrize("make", CASES, ids=[c.__name__[2:] for c in CASES])
@@ -215,3 +229,22 @@ def test_real_process_exit_status_and_message(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vkfusion", *argv], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert out.stderr.strip().splitlines() == [out.stderr.strip()] and message in out.stderr and str(path) in out.stderr
+
+
+def test_viewer_without_moderngl_says_what_to_install(tmp_path):
+    code = ("import sys; sys.modules['moderngl'] = None; from vkfusion.cli import main; "
+            f"sys.exit(main(['view', 'synthetic:frames=2,width=96,height=72', '--headless', '--save', {str(tmp_path)!r}]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip().splitlines() == [out.stderr.strip()]
+    assert "vkfusion view needs moderngl (a dependency of vkfusion: pip install moderngl" in out.stderr
+
+
+def test_viewer_packages_are_ordinary_dependencies():
+    import tomllib
+
+    from data_paths import REPO_ROOT
+
+    project = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]
+    names = {d.split(">")[0].split("=")[0].strip() for d in project["dependencies"]}
+    assert {"glfw", "moderngl"} <= names

@@ -13,28 +13,53 @@ LOOKED_FOR = ("rgb.txt/depth.txt (TUM)", "frame-NNNNNN.depth.png (7-Scenes; SUN3
               "is named *sun3d*)", "depth/ + pose.txt (ICL-NUIM)",
               "depth/ + color/ (Redwood)", "results/ or cam_params.json (Replica)", ".bag/.db3 (RealSense)",
               "'synthetic[:key=value,...]'", "'realsense' (live camera)")
-_SYNTHETIC_KEYS = {"frames": "n_frames"}
 
 
-def _number(text: str) -> Any:
-    for convert in (int, float):
-        try:
-            return convert(text)
-        except ValueError:
-            pass
+def _trajectory(text: str) -> str:
+    from ..synthetic.trajectory import TRAJECTORIES
+
+    if text not in TRAJECTORIES:
+        raise ValueError
     return text
 
 
+def _noise(text: str) -> Any:
+    if text not in ("on", "off"):
+        raise ValueError
+    from ..synthetic import NoiseModel
+
+    return NoiseModel() if text == "on" else None
+
+
+# spec key -> (SyntheticLoader keyword, parser, what the value must be)
+SYNTHETIC_OPTIONS = {
+    "frames": ("n_frames", int, "an integer"),
+    "width": ("width", int, "an integer"),
+    "height": ("height", int, "an integer"),
+    "seed": ("seed", int, "an integer"),
+    "fps": ("fps", float, "a number"),
+    "trajectory": ("trajectory", _trajectory, "orbit or static"),
+    "noise": ("noise", _noise, "on or off"),
+}
+
+
 def parse_synthetic(spec: str) -> Dict[str, Any]:
-    """'synthetic:seed=3,frames=40' -> {'seed': 3, 'n_frames': 40} (numbers parsed, 'frames' = n_frames)."""
+    """'synthetic:seed=3,frames=40' -> {'seed': 3, 'n_frames': 40} (keys and values of
+    SYNTHETIC_OPTIONS); DataError naming the spec for an unknown key or a value of the wrong kind."""
     _, _, rest = spec.partition(":")
     options: Dict[str, Any] = {}
     for item in filter(None, (part.strip() for part in rest.split(","))):
         key, sep, value = item.partition("=")
-        if not sep or not key.strip():
+        key, value = key.strip(), value.strip()
+        if not sep or not key:
             raise DataError(spec, f"bad synthetic option {item!r}; expected key=value")
-        key = key.strip()
-        options[_SYNTHETIC_KEYS.get(key, key)] = _number(value.strip())
+        if key not in SYNTHETIC_OPTIONS:
+            raise DataError(spec, f"unknown synthetic option {key!r}; known: {', '.join(SYNTHETIC_OPTIONS)}")
+        name, parse, kind = SYNTHETIC_OPTIONS[key]
+        try:
+            options[name] = parse(value)
+        except ValueError:
+            raise DataError(spec, f"synthetic option {key} must be {kind}, got {value!r}") from None
     return options
 
 
