@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 
 from . import __version__
 from .cli_fusion import add_fusion_arguments, add_run_parser, add_demo_parser
+from .errors import error_line
 
 
 def _mib(n: int) -> str:
@@ -77,7 +78,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         return int(args.func(args))
     except (ValueError, OSError, ImportError) as exc:
-        print(f"vkfusion: error: {exc}", file=sys.stderr)
+        print(f"vkfusion: error: {error_line(exc)}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
         print(f"vkfusion: {type(exc).__name__}: {exc}", file=sys.stderr)

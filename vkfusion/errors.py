@@ -1,4 +1,4 @@
-"""Errors and warnings for bad input data (loaders, trajectory I/O, evaluation)."""
+"""Errors and warnings for bad input data (loaders, trajectory I/O, evaluation), and their one-line form."""
 from __future__ import annotations
 
 import os
@@ -29,3 +29,12 @@ class DataError(ValueError):
 
 class DataWarning(UserWarning):
     """Data that loads but looks implausible (e.g. a depth scale giving a 50 m median depth)."""
+
+
+def error_line(exc: BaseException) -> str:
+    """One line for an error: an OSError names its path (and the second one of a rename) and
+    what is wrong, without the errno prefix; anything else is its message on one line."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        where = f"{exc.filename} -> {exc.filename2}" if exc.filename2 is not None else f"{exc.filename}"
+        return f"{where}: {exc.strerror or exc}"
+    return " ".join(str(exc).split())

@@ -1,6 +1,7 @@
 """Bad input on the command line: one line on stderr naming the file and the problem, exit 2."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -198,6 +199,18 @@ def c_synthetic_bad_noise(t):
     return ["run", "synthetic:noise=3", "--out", "OUT"], "synthetic:noise=3", "synthetic option noise must be on or off"
 
 
+def c_out_is_a_file(t):
+    (t / "taken").write_text("x")
+    return ["run", "synthetic:frames=2,width=96,height=72", "--out", str(t / "taken")], t / "taken", \
+        "exists and is not a folder"
+
+
+def c_out_under_a_file(t):
+    (t / "taken").write_text("x")
+    return ["run", "synthetic:frames=2,width=96,height=72", "--out", str(t / "taken" / "out")], t / "taken", \
+        "exists and is not a folder"
+
+
 def c_bad_device(t):
     f = _seven(t)
     return _run(f, "--device", "no-such-gpu"), "", "no-such-gpu"
@@ -209,7 +222,7 @@ CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_u
          c_tum_gt_non_numeric, c_tum_list_bad_line, c_tum_preset_wrong_size, c_bad_json, c_json_missing_key,
          c_log_truncated, c_start_past_end, c_eval_bad_quaternion, c_eval_empty, c_eval_unrecognised,
          c_inconsistent_volume, c_non_cubic_voxels, c_synthetic_unknown_option, c_synthetic_non_integer,
-         c_synthetic_bad_noise, c_bad_device]
+         c_synthetic_bad_noise, c_out_is_a_file, c_out_under_a_file, c_bad_device]
 
 
 @pytest.mark.parametrize("make", CASES, ids=[c.__name__[2:] for c in CASES])
@@ -248,3 +261,22 @@ def test_viewer_packages_are_ordinary_dependencies():
     project = tomllib.loads((REPO_ROOT / "pyproject.toml").read_text())["project"]
     names = {d.split(">")[0].split("=")[0].strip() for d in project["dependencies"]}
     assert {"glfw", "moderngl"} <= names
+
+
+def test_os_errors_are_one_line_naming_the_path():
+    from vkfusion.errors import error_line
+
+    assert error_line(FileExistsError(17, "File exists", "/x/y")) == "/x/y: File exists"
+    assert error_line(PermissionError(13, "Permission denied", "/a", None, "/b")) == "/a -> /b: Permission denied"
+
+
+def test_eval_plot_into_a_missing_folder_still_prints_the_json(tmp_path, capsys):
+    traj = tmp_path / "t.txt"
+    traj.write_text("".join(f"{i / 30:.6f} {i * 0.01} 0 0 0 0 0 1\n" for i in range(10)))
+    plot = tmp_path / "missing_dir" / "x.png"
+    assert main(["eval", "--gt", str(traj), str(traj), "--plot", str(plot)]) == 2
+    out = capsys.readouterr()
+    result = json.loads(out.out)
+    assert result["ate"]["pairs"] == 10 and result["plot"] is None
+    assert out.err == f"vkfusion: error: {plot}: cannot write: folder {plot.parent} does not exist\n"
+    assert result["plot_error"] == out.err[len("vkfusion: error: "):].strip()

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
-from ..errors import DataError
+from ..errors import DataError, error_line
 from .metrics import ate, rpe
 from .plot import plot_trajectories
 
@@ -27,14 +28,24 @@ def run(args: argparse.Namespace) -> int:
     """Evaluate, print one JSON object on stdout, return 0. Bad input raises DataError.
 
     Output keys: gt, traj, ate {rmse, mean, median, std, min, max, pairs} (m), rpe {trans_* m,
-    rot_* deg, pairs, delta} or null with rpe_error when the trajectory is shorter than delta.
+    rot_* deg, pairs, delta} or null with rpe_error when the trajectory is shorter than delta,
+    plot (the PNG written, or null with plot_error). When the plot cannot be written the JSON is
+    still printed, the error goes to stderr as one line and the status is 2.
     """
     result = {"gt": args.gt, "traj": args.traj, "ate": ate(args.gt, args.traj, args.max_difference)}
     try:
         result["rpe"] = rpe(args.gt, args.traj, args.delta, args.max_difference)
     except DataError as e:
         result["rpe"], result["rpe_error"] = None, str(e)
+    plot_error = None
     if args.plot:
-        result["plot"] = str(plot_trajectories(args.gt, args.traj, args.plot, args.max_difference))
+        try:
+            result["plot"] = str(plot_trajectories(args.gt, args.traj, args.plot, args.max_difference))
+        except OSError as exc:
+            plot_error = error_line(exc)
+            result["plot"], result["plot_error"] = None, plot_error
     print(json.dumps(result, indent=2))
+    if plot_error is not None:
+        print(f"vkfusion: error: {plot_error}", file=sys.stderr)
+        return 2
     return 0
