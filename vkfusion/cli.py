@@ -12,7 +12,7 @@ import warnings
 from typing import Optional, Sequence
 
 from . import __version__
-from .cli_fusion import add_fusion_arguments, add_run_parser, add_demo_parser
+from .cli_fusion import DEVICE_HELP, add_demo_parser, add_fusion_arguments, add_run_parser
 from .errors import error_line
 
 
@@ -47,13 +47,23 @@ def _cmd_devices(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one stderr line saying where the help is, exit status 2 (subcommand
+    parsers are of the same class)."""
+
+    def error(self, message: str):
+        self.exit(2, f"vkfusion: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="vkfusion", description="KinectFusion on Vulkan compute shaders")
+    parser = OneLineParser(prog="vkfusion", description="KinectFusion on Vulkan compute shaders")
     parser.add_argument("--version", action="version", version=f"vkfusion {__version__}")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("-v", "--verbose", action="store_true",
+                        help="log details; for run/view/ar print the detected format, intrinsics, depth scale and "
+                             "configuration (also accepted after the subcommand)")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("devices", help="list Vulkan devices, the selected one and why others were rejected")
-    p.add_argument("--device", default=None, help="device index or name substring (default: VKFUSION_DEVICE or best)")
+    p.add_argument("--device", default=None, help=DEVICE_HELP)
     p.set_defaults(func=_cmd_devices)
     add_run_parser(sub)
     add_demo_parser(sub)

@@ -3,12 +3,37 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 from typing import Any, Optional
 
 from .config import FusionConfig
 
 INTERRUPTED_EXIT = 130  # exit status of a run stopped by SIGINT/SIGTERM (outputs written)
+DEFAULTS = FusionConfig()
+DEVICE_HELP = "Vulkan device index or name substring (default: VKFUSION_DEVICE, else the best device)"
+
+
+def counting(minimum: int):
+    """argparse type: an integer >= minimum (argparse names the flag in its error)."""
+    what = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+
+    return parse
+
+
+def add_verbose_argument(p: argparse.ArgumentParser) -> None:
+    """-v/--verbose after the subcommand too (SUPPRESS keeps `vkfusion -v run` working)."""
+    p.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                   help="print the detected format, intrinsics, depth scale and configuration")
 
 
 def _numbers(text: str, kind: type, name: str) -> tuple:
@@ -41,22 +66,29 @@ def _intrinsics(text: str) -> tuple:
 
 def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     """Data selection and fusion flags (the `vkfusion run` set)."""
-    p.add_argument("--frames", type=int, default=None, help="fuse at most N frames")
-    p.add_argument("--stride", type=int, default=1, help="use every K-th frame")
-    p.add_argument("--start", type=int, default=0, help="first frame index")
+    add_verbose_argument(p)
+    p.add_argument("--frames", type=counting(1), default=None,
+                   help="fuse at most N frames (default: all)")
+    p.add_argument("--stride", type=counting(1), default=1, help="use every K-th frame (default 1)")
+    p.add_argument("--start", type=counting(0), default=0, help="first frame index (default 0)")
     p.add_argument("--resolution", type=_resolution, default=None, help="voxels per axis: R or X,Y,Z")
     p.add_argument("--volume-size", type=_size, default=None, help="volume edge length in metres: M or X,Y,Z")
     p.add_argument("--voxel-size", type=float, default=None, help="voxel edge in metres")
     p.add_argument("--volume-origin", type=_size, default=None,
                    help="world position (first-camera frame) of the volume corner X,Y,Z (default: centred ahead)")
     p.add_argument("--truncation", type=float, default=None, help="TSDF truncation in metres (default 5 voxels)")
-    p.add_argument("--depth-max", type=float, default=None, help="ignore depth beyond M metres (default 4)")
-    p.add_argument("--depth-scale", type=float, default=None, help="raw depth units per metre (overrides the data set)")
-    p.add_argument("--intrinsics", type=_intrinsics, default=None, help="fx,fy,cx,cy (overrides the data set)")
-    p.add_argument("--no-color", action="store_true", help="do not integrate colour")
-    p.add_argument("--device", default=None, help="Vulkan device index or name substring")
-    p.add_argument("--tracking", choices=("model", "frame"), default="model", help="frame-to-model or frame-to-frame ICP")
-    p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip", help="what to do with an unreadable frame")
+    p.add_argument("--depth-max", type=float, default=None,
+                   help=f"ignore depth beyond M metres (default {DEFAULTS.depth_max_m:g})")
+    p.add_argument("--depth-scale", type=float, default=None,
+                   help="raw depth units per metre (default: the data set's, e.g. 5000 for TUM)")
+    p.add_argument("--intrinsics", type=_intrinsics, default=None, help="fx,fy,cx,cy (default: the data set's)")
+    p.add_argument("--no-color", action="store_true",
+                   help="do not integrate colour (default: integrate it when frames carry registered colour)")
+    p.add_argument("--device", default=None, help=DEVICE_HELP)
+    p.add_argument("--tracking", choices=("model", "frame"), default=DEFAULTS.tracking,
+                   help=f"frame-to-model or frame-to-frame ICP (default {DEFAULTS.tracking})")
+    p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip",
+                   help="what to do with an unreadable frame (default skip)")
 
 
 def volume_geometry(resolution: Optional[tuple], size_m: Optional[tuple], voxel_m: Optional[float]) -> dict[str, Any]:
@@ -111,11 +143,39 @@ def open_loader(data: str, args: argparse.Namespace):
     return loaders.open(data, **options)
 
 
+def _flat(d: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for key, value in d.items():
+        out += _flat(value, f"{prefix}{key}.") if isinstance(value, dict) else [(prefix + key, value)]
+    return out
+
+
+def print_setup(args: argparse.Namespace, loader, config: FusionConfig) -> None:
+    """With -v/--verbose: what was detected and will be used, one `vkfusion:` line each on stderr."""
+    if not getattr(args, "verbose", False):
+        return
+    from .run import describe_data
+
+    d, k = describe_data(loader), loader.intrinsics
+    try:
+        count = f", {len(loader)} frames selected"
+    except TypeError:
+        count = ""
+    lines = [f"data: {d['data']} (format {d['format']}{count})",
+             f"intrinsics: {k.width}x{k.height} fx={k.fx:g} fy={k.fy:g} cx={k.cx:g} cy={k.cy:g} "
+             f"(from {loader.intrinsics_source})",
+             f"depth scale: {d['depth_scale']:g} raw units per metre",
+             *(f"config: {key} = {value}" for key, value in _flat(config.to_dict()))]
+    for line in lines:
+        print(f"vkfusion: {line}", file=sys.stderr)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .run import run_sequence
 
     config = config_from_args(args)
     with open_loader(args.data, args) as loader:
+        print_setup(args, loader, config)
         result = run_sequence(loader, config, args.out, device=args.device)
     s = result.summary
     ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if s.get("ate_rmse_m") is not None else ""
@@ -131,7 +191,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def add_run_parser(sub) -> None:
     p = sub.add_parser("run", help="fuse a sequence; write mesh.ply, trajectory.txt and summary.json")
     p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
-    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument("--out", required=True, type=Path, help="output folder (created; required)")
     add_fusion_arguments(p)
     p.set_defaults(func=_cmd_run)
 
@@ -149,5 +209,5 @@ def add_demo_parser(sub) -> None:
     p = sub.add_parser("demo", help="fuse the built-in synthetic scene and render a picture of the mesh")
     p.add_argument("--out", type=Path, default=Path("vkfusion-demo"), help="output folder (default ./vkfusion-demo)")
     p.add_argument("--frames", type=int, default=60, help="number of synthetic frames (default 60)")
-    p.add_argument("--device", default=None, help="Vulkan device index or name substring")
+    p.add_argument("--device", default=None, help=DEVICE_HELP)
     p.set_defaults(func=_cmd_demo)

@@ -1,8 +1,9 @@
 """The `vkfusion view` (fusion viewer) and `vkfusion ar` (AR demo) subcommands.
 
 Both take DATA and every fusion flag of `vkfusion run`, open a glfw window (OpenGL 3.3 core) or,
-with --headless, draw offscreen through EGL and write frame_NNNNN.png (and view.mp4 with --mp4)
-to --save DIR. When no GL context or window can be made they print one line and exit with 2.
+with --headless, draw offscreen through EGL and write frame_NNNNN.png (and view.mp4 with --mp4),
+then mesh.ply and trajectory.txt, to --save DIR (default ./vkfusion-view or ./vkfusion-ar). When
+no GL context or window can be made they print one line and exit with 2.
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from .cli_fusion import add_fusion_arguments, config_from_args, open_loader
+from .cli_fusion import add_fusion_arguments, config_from_args, open_loader, print_setup
 
 
 def _size(text: str) -> tuple:
@@ -26,10 +27,12 @@ def _size(text: str) -> tuple:
 
 def _add_output_arguments(p: argparse.ArgumentParser, default_save: str) -> None:
     p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
-    p.add_argument("--headless", action="store_true", help="no window: draw offscreen (EGL), one PNG per frame")
-    p.add_argument("--save", type=Path, default=None,
-                   help=f"headless: folder for frame PNGs; windowed: where 's' saves mesh + trajectory "
-                        f"(default ./{default_save})")
+    p.add_argument("--headless", action="store_true",
+                   help="no window: draw offscreen (EGL) into --save: one PNG per frame, then mesh.ply and "
+                        "trajectory.txt")
+    p.add_argument("--save", type=Path, default=Path(default_save),
+                   help=f"headless: folder for the frame PNGs, mesh and trajectory; windowed: where 's' saves "
+                        f"mesh + trajectory (default ./{default_save})")
     p.add_argument("--mp4", action="store_true", help="headless: also write view.mp4 (needs opencv-python-headless)")
     add_fusion_arguments(p)
 
@@ -40,9 +43,11 @@ def _run(scene, args: argparse.Namespace) -> int:
     try:
         if args.headless:
             from .viewer.headless import run_headless
+            from .viewer.scene import save_outputs
 
-            paths = run_headless(scene, args.save, args.mp4)
-            print(f"drew {scene.worker.latest().frames_done} frames" + (f" to {args.save}" if paths else ""))
+            run_headless(scene, scene.save_dir, args.mp4)
+            saved = save_outputs(scene.worker.fusion, scene.save_dir)["message"]
+            print(f"drew {scene.worker.latest().frames_done} frames to {scene.save_dir}; {saved}")
             return 0
         if args.mp4:
             raise ValueError("--mp4 needs --headless")
@@ -70,7 +75,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     with open_loader(args.data, args) as loader:
-        scene = build_viewer(loader, config, args.size, args.mode, args.save or Path("vkfusion-view"), args.device,
+        print_setup(args, loader, config)
+        scene = build_viewer(loader, config, args.size, args.mode, args.save, args.device,
                              follow=not args.free)
         return _run(scene, args)
 
@@ -81,7 +87,8 @@ def _cmd_ar(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     with open_loader(args.data, args) as loader:
-        scene = build_ar(loader, config, args.save or Path("vkfusion-ar"), args.device, args.place_after, args.balls)
+        print_setup(args, loader, config)
+        scene = build_ar(loader, config, args.save, args.device, args.place_after, args.balls)
         return _run(scene, args)
 
 
@@ -90,8 +97,10 @@ def add_view_parsers(sub) -> None:
     p = sub.add_parser("view", help="fusion viewer: model, live depth/colour, trajectory, orbit camera")
     _add_output_arguments(p, "vkfusion-view")
     p.add_argument("--size", type=_size, default=(640, 480), help="model panel WIDTHxHEIGHT (default 640x480)")
-    p.add_argument("--mode", choices=("shaded", "normals", "color"), default="shaded", help="initial render mode")
-    p.add_argument("--free", action="store_true", help="start with the free orbit camera instead of following")
+    p.add_argument("--mode", choices=("shaded", "normals", "color"), default="shaded",
+                   help="initial render mode (default shaded)")
+    p.add_argument("--free", action="store_true",
+                   help="start with the free orbit camera (default: follow the tracked camera)")
     p.set_defaults(func=_cmd_view)
     p = sub.add_parser("ar", help="AR demo: anchored cube and falling balls occluded by the fused model")
     _add_output_arguments(p, "vkfusion-ar")

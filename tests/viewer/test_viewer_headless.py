@@ -111,7 +111,8 @@ def test_cli_view_headless_with_fusion_flags(tmp_path):
     out = _cli("view", "synthetic:frames=2,width=96,height=72", "--headless", "--save", str(tmp_path),
                "--resolution", "48", "--volume-size", "2.4", "--depth-max", "3.5", "--size", "96x72")
     assert out.returncode == 0, out.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_00000.png", "frame_00001.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frame_00000.png", "frame_00001.png", "mesh.ply",
+                                                           "trajectory.txt"]
 
 
 def test_cli_view_without_display_fails_with_one_line():

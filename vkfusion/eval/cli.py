@@ -16,8 +16,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                               description="Print ATE (after SE(3) Umeyama alignment) and RPE as JSON.")
     p.add_argument("traj", help="estimated trajectory (TUM, .log, 4x4-per-line, pose folder)")
     p.add_argument("--gt", required=True, help="ground truth: trajectory file, pose folder or data set folder")
-    p.add_argument("--plot", metavar="PNG", help="also write a plot of both trajectories")
-    p.add_argument("--max-difference", type=float, default=0.02, help="timestamp association tolerance, s")
+    p.add_argument("--plot", metavar="PNG", help="also write a plot of both trajectories (default: no plot)")
+    p.add_argument("--max-difference", type=float, default=0.02,
+                   help="timestamp association tolerance in seconds (default 0.02; evo uses 0.01)")
     p.add_argument("--delta", type=float, default=1.0,
                    help="RPE step in seconds (frame-numbered formats: frame / 30 Hz) (default 1.0)")
     p.set_defaults(func=run)
