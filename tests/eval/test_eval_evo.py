@@ -131,3 +131,22 @@ def test_plot_and_cli(tmp_path, capsys):
     assert args.func(args) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["ate"]["pairs"] == 60 and out["rpe"]["pairs"] == 30 and (tmp_path / "q.png").is_file()
+
+
+def test_plot_has_the_ate_in_its_title_and_readable_time_ticks(tmp_path):
+    from vkfusion.eval.plot import trajectory_figure
+
+    P = synthetic_circle(90)
+    t = 1341847980.7 + np.arange(90) / 30  # TUM-style absolute timestamps
+    write_trajectory(tmp_path / "gt.txt", t, P)
+    write_trajectory(tmp_path / "est.txt", t, perturbed(P, 5, 0.01))
+    fig = trajectory_figure(tmp_path / "gt.txt", tmp_path / "est.txt")
+    fig.canvas.draw()
+    rmse = ate(tmp_path / "gt.txt", tmp_path / "est.txt")["rmse"]
+    assert fig._suptitle.get_text().startswith(f"ATE RMSE {rmse * 100:.2f} cm over 90 poses (3.0 s)")
+    over_time = fig.axes[1]
+    assert over_time.get_xlabel() == "time since the first matched pose [s]"
+    assert over_time.xaxis.get_offset_text().get_text() == ""
+    ticks = [float(label.get_text().replace("\N{MINUS SIGN}", "-")) for label in over_time.get_xticklabels()]
+    assert min(ticks) <= 0.0 and 2.5 <= max(ticks) <= 4.0  # seconds from the start, not 1.3e9
+    assert all(len(axis.get_ticklocs()) <= 7 for axis in (fig.axes[0].xaxis, fig.axes[0].yaxis))  # no overlaps

@@ -67,10 +67,11 @@ def stats(errors: np.ndarray) -> Dict[str, float]:
 
 
 def aligned(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02):
-    """(gt positions (M, 3), est positions aligned to gt by Umeyama SE(3) (M, 3))."""
-    _, p_gt, p_est = matched(gt, est, max_difference)
+    """(timestamps (M,), gt positions (M, 3), est positions aligned to gt by Umeyama SE(3) (M, 3))
+    of the matched poses."""
+    t, p_gt, p_est = matched(gt, est, max_difference)
     T = umeyama_se3(p_est[:, :3, 3], p_gt[:, :3, 3])
-    return p_gt[:, :3, 3], p_est[:, :3, 3] @ T[:3, :3].T + T[:3, 3]
+    return t, p_gt[:, :3, 3], p_est[:, :3, 3] @ T[:3, :3].T + T[:3, 3]
 
 
 def ate(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02) -> Dict[str, float]:
@@ -80,7 +81,7 @@ def ate(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02) -
     Returns rmse, mean, median, std, min, max (metres) and pairs (number of matched poses);
     equals `evo_ape tum GT EST --align` with the same max_difference.
     """
-    x_gt, x_est = aligned(gt, est, max_difference)
+    _, x_gt, x_est = aligned(gt, est, max_difference)
     out: Dict[str, float] = stats(np.linalg.norm(x_gt - x_est, axis=1))
     out["pairs"] = len(x_gt)
     return out
