@@ -147,7 +147,7 @@ class ICP:
     min_rotation_rad / min_translation_m: a level stops once an increment is below both.
     max_condition_number: solves whose J^T J is worse conditioned are degenerate (a single plane
         leaves 3 DoF unconstrained and gives > 1e6; well-posed scenes stay far below).
-    downsample_max_spread_m: model (and track_arrays live) pyramid rule, see map_downsample.comp.
+    downsample_max_spread_m: model (and track_arrays live) pyramid rule, see icp_downsample.comp.
     device: index, name, Context or None (vkfusion.engine.default_context).
     use_subgroups: False forces the shared-memory reduction even where subgroups are available.
     noise_weights: weight each correspondence by (sigma(1 m) / sigma(z))^2 with the axial depth
@@ -249,7 +249,7 @@ class ICP:
         """Frame-to-frame ICP: associate against the previous frame's camera-frame maps.
 
         previous_vertex_map / previous_normal_map: level-`model_level` Buffers (camera frame of the previous
-            frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (map_transform) into
+            frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (icp_transform) into
             buffers owned here. T_world_cam_init defaults to T_world_cam_previous.
         """
         self._check_buffers(live_vertex_maps, live_normal_maps, previous_vertex_map, previous_normal_map)
@@ -278,7 +278,7 @@ class ICP:
         """Upload a live pyramid into buffers owned here; returns (vertex Buffers, normal Buffers).
 
         live_vertex / live_normal: (H, W, 3) float32 camera-frame level-0 maps (the pyramid is then
-            built with map_downsample), or lists of `levels` such arrays (level l: max(1, H >> l) x
+            built with icp_downsample), or lists of `levels` such arrays (level l: max(1, H >> l) x
             max(1, W >> l)). Invalid pixels are NaN (any non-finite component).
         """
         if isinstance(live_vertex, (list, tuple)) != isinstance(live_normal, (list, tuple)):

@@ -22,14 +22,14 @@ struct DownsamplePush {
     float max_spread_m;
     uint32_t pad;
 };
-static_assert(sizeof(DownsamplePush) == 16, "DownsamplePush must match map_downsample.comp");
+static_assert(sizeof(DownsamplePush) == 16, "DownsamplePush must match icp_downsample.comp");
 
 struct TransformPush {
     float rows[12];
     uint32_t n;
     uint32_t pad[3];
 };
-static_assert(sizeof(TransformPush) == 64, "TransformPush must match map_transform.comp");
+static_assert(sizeof(TransformPush) == 64, "TransformPush must match icp_transform.comp");
 
 struct FinalPush {
     uint32_t groups;
@@ -90,8 +90,8 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
         reduce_.push_back(load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared",
                                       sizeof(IcpPush), {noise_weights ? 1u : 0u, shift}));
     reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
-    downsample_ = load_kernel(context_, "map_downsample", sizeof(DownsamplePush));
-    transform_ = load_kernel(context_, "map_transform", sizeof(TransformPush));
+    downsample_ = load_kernel(context_, "icp_downsample", sizeof(DownsamplePush));
+    transform_ = load_kernel(context_, "icp_transform", sizeof(TransformPush));
     partial_ = std::make_shared<Buffer>(context_, uint64_t(kIcpGroups) * kIcpTerms * 4, MemoryKind::Device,
                                         "icp partial sums");
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");

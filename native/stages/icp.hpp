@@ -8,7 +8,7 @@
 // part of J is taken about the model camera centre c (world): the increment x = (w, t) solves
 // (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
 //
-// Also records the model pyramid (map_downsample) and rigid map transforms (map_transform).
+// Also records the model pyramid (icp_downsample) and rigid map transforms (icp_transform).
 #pragma once
 
 #include <array>
@@ -78,11 +78,11 @@ public:
                        const IcpParams& params);
     std::array<float, kIcpTerms> read_result() const;
 
-    // Halves a vertex/normal map pair of src_width x src_height into dst (map_downsample).
+    // Halves a vertex/normal map pair of src_width x src_height into dst (icp_downsample).
     void record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
                            uint32_t src_width, uint32_t src_height, const Buffer& dst_vertex,
                            const Buffer& dst_normal, float max_spread_m) const;
-    // dst = T * src for `pixels` entries (map_transform); T row-major 4x4 rigid.
+    // dst = T * src for `pixels` entries (icp_transform); T row-major 4x4 rigid.
     void record_transform(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
                           const std::array<double, 16>& T, uint32_t pixels, const Buffer& dst_vertex,
                           const Buffer& dst_normal) const;

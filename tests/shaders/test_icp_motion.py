@@ -199,7 +199,7 @@ def test_bad_arguments_name_the_argument(icp_320, ctx):
 
 
 def test_track_640x480_recovers_motion(ctx):
-    """Full-resolution coarse-to-fine tracking (timings live in tools/bench_mapping.py, not in tests)."""
+    """Full-resolution coarse-to-fine tracking (ICP timings: stage_ms of tools/bench.py and summary.json)."""
     intr = intrinsics(640)
     icp = ICP(intr, device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
     B = A @ pose(*MOTIONS[0])

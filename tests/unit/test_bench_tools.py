@@ -1,4 +1,4 @@
-"""Pure functions of tools/bench.py, tools/scene_volume.py and tools/memory_soak.py (no Open3D run)."""
+"""Pure functions of tools/bench.py, vkfusion/eval/scene_volume.py and tools/memory_soak.py (no Open3D run)."""
 from __future__ import annotations
 
 import importlib.util

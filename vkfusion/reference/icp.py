@@ -1,4 +1,4 @@
-"""References for the ICP kernels (shaders/icp_reduce*.comp, map_downsample.comp, map_transform.comp).
+"""References for the ICP kernels (shaders/icp_reduce*.comp, icp_downsample.comp, icp_transform.comp).
 
 Maps are (H, W, 4) float32 in the GPU layout: xyz plus w = 1 valid, w = 0 (and xyz = 0) invalid.
 Sums are computed in float64; the term layout is that of shaders/include/icp_terms.glsl.
@@ -92,7 +92,7 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     return out
 
 
-def map_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float = 0.05):
+def icp_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float = 0.05):
     """Halve a (H, W, 4) vertex/normal pair to (max(1, H//2), max(1, W//2), 4) float32.
 
     Output (u, v) takes source pixels (2u..2u+1, 2v..2v+1) clamped to the image; valid iff all four
@@ -117,7 +117,7 @@ def map_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float =
     return out_v, out_n
 
 
-def map_transform(vertex: np.ndarray, normal: np.ndarray, T: np.ndarray):
+def icp_transform(vertex: np.ndarray, normal: np.ndarray, T: np.ndarray):
     """Apply the rigid (4, 4) T to a (..., 4) vertex/normal pair; invalid pixels (either) become 0."""
     T = np.asarray(T, np.float64)
     ok = _valid(vertex) & _valid(normal)

@@ -1,4 +1,4 @@
-"""map_downsample.comp and map_transform.comp against vkfusion.reference.icp."""
+"""icp_downsample.comp (the ICP model pyramid) against vkfusion.reference.icp.icp_downsample."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +6,7 @@ import pytest
 
 from vkfusion import _native
 from vkfusion.engine import Buffer, CommandStream
-from vkfusion.reference.icp import map_downsample, map_transform
-from vkfusion.se3 import exp_so3
+from vkfusion.reference.icp import icp_downsample
 
 SIZES = [(1, 1), (2, 2), (1, 7), (7, 5), (33, 17), (161, 121)]
 
@@ -28,13 +27,13 @@ def smooth_maps(w: int, h: int, seed: int, invalid: float = 0.1):
     return vert.astype(np.float32), nrm.astype(np.float32)
 
 
-def _buffer(ctx, array: np.ndarray) -> Buffer:
+def map_buffer(ctx, array: np.ndarray) -> Buffer:
     buf = Buffer(ctx, array.nbytes, "device", "test map")
     buf.upload(np.ascontiguousarray(array))
     return buf
 
 
-def _download(buf: Buffer, shape) -> np.ndarray:
+def download_map(buf: Buffer, shape) -> np.ndarray:
     return np.frombuffer(buf.download(int(np.prod(shape)) * 4), np.float32).reshape(shape)
 
 
@@ -42,14 +41,14 @@ def gpu_downsample(ctx, vert, nrm, max_spread_m):
     h, w = vert.shape[:2]
     dh, dw = max(1, h // 2), max(1, w // 2)
     icp = _native.Icp(ctx, w, h, 1)
-    src_v, src_n = _buffer(ctx, vert), _buffer(ctx, nrm)
+    src_v, src_n = map_buffer(ctx, vert), map_buffer(ctx, nrm)
     out_v, out_n = Buffer(ctx, dw * dh * 16), Buffer(ctx, dw * dh * 16)
     stream = CommandStream(ctx)
     stream.begin()
     icp.record_downsample(stream, src_v, src_n, w, h, out_v, out_n, max_spread_m)
     stream.submit()
     stream.wait()
-    return _download(out_v, (dh, dw, 4)), _download(out_n, (dh, dw, 4))
+    return download_map(out_v, (dh, dw, 4)), download_map(out_n, (dh, dw, 4))
 
 
 @pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
@@ -57,7 +56,7 @@ def test_downsample_matches_reference(ctx, size):
     w, h = size
     vert, nrm = smooth_maps(w, h, seed=w + 100 * h)
     gpu_v, gpu_n = gpu_downsample(ctx, vert, nrm, 0.05)
-    ref_v, ref_n = map_downsample(vert, nrm, 0.05)
+    ref_v, ref_n = icp_downsample(vert, nrm, 0.05)
     np.testing.assert_array_equal(gpu_v[..., 3], ref_v[..., 3])  # validity decided identically
     np.testing.assert_allclose(gpu_v, ref_v, rtol=0, atol=1e-6)  # metres; float32 mean of 4
     np.testing.assert_allclose(gpu_n, ref_n, rtol=0, atol=1e-6)  # unit normals
@@ -65,7 +64,7 @@ def test_downsample_matches_reference(ctx, size):
 
 def test_downsample_rule_keeps_and_rejects(ctx):
     vert, nrm = smooth_maps(161, 121, seed=5)
-    ref_v, _ = map_downsample(vert, nrm, 0.05)
+    ref_v, _ = icp_downsample(vert, nrm, 0.05)
     kept = ref_v[..., 3].mean()
     assert 0.4 < kept < 0.9  # guards the test data: both outcomes occur
     gpu_v, _ = gpu_downsample(ctx, vert, nrm, 0.05)
@@ -87,46 +86,3 @@ def test_downsample_rejects_small_output(ctx):
         icp.record_downsample(stream, src, src, 8, 8, small, src, 0.05)
     stream.submit()
     stream.wait()
-
-
-def _pose(seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    T = np.eye(4)
-    T[:3, :3] = exp_so3(rng.standard_normal(3))
-    T[:3, 3] = rng.standard_normal(3)
-    return T
-
-
-@pytest.mark.parametrize("size", [(1, 1), (7, 5), (33, 17), (65, 1)], ids=["1x1", "7x5", "33x17", "65x1"])
-def test_transform_matches_reference(ctx, size):
-    w, h = size
-    vert, nrm = smooth_maps(w, h, seed=w * h)
-    T = _pose(w + h)
-    icp = _native.Icp(ctx, w, h, 1)
-    src_v, src_n = _buffer(ctx, vert), _buffer(ctx, nrm)
-    out_v, out_n = Buffer(ctx, vert.nbytes), Buffer(ctx, nrm.nbytes)
-    stream = CommandStream(ctx)
-    stream.begin()
-    icp.record_transform(stream, src_v, src_n, T, w * h, out_v, out_n)
-    stream.submit()
-    stream.wait()
-    ref_v, ref_n = map_transform(vert, nrm, T)
-    np.testing.assert_array_equal(_download(out_v, vert.shape)[..., 3], ref_v[..., 3])
-    np.testing.assert_allclose(_download(out_v, vert.shape), ref_v, rtol=0, atol=2e-6)  # m, |v| <= 5
-    np.testing.assert_allclose(_download(out_n, nrm.shape), ref_n, rtol=0, atol=1e-6)  # unit normals
-
-
-def test_transform_all_invalid(ctx):
-    vert, nrm = smooth_maps(7, 5, seed=2)
-    vert[:] = 0.0
-    icp = _native.Icp(ctx, 7, 5, 1)
-    out_v, out_n = Buffer(ctx, vert.nbytes), Buffer(ctx, nrm.nbytes)
-    for b in (out_v, out_n):
-        b.upload(np.full(35 * 4, 7.0, np.float32))
-    src_v, src_n = _buffer(ctx, vert), _buffer(ctx, nrm)
-    stream = CommandStream(ctx)
-    stream.begin()
-    icp.record_transform(stream, src_v, src_n, _pose(1), 35, out_v, out_n)
-    stream.submit()
-    stream.wait()
-    assert np.all(_download(out_v, vert.shape) == 0.0) and np.all(_download(out_n, nrm.shape) == 0.0)

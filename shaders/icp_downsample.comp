@@ -1,4 +1,4 @@
-// map_downsample: halves a vertex + normal map pair (one frame, camera or world) for the ICP
+// icp_downsample: halves a vertex + normal map pair (one frame, camera or world) for the ICP
 // pyramids. Output pixel (u, v) covers source pixels (2u..2u+1, 2v..2v+1), clamped to the source
 // (so a 1-pixel-wide source gives a 1-pixel-wide output). Rule: the output is valid only when all
 // four vertices and normals are valid and every vertex lies within max_spread_m of their mean;
@@ -9,7 +9,7 @@
 // Push constants: uvec2 src_size; float max_spread_m; uint pad (16 bytes).
 // Output size: dw = max(1, sw / 2), dh = max(1, sh / 2).
 // Local size: 8 x 8 x 1; one invocation per output pixel, out-of-range invocations return.
-// Reference: vkfusion.reference.icp.map_downsample
+// Reference: vkfusion.reference.icp.icp_downsample
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -1,10 +1,10 @@
-// map_transform: applies a rigid transform to a vertex + normal map pair (e.g. camera frame ->
+// icp_transform: applies a rigid transform to a vertex + normal map pair (e.g. camera frame ->
 // world frame with T_world_cam, for frame-to-frame ICP). Valid pixels: vertex' = R v + t,
 // normal' = R n (w = 1); invalid pixels (either map invalid) become vec4(0) in both outputs.
 // Bindings: 0 vertex in (vec4[n]), 1 normal in, 2 vertex out (vec4[n], written), 3 normal out.
 // Push constants: vec4 rows[3] (rows of the 3x4 transform); uint n; uint pad[3] (64 bytes).
 // Local size: 64 x 1 x 1; one invocation per pixel, out-of-range invocations return.
-// Reference: vkfusion.reference.icp.map_transform
+// Reference: vkfusion.reference.icp.icp_transform
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -1,0 +1,44 @@
+"""The repository's own naming rule (native/stages/README.md) and references to its files hold."""
+from __future__ import annotations
+
+import re
+import subprocess
+
+from data_paths import REPO_ROOT
+
+PATH_REFERENCE = re.compile(r"(?<![\w./-])((?:tools|vkfusion|tests|docs|shaders|native)/[\w./-]+"
+                            r"\.(?:py|md|comp|glsl|cpp|hpp|png|json|sh|txt|toml))\b")
+TEXT_SUFFIXES = {".py", ".md", ".comp", ".glsl", ".cpp", ".hpp", ".toml", ".sh", ".txt"}
+LOAD_KERNEL = re.compile(r'load_kernel\(\s*context_,\s*(?:[^"]*\?\s*)?"(\w+)"(?:\s*:\s*"(\w+)")?')
+
+
+def tracked_text_files():
+    names = subprocess.run(["git", "ls-files"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
+    return [REPO_ROOT / n for n in names.split() if (REPO_ROOT / n).suffix in TEXT_SUFFIXES or n == ".ci/run"]
+
+
+def test_referenced_project_files_exist():
+    missing = sorted({f"{path.relative_to(REPO_ROOT)}: {ref}" for path in tracked_text_files()
+                      for ref in PATH_REFERENCE.findall(path.read_text(encoding="utf-8"))
+                      if not (REPO_ROOT / ref).exists()})
+    assert missing == []
+
+
+def loaded_kernels(stage: str) -> list[str]:
+    text = (REPO_ROOT / "native" / "stages" / f"{stage}.cpp").read_text()
+    return [name for match in LOAD_KERNEL.findall(text) for name in match if name]
+
+
+def test_every_loaded_kernel_has_its_shader_and_the_shader_names_itself():
+    stages = sorted(p.stem for p in (REPO_ROOT / "native" / "stages").glob("*.cpp"))
+    kernels = [k for stage in stages for k in loaded_kernels(stage)]
+    assert "icp_reduce_shared" in kernels and "tsdf_integrate" in kernels  # the pattern finds them
+    for kernel in kernels:
+        shader = REPO_ROOT / "shaders" / f"{kernel}.comp"
+        assert shader.is_file(), kernel
+        assert shader.read_text().startswith(f"// {kernel}: "), shader
+
+
+def test_icp_kernels_are_named_for_their_stage():
+    assert sorted(loaded_kernels("icp")) == ["icp_downsample", "icp_reduce", "icp_reduce_final", "icp_reduce_shared",
+                                             "icp_transform"]
