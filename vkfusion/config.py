@@ -58,6 +58,7 @@ class FusionConfig:
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these
     icp_min_translation_m: float = 1e-4
     icp_noise_weights: bool = True  # weight correspondences by depth noise (1 / sigma(z)^2); False = the paper
+    icp_downsample_max_spread_m: float = 0.05  # model pyramid: a 2x2 block spread wider than this is invalid
     prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
@@ -100,6 +101,7 @@ class FusionConfig:
         need(0 < self.icp_angle_threshold_deg < 90, "icp_angle_threshold_deg must be in (0, 90)")
         need(self.icp_min_rotation_rad > 0 and self.icp_min_translation_m > 0,
              "icp_min_rotation_rad and icp_min_translation_m must be positive")
+        need(self.icp_downsample_max_spread_m > 0, "icp_downsample_max_spread_m must be positive")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 

@@ -76,7 +76,8 @@ class KinectFusion:
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
                         min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,
-                        device=self.context, noise_weights=c.icp_noise_weights, model_level=self._pred_level)
+                        downsample_max_spread_m=c.icp_downsample_max_spread_m, device=self.context,
+                        noise_weights=c.icp_noise_weights, model_level=self._pred_level)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
         self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
@@ -138,7 +139,7 @@ class KinectFusion:
         if lo > hi:  # the loader's and the configuration's depth ranges do not overlap
             self._measure.upload_depth_m(np.zeros(frame.depth_raw.shape, np.float32))
             return
-        self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, hi, lo)
+        self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, lo, hi)
 
     def _measure_frame(self) -> dict[str, float]:
         s = self._stream

@@ -17,10 +17,12 @@ import numpy as np
 
 from .camera import Intrinsics
 from .checks import check_positive
+from .config import FusionConfig
 from .se3 import check_rigid, exp_so3, orthonormalize
 
 UPPER = np.triu_indices(6)
 ICP_TERMS = 30
+_DEFAULTS = FusionConfig()  # the constructor's defaults are FusionConfig's
 
 
 @dataclass(frozen=True)
@@ -141,6 +143,7 @@ class ICP:
 
     intrinsics: level-0 camera of the live and model maps; level l uses intrinsics.scaled(l) and
         maps of max(1, W >> l) x max(1, H >> l) pixels.
+    Defaults are FusionConfig's (pyramid_levels, icp_*, health.max_condition_number).
     iterations: per level, finest first (KinectFusion: (10, 5, 4)); the coarsest level runs first.
     distance_threshold_m / angle_threshold_deg: association rejects |v_w - v_model| above the
         distance or an angle between n_w and n_model above the angle.
@@ -159,11 +162,16 @@ class ICP:
         quarter of the raycast.
     """
 
-    def __init__(self, intrinsics: Intrinsics, levels: int = 3, iterations: Sequence[int] = (10, 5, 4),
-                 distance_threshold_m: float = 0.1, angle_threshold_deg: float = 20.0,
-                 min_rotation_rad: float = 1e-5, min_translation_m: float = 1e-5,
-                 max_condition_number: float = 1e6, downsample_max_spread_m: float = 0.05,
-                 device=None, use_subgroups: bool = True, noise_weights: bool = True, model_level: int = 0) -> None:
+    def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
+                 iterations: Sequence[int] = _DEFAULTS.icp_iterations,
+                 distance_threshold_m: float = _DEFAULTS.icp_distance_threshold_m,
+                 angle_threshold_deg: float = _DEFAULTS.icp_angle_threshold_deg,
+                 min_rotation_rad: float = _DEFAULTS.icp_min_rotation_rad,
+                 min_translation_m: float = _DEFAULTS.icp_min_translation_m,
+                 max_condition_number: float = _DEFAULTS.health.max_condition_number,
+                 downsample_max_spread_m: float = _DEFAULTS.icp_downsample_max_spread_m,
+                 device=None, use_subgroups: bool = True, noise_weights: bool = _DEFAULTS.icp_noise_weights,
+                 model_level: int = 0) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 

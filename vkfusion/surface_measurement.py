@@ -9,9 +9,11 @@ import numpy as np
 from . import _native
 from .camera import Intrinsics
 from .checks import check_positive
+from .config import FusionConfig
 from .engine import CommandStream, default_context
 
 __all__ = ["SurfaceMeasurement"]
+_DEFAULTS = FusionConfig()  # the constructor's defaults are FusionConfig's
 
 
 class SurfaceMeasurement:
@@ -20,7 +22,8 @@ class SurfaceMeasurement:
     intrinsics: level-0 camera; levels: pyramid levels (>= 1, each halves the size with floor
     division and must stay >= 1x1); sigma_space_px, sigma_depth_m, radius_px: bilateral filter
     (the pyramid also rejects pixels more than 3 sigma_depth_m from a block's reference);
-    device: passed to `vkfusion.engine.default_context`.
+    defaults are FusionConfig's (pyramid_levels, bilateral_*); device: passed to
+    `vkfusion.engine.default_context`.
 
     `native` is the `vkfusion._native.SurfaceMeasurement`; a pipeline uploads through
     `upload_depth_m` / `upload_depth_raw`, calls `record(stream)` and reads the GPU buffers
@@ -28,8 +31,10 @@ class SurfaceMeasurement:
     without readback. `measure` / `measure_raw` run the stage alone and read everything back.
     """
 
-    def __init__(self, intrinsics: Intrinsics, levels: int = 3, sigma_space_px: float = 4.5,
-                 sigma_depth_m: float = 0.03, radius_px: int = 3, device: Optional[object] = None) -> None:
+    def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
+                 sigma_space_px: float = _DEFAULTS.bilateral_sigma_space_px,
+                 sigma_depth_m: float = _DEFAULTS.bilateral_sigma_depth_m,
+                 radius_px: int = _DEFAULTS.bilateral_radius_px, device: Optional[object] = None) -> None:
         if not isinstance(intrinsics, Intrinsics):
             raise ValueError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
         if int(levels) != levels or levels < 1 or (intrinsics.width >> (levels - 1)) == 0 \
@@ -53,8 +58,8 @@ class SurfaceMeasurement:
         """depth_m: (H, W) float32 metres, finite, >= 0, 0 = invalid. Replaces the raw depth."""
         self.native.upload_depth_m(self.intrinsics.check_depth("depth_m", depth_m))
 
-    def upload_depth_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_max_m: float,
-                         depth_min_m: float = 0.0) -> None:
+    def upload_depth_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_min_m: float,
+                         depth_max_m: float) -> None:
         """depth_raw: (H, W) uint16 sensor units, 0 = invalid; depth_scale: raw units per metre
         (> 0); pixels outside [depth_min_m, depth_max_m] become invalid. The GPU converts it to
         metres when the stage is next recorded."""
@@ -83,10 +88,10 @@ class SurfaceMeasurement:
         self.upload_depth_m(depth_m)
         return self._run()
 
-    def measure_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_max_m: float,
-                    depth_min_m: float = 0.0) -> list[dict[str, np.ndarray]]:
+    def measure_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_min_m: float,
+                    depth_max_m: float) -> list[dict[str, np.ndarray]]:
         """`measure` for raw uint16 depth converted on the GPU (arguments as `upload_depth_raw`)."""
-        self.upload_depth_raw(depth_raw, depth_scale, depth_max_m, depth_min_m)
+        self.upload_depth_raw(depth_raw, depth_scale, depth_min_m, depth_max_m)
         return self._run()
 
     def raw_depth_m(self) -> np.ndarray:

@@ -41,14 +41,14 @@ void register_icp(py::module_& m) {
     m.attr("ICP_TERMS") = kIcpTerms;
     py::class_<Icp, std::shared_ptr<Icp>>(m, "Icp")
         .def(py::init<std::shared_ptr<Context>, uint32_t, uint32_t, uint32_t, bool, bool, uint32_t>(),
-             py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("use_subgroups") = true,
-             py::arg("noise_weights") = true, py::arg("model_level") = 0)
+             py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("use_subgroups"),
+             py::arg("noise_weights"), py::arg("model_level"))
         .def_property_readonly("levels", &Icp::levels)
         .def_property_readonly("model_level", &Icp::model_level)
         .def_property_readonly("uses_subgroups", &Icp::uses_subgroups)
         .def("level_size", &Icp::level_size, py::arg("level"))
         .def("record_model_pyramid", &Icp::record_model_pyramid, py::arg("stream"), py::arg("model_vertex"),
-             py::arg("model_normal"), py::arg("max_spread_m") = 0.05f)
+             py::arg("model_normal"), py::arg("max_spread_m"))
         .def(
             "record_reduce",
             [](Icp& icp, CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,

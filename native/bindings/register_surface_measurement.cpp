@@ -36,8 +36,8 @@ void register_surface_measurement(py::module_& m) {
                  return std::make_shared<SM>(std::move(c), width, height, levels,
                                              BilateralParams{sigma_space_px, sigma_depth_m, radius_px});
              }),
-             py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels") = 3,
-             py::arg("sigma_space_px") = 4.5f, py::arg("sigma_depth_m") = 0.03f, py::arg("radius_px") = 3)
+             py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("sigma_space_px"),
+             py::arg("sigma_depth_m"), py::arg("radius_px"))
         .def(
             "upload_depth_m",
             [](SM& s, const py::array_t<float, py::array::c_style>& depth_m) {

@@ -62,7 +62,7 @@ public:
     // model_level: pyramid level of the caller's model maps (< levels); live levels finer than it
     // associate against it (ICP_MODEL_SHIFT), coarser levels are downsampled from it.
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-        bool use_subgroups = true, bool noise_weights = true, uint32_t model_level = 0);
+        bool use_subgroups, bool noise_weights, uint32_t model_level);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     uint32_t model_level() const { return model_level_; }
@@ -70,9 +70,9 @@ public:
     bool uses_subgroups() const { return uses_subgroups_; }
 
     // Keeps the model maps of level model_level (world frame) and records their downsampling
-    // into the coarser levels.
+    // into the coarser levels (max_spread_m: as record_downsample).
     void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
-                              std::shared_ptr<Buffer> model_normal, float max_spread_m = 0.05f);
+                              std::shared_ptr<Buffer> model_normal, float max_spread_m);
     // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);

@@ -15,10 +15,11 @@ class CommandStream;
 class Context;
 class Kernel;
 
+// Values come from the caller (vkfusion.FusionConfig holds the defaults).
 struct BilateralParams {
-    float sigma_space_px = 4.5f;  // spatial Gaussian sigma, pixels
-    float sigma_depth_m = 0.03f;  // range Gaussian sigma, metres (the pyramid rejects > 3 sigma)
-    uint32_t radius_px = 3;       // window half-size: (2r+1)^2 pixels
+    float sigma_space_px;  // spatial Gaussian sigma, pixels
+    float sigma_depth_m;   // range Gaussian sigma, metres (the pyramid rejects > 3 sigma)
+    uint32_t radius_px;    // window half-size: (2r+1)^2 pixels
 };
 
 class SurfaceMeasurement {
@@ -26,7 +27,7 @@ public:
     // Allocates every buffer. Throws std::invalid_argument for zero sizes, levels < 1, a level
     // smaller than 1x1 (sizes halve with floor division), non-positive sigmas or radius > 15.
     SurfaceMeasurement(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-                       BilateralParams params = {});
+                       BilateralParams params);
 
     // width*height metres, row-major, 0 = invalid. Written to raw_depth_m() now; the caller must
     // not have a submission in flight that reads it.

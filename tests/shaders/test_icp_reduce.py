@@ -5,11 +5,13 @@ import numpy as np
 import pytest
 
 from vkfusion import _native
+from vkfusion.config import FusionConfig
 from vkfusion.engine import Buffer, CommandStream
 from vkfusion.reference.icp import associate, icp_reduce
 from vkfusion.se3 import exp_so3
 
 SIZES = [(1, 1), (7, 5), (33, 17), (160, 120), (640, 480)]
+SPREAD_M = FusionConfig().icp_downsample_max_spread_m
 
 
 def _pose(rng, angle_rad: float, shift_m: float) -> np.ndarray:
@@ -93,7 +95,7 @@ def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weight
         bufs.append(b)
     stream = CommandStream(ctx)
     stream.begin()
-    icp.record_model_pyramid(stream, bufs[2], bufs[3])
+    icp.record_model_pyramid(stream, bufs[2], bufs[3], SPREAD_M)
     icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, intr, 0.1, 20.0)
     stream.submit()
     stream.wait()
@@ -160,7 +162,7 @@ def test_reduce_against_coarser_model(ctx, size, shift, use_subgroups):
 def test_reference_rejects_mismatched_model_size():
     maps, T_est, T_model, intr = random_pair(33, 17, seed=1)
     with pytest.raises(ValueError, match="model maps must be 8x16"):
-        icp_reduce(*maps, T_est, T_model, intr, model_shift=1)
+        icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, model_shift=1)
 
 
 def test_noise_weights_change_the_normal_equations():
@@ -197,7 +199,7 @@ def test_invalid_model_only_counts_live(ctx):
 
 
 def test_reduce_rejects_small_buffers(ctx):
-    icp = _native.Icp(ctx, 8, 8, 1)
+    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0)
     small = Buffer(ctx, 16 * 63)
     good = Buffer(ctx, 16 * 64)
     stream = CommandStream(ctx)
@@ -205,8 +207,8 @@ def test_reduce_rejects_small_buffers(ctx):
     with pytest.raises(RuntimeError, match="before record_model_pyramid"):
         icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
     with pytest.raises(ValueError, match="needs 1024"):
-        icp.record_model_pyramid(stream, small, good)
-    icp.record_model_pyramid(stream, good, good)
+        icp.record_model_pyramid(stream, small, good, SPREAD_M)
+    icp.record_model_pyramid(stream, good, good, SPREAD_M)
     with pytest.raises(ValueError, match="live vertex"):
         icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
     with pytest.raises(ValueError, match="out of range"):

@@ -128,7 +128,7 @@ def test_record_into_caller_stream(ctx):
     intr = _intrinsics(40, 30)
     sm = SurfaceMeasurement(intr, levels=2, device=ctx)
     raw = np.full((30, 40), 7500, np.uint16)
-    sm.upload_depth_raw(raw, depth_scale=5000.0, depth_max_m=4.0)
+    sm.upload_depth_raw(raw, depth_scale=5000.0, depth_min_m=0.0, depth_max_m=4.0)
     stream = CommandStream(ctx)
     stream.begin()
     sm.record(stream)

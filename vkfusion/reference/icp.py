@@ -65,7 +65,7 @@ def noise_weight(z_m: np.ndarray) -> np.ndarray:
 
 
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
-               intrinsics, distance_threshold_m=0.1, angle_threshold_deg=20.0, noise_weights=True,
+               intrinsics, distance_threshold_m, angle_threshold_deg, noise_weights=True,
                model_shift=0) -> np.ndarray:
     """The 30 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
     (unweighted), inliers, valid live.
@@ -92,7 +92,7 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     return out
 
 
-def icp_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float = 0.05):
+def icp_downsample(vertex: np.ndarray, normal: np.ndarray, max_spread_m: float):
     """Halve a (H, W, 4) vertex/normal pair to (max(1, H//2), max(1, W//2), 4) float32.
 
     Output (u, v) takes source pixels (2u..2u+1, 2v..2v+1) clamped to the image; valid iff all four
