@@ -1,12 +1,15 @@
 """Shared fixtures: one Vulkan context for the session, validation asserted clean after each test.
 
 Validation is on unless VKFUSION_VALIDATION=0 is set explicitly; every test that touched Vulkan
-fails if the Khronos validation layer reported anything during it.
+fails if the Khronos validation layer reported anything during it. A run that changed the
+checkout (a tracked file, or a new file git does not ignore) fails at the end, naming the files.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import pathlib
+import subprocess
 
 import pytest
 
@@ -14,6 +17,37 @@ os.environ.setdefault("VKFUSION_VALIDATION", "1")
 
 import data_paths
 from data_paths import REPO_ROOT, set_current_item
+
+_CHECKOUT = pytest.StashKey[dict]()  # checkout_state() when the run started
+_CHANGED = pytest.StashKey[list]()  # files the run changed
+
+
+def checkout_state() -> dict[str, str]:
+    """`git status --porcelain` entries of the checkout with a hash of each file's content
+    (empty when git or the repository is not available)."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "-z"], cwd=REPO_ROOT, capture_output=True,
+                             check=True).stdout.decode()
+    except (OSError, subprocess.CalledProcessError):
+        return {}
+    state = {}
+    for entry in filter(None, out.split("\0")):
+        path = REPO_ROOT / entry[3:]
+        state[entry] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
+    return state
+
+
+def pytest_sessionstart(session):
+    session.config.stash[_CHECKOUT] = checkout_state()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Fail the run when the tests changed the checkout."""
+    before, after = session.config.stash.get(_CHECKOUT, {}), checkout_state()
+    changed = sorted(k[3:] for k in set(before) | set(after) if before.get(k) != after.get(k))
+    if changed:
+        session.config.stash[_CHANGED] = changed
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_runtest_setup(item):
@@ -26,7 +60,11 @@ def pytest_runtest_teardown(item, nextitem):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Name the real data sets that tests asked for and did not find."""
+    """Name the files the run changed, and the real data sets that tests asked for and did not find."""
+    changed = terminalreporter.config.stash.get(_CHANGED, [])
+    if changed:
+        terminalreporter.write_line(f"FAILED: the tests changed the checkout (tests must write to tmp_path): "
+                                    f"{', '.join(changed)}", red=True)
     if data_paths.missing:
         verdict = "failed" if data_paths.data_required() else "skipped"
         terminalreporter.write_line(f"real data missing under {data_paths.data_dir()} ({verdict} the tests that need "

@@ -1,15 +1,9 @@
 """Shared fixtures for the viewer / AR tests: a small fused synthetic scene and an EGL context."""
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 import pytest
 
-from data_paths import REPO_ROOT
-
 SIZE = (160, 120)
-DOC_IMAGES = REPO_ROOT / "docs" / "images"
 
 
 def small_config():
@@ -22,12 +16,6 @@ def synthetic_loader(n_frames: int):
     from vkfusion.loaders import SyntheticLoader
 
     return SyntheticLoader(n_frames=n_frames, width=SIZE[0], height=SIZE[1])
-
-
-def keep_screenshot(path: Path, name: str) -> None:
-    """Copy a test artefact into docs/images/ for the README."""
-    DOC_IMAGES.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(path, DOC_IMAGES / name)
 
 
 @pytest.fixture(scope="module")

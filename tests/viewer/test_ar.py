@@ -4,7 +4,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from conftest import keep_screenshot, small_config, synthetic_loader
+from conftest import small_config, synthetic_loader
 from vkfusion.ar.anchor import ball_mesh
 from vkfusion.ar.compositor import ARCompositor
 from vkfusion.ar.field import TSDFField, sample_sdf
@@ -90,7 +90,7 @@ def test_balls_come_to_rest_on_the_floor(fused, maps):
     assert np.all(world.particles.speeds() < 0.1), f"speeds {np.sort(world.particles.speeds())[-5:]}"
 
 
-def test_ar_headless_run_shows_anchor_and_balls(tmp_path, output_dir):
+def test_ar_headless_run_shows_anchor_and_balls(tmp_path):
     from vkfusion.ar import build_ar
     from vkfusion.viewer.headless import run_headless
 
@@ -103,5 +103,3 @@ def test_ar_headless_run_shows_anchor_and_balls(tmp_path, output_dir):
         rgb = np.asarray(png).astype(int)
     magenta = (rgb[..., 0] > 150) & (rgb[..., 2] > 150) & (rgb[..., 1] < 100)
     assert magenta.sum() > 30, "the anchored cube should be visible"
-    Image.fromarray(rgb.astype(np.uint8)).save(output_dir / "ar.png")
-    keep_screenshot(output_dir / "ar.png", "ar.png")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import SIZE, keep_screenshot, small_config, synthetic_loader
+from conftest import SIZE, small_config, synthetic_loader
 from vkfusion.viewer import build_viewer
 from vkfusion.viewer.headless import run_headless
 
@@ -43,7 +43,7 @@ def test_headless_writes_one_png_per_frame(viewer_run):
         assert png.size == scene.window_size
 
 
-def test_model_view_shows_the_model_and_matches_input_shading(viewer_run, output_dir):
+def test_model_view_shows_the_model_and_matches_input_shading(viewer_run):
     scene, images, paths = viewer_run
     main = _main(scene, images[-1]).astype(np.float64).mean(axis=2)
     background = np.abs(main - 255 * np.array([0.08])).squeeze() < 3
@@ -53,12 +53,10 @@ def test_model_view_shows_the_model_and_matches_input_shading(viewer_run, output
     valid = (depth > 0) & (main > 30)
     r = np.corrcoef(main[valid], expected[valid])[0, 1]
     assert r > 0.5, f"Pearson r = {r:.3f} between the drawn model and the input depth's shading"
-    Image.fromarray(images[-1]).save(output_dir / "viewer_shaded.png")
-    keep_screenshot(output_dir / "viewer_shaded.png", "viewer_shaded.png")
 
 
 @pytest.mark.parametrize("mode", ["normals", "color"])
-def test_render_modes_differ_and_are_saved(viewer_run, gl, output_dir, mode):
+def test_render_modes_differ(viewer_run, gl, mode):
     from vkfusion.viewer.renderer import Canvas
 
     scene, images, _ = viewer_run
@@ -72,11 +70,9 @@ def test_render_modes_differ_and_are_saved(viewer_run, gl, output_dir, mode):
     assert scene.worker.latest().payload["model"][3] == mode
     channel_spread = main.astype(int).max(axis=2) - main.astype(int).min(axis=2)
     assert np.mean(channel_spread > 40) > 0.3, "mode should be coloured, not grey"
-    Image.fromarray(canvas.read()).save(output_dir / f"viewer_{mode}.png")
-    keep_screenshot(output_dir / f"viewer_{mode}.png", f"viewer_{mode}.png")
 
 
-def test_free_camera_reset_and_save_keys(viewer_run, gl, output_dir):
+def test_free_camera_reset_and_save_keys(viewer_run, gl):
     from vkfusion.viewer.renderer import Canvas
 
     scene, images, _ = viewer_run
@@ -89,8 +85,7 @@ def test_free_camera_reset_and_save_keys(viewer_run, gl, output_dir):
     assert not np.allclose(free_cam.eye_m, follow_cam.eye_m)
     canvas = Canvas(ctx, *scene.window_size)
     scene.draw(canvas, painter, scene.worker.latest())
-    Image.fromarray(canvas.read()).save(output_dir / "viewer_free.png")
-    keep_screenshot(output_dir / "viewer_free.png", "viewer_free.png")
+    assert not np.array_equal(_main(scene, canvas.read()), _main(scene, images[-1]))  # the view moved
     scene.handle("save")
     scene.worker.run_tasks()
     message = scene.worker.latest().payload["message"]
