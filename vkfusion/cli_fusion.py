@@ -182,9 +182,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     interrupted = " (interrupted)" if s["interrupted"] else ""
     print(f"fused {s['frames']} frames{interrupted} ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} "
           f"skipped) at {s['fps']:.2f} fps{ate}")
-    colorless = s["config"]["color"] and s["color_frames"] == 0
-    colorless = " (no vertex colours: no frame had registered colour)" if colorless else ""
-    print(f"mesh: {result.mesh_path}{colorless}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")
+    no_color = s["config"]["color"] and s["color_frames"] == 0
+    why = " (no vertex colours: no frame had registered colour)" if no_color else ""
+    print(f"mesh: {result.mesh_path}{why}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")
     return INTERRUPTED_EXIT if s["interrupted"] else 0
 
 

@@ -187,7 +187,8 @@ def c_non_cubic_voxels(t):
 
 
 def c_synthetic_unknown_option(t):
-    return ["run", "synthetic:foo=3", "--out", "OUT"], "synthetic:foo=3", "unknown synthetic option 'foo'; known: frames"
+    return ["run", "synthetic:foo=3", "--out", "OUT"], "synthetic:foo=3", \
+        "unknown synthetic option 'foo'; known: frames"
 
 
 def c_synthetic_non_integer(t):
@@ -246,7 +247,8 @@ def test_real_process_exit_status_and_message(tmp_path):
 
 def test_viewer_without_moderngl_says_what_to_install(tmp_path):
     code = ("import sys; sys.modules['moderngl'] = None; from vkfusion.cli import main; "
-            f"sys.exit(main(['view', 'synthetic:frames=2,width=96,height=72', '--headless', '--save', {str(tmp_path)!r}]))")
+            f"sys.exit(main(['view', 'synthetic:frames=2,width=96,height=72', '--headless', "
+            f"'--save', {str(tmp_path)!r}]))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.strip().splitlines() == [out.stderr.strip()]

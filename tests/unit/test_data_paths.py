@@ -23,7 +23,8 @@ def test_missing_data_skips_naming_it(tmp_path, monkeypatch):
 def test_missing_data_fails_when_required(tmp_path, monkeypatch):
     monkeypatch.setenv("VKFUSION_DATA_DIR", str(tmp_path / "absent"))
     monkeypatch.setenv("VKFUSION_REQUIRE_DATA", "1")
-    with pytest.raises(pytest.fail.Exception, match=r"'7scenes-redkitchen' not found at .*absent.*VKFUSION_REQUIRE_DATA=1"):
+    expected = r"'7scenes-redkitchen' not found at .*absent.*VKFUSION_REQUIRE_DATA=1 makes missing real data a failure"
+    with pytest.raises(pytest.fail.Exception, match=expected):
         locate("7scenes-redkitchen")
 
 

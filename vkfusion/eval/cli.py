@@ -20,7 +20,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-difference", type=float, default=0.02,
                    help="timestamp association tolerance in seconds (default 0.02; evo uses 0.01)")
     p.add_argument("--delta", type=float, default=1.0,
-                   help="RPE step in seconds (frame-numbered formats: frame / 30 Hz) (default 1.0)")
+                   help="RPE step in seconds; frame-numbered formats are stamped frame / 30 Hz (default 1.0)")
     p.set_defaults(func=run)
     return p
 
