@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+import trimesh
 
 from . import _native
 from .camera import Intrinsics
@@ -76,7 +77,8 @@ class KinectFusion:
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
                         min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,
-                        device=self.context, noise_weights=c.icp_noise_weights, model_level=self._pred_level)
+                        downsample_max_spread_m=c.icp_downsample_max_spread_m, device=self.context,
+                        noise_weights=c.icp_noise_weights, model_level=self._pred_level)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
         self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
@@ -104,6 +106,7 @@ class KinectFusion:
         self._T_good: Optional[np.ndarray] = None
         self._velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
         self._since_good = 0
+        self.color_frames = 0  # integrated frames that carried colour
 
     # -- the four stages --------------------------------------------------------------------
     def _check_frame(self, frame: Frame) -> np.ndarray:
@@ -137,7 +140,7 @@ class KinectFusion:
         if lo > hi:  # the loader's and the configuration's depth ranges do not overlap
             self._measure.upload_depth_m(np.zeros(frame.depth_raw.shape, np.float32))
             return
-        self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, hi, lo)
+        self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, lo, hi)
 
     def _measure_frame(self) -> dict[str, float]:
         s = self._stream
@@ -235,6 +238,7 @@ class KinectFusion:
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
             result.integrated = result.state != "reacquired"
             stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
+            self.color_frames += int(has_color and result.integrated)
             self._T_good = T
             self._since_good = 1
         else:
@@ -244,5 +248,9 @@ class KinectFusion:
         return result
 
     def extract_mesh(self):
-        """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU)."""
-        return self.volume.extract_mesh()
+        """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU), with
+        vertex colours only when some integrated frame carried colour (`color_frames` > 0)."""
+        mesh = self.volume.extract_mesh()
+        if self.color_frames == 0:  # the colour grid was never written: every vertex would be black
+            mesh.visual = trimesh.visual.ColorVisuals(mesh)
+        return mesh

@@ -17,10 +17,12 @@ import numpy as np
 
 from .camera import Intrinsics
 from .checks import check_positive
+from .config import FusionConfig
 from .se3 import check_rigid, exp_so3, orthonormalize
 
 UPPER = np.triu_indices(6)
 ICP_TERMS = 30
+_DEFAULTS = FusionConfig()  # the constructor's defaults are FusionConfig's
 
 
 @dataclass(frozen=True)
@@ -141,13 +143,14 @@ class ICP:
 
     intrinsics: level-0 camera of the live and model maps; level l uses intrinsics.scaled(l) and
         maps of max(1, W >> l) x max(1, H >> l) pixels.
+    Defaults are FusionConfig's (pyramid_levels, icp_*, health.max_condition_number).
     iterations: per level, finest first (KinectFusion: (10, 5, 4)); the coarsest level runs first.
     distance_threshold_m / angle_threshold_deg: association rejects |v_w - v_model| above the
         distance or an angle between n_w and n_model above the angle.
     min_rotation_rad / min_translation_m: a level stops once an increment is below both.
     max_condition_number: solves whose J^T J is worse conditioned are degenerate (a single plane
         leaves 3 DoF unconstrained and gives > 1e6; well-posed scenes stay far below).
-    downsample_max_spread_m: model (and track_arrays live) pyramid rule, see map_downsample.comp.
+    downsample_max_spread_m: model (and track_arrays live) pyramid rule, see icp_downsample.comp.
     device: index, name, Context or None (vkfusion.engine.default_context).
     use_subgroups: False forces the shared-memory reduction even where subgroups are available.
     noise_weights: weight each correspondence by (sigma(1 m) / sigma(z))^2 with the axial depth
@@ -159,11 +162,16 @@ class ICP:
         quarter of the raycast.
     """
 
-    def __init__(self, intrinsics: Intrinsics, levels: int = 3, iterations: Sequence[int] = (10, 5, 4),
-                 distance_threshold_m: float = 0.1, angle_threshold_deg: float = 20.0,
-                 min_rotation_rad: float = 1e-5, min_translation_m: float = 1e-5,
-                 max_condition_number: float = 1e6, downsample_max_spread_m: float = 0.05,
-                 device=None, use_subgroups: bool = True, noise_weights: bool = True, model_level: int = 0) -> None:
+    def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
+                 iterations: Sequence[int] = _DEFAULTS.icp_iterations,
+                 distance_threshold_m: float = _DEFAULTS.icp_distance_threshold_m,
+                 angle_threshold_deg: float = _DEFAULTS.icp_angle_threshold_deg,
+                 min_rotation_rad: float = _DEFAULTS.icp_min_rotation_rad,
+                 min_translation_m: float = _DEFAULTS.icp_min_translation_m,
+                 max_condition_number: float = _DEFAULTS.health.max_condition_number,
+                 downsample_max_spread_m: float = _DEFAULTS.icp_downsample_max_spread_m,
+                 device=None, use_subgroups: bool = True, noise_weights: bool = _DEFAULTS.icp_noise_weights,
+                 model_level: int = 0) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 
@@ -249,7 +257,7 @@ class ICP:
         """Frame-to-frame ICP: associate against the previous frame's camera-frame maps.
 
         previous_vertex_map / previous_normal_map: level-`model_level` Buffers (camera frame of the previous
-            frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (map_transform) into
+            frame, vec4 w = 1 valid), moved to world with T_world_cam_previous (icp_transform) into
             buffers owned here. T_world_cam_init defaults to T_world_cam_previous.
         """
         self._check_buffers(live_vertex_maps, live_normal_maps, previous_vertex_map, previous_normal_map)
@@ -278,7 +286,7 @@ class ICP:
         """Upload a live pyramid into buffers owned here; returns (vertex Buffers, normal Buffers).
 
         live_vertex / live_normal: (H, W, 3) float32 camera-frame level-0 maps (the pyramid is then
-            built with map_downsample), or lists of `levels` such arrays (level l: max(1, H >> l) x
+            built with icp_downsample), or lists of `levels` such arrays (level l: max(1, H >> l) x
             max(1, W >> l)). Invalid pixels are NaN (any non-finite component).
         """
         if isinstance(live_vertex, (list, tuple)) != isinstance(live_normal, (list, tuple)):

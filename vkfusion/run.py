@@ -4,6 +4,8 @@ from __future__ import annotations
 import json
 import logging
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,11 +14,15 @@ from typing import Any, Optional
 import numpy as np
 
 from .config import FusionConfig
+from .errors import DataError
+from .io.files import atomic_output, output_folder
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
+from .run_checks import DepthStats, run_warnings
 
 log = logging.getLogger("vkfusion.run")
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @dataclass
@@ -31,28 +37,75 @@ class RunResult:
     fusion: Any = None  # the KinectFusion object when keep_fusion=True
 
 
+class StopOnSignal:
+    """Inside the block the first SIGINT or SIGTERM only sets `requested` (the signal's name), so the
+    loop can finish its frame and write what it has; the handlers are then restored, so a second
+    signal stops the process as usual. Outside the main thread signals cannot be caught: no-op."""
+
+    def __enter__(self) -> "StopOnSignal":
+        self.requested: Optional[str] = None
+        self._previous: dict = {}
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handle) for s in STOP_SIGNALS}
+        return self
+
+    def _handle(self, signum: int, _frame) -> None:
+        self.requested = signal.Signals(signum).name
+        log.warning("%s: finishing the current frame, then writing what was fused (again to abort)", self.requested)
+        self._restore()
+
+    def _restore(self) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous = {}
+
+    def __exit__(self, *exc) -> None:
+        self._restore()
+
+
 def stage_means(per_frame: list[dict[str, float]]) -> dict[str, float]:
     """Mean ms of each stage over the frames that ran it (the first frame has no ICP)."""
     keys = sorted({k for d in per_frame for k in d})
     return {k: float(np.mean([d[k] for d in per_frame if k in d])) for k in keys}
 
 
-def _accuracy(gt_stamps: list[float], gt_poses: list[np.ndarray], stamps: list[float], poses: list[np.ndarray]) -> dict:
-    """ATE/RPE of the estimate against the frames' ground truth (same frames, so index-matched)."""
+def accuracy(ground_truth, stamps: list[float], poses: list[np.ndarray]) -> dict:
+    """ATE/RPE of the estimate against the data set's ground-truth trajectory, computed as
+    `vkfusion eval --gt DATA trajectory.txt` does (same association, alignment and RPE step)."""
     from .eval.metrics import ate, rpe
 
-    if len(gt_poses) < 3:
+    if ground_truth is None:
         return {}
-    gt = (np.asarray(gt_stamps), np.asarray(gt_poses))
     est = (np.asarray(stamps), np.asarray(poses))
-    out: dict[str, Any] = {"ate": ate(gt, est)}
+    try:
+        out: dict[str, Any] = {"ate": ate(ground_truth, est)}
+    except DataError as exc:
+        return {"ate": None, "ate_error": str(exc)}
     out["ate_rmse_m"] = out["ate"]["rmse"]
     try:
-        out["rpe"] = rpe(gt, est, 1.0)
-    except ValueError as exc:
+        out["rpe"] = rpe(ground_truth, est, 1.0)
+    except (ValueError, DataError) as exc:
         out["rpe"] = None
         out["rpe_error"] = str(exc)
     return out
+
+
+def describe_data(loader: DataLoader) -> dict[str, Any]:
+    """What was read: data path, detected format, intrinsics (and where from), depth scale."""
+    k = loader.intrinsics
+    return {
+        "data": loader.source,
+        "format": loader.format_name,
+        "intrinsics": {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy,
+                       "source": loader.intrinsics_source},
+        "depth_scale": loader.depth_scale,
+    }
+
+
+def write_json(path: Path, data: dict) -> None:
+    text = json.dumps(data, indent=2, default=float)
+    with atomic_output(path) as tmp:
+        tmp.write_text(text)
 
 
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
@@ -61,36 +114,39 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
 
     The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
     tracking was lost keep the last good pose. Ground truth, where the loader has it, is
-    evaluated with ATE (SE(3)-aligned) and RPE over 1 s.
+    evaluated with ATE (SE(3)-aligned) and RPE over 1 s. A SIGINT or SIGTERM during the frames
+    stops after the current one; what was fused is written with summary["interrupted"] true.
+    Every file is written under a temporary name and renamed. Checks that name the likely cause
+    of a bad result go to summary["warnings"] and, one line each, to the log (stderr).
     """
     from . import engine
     from .fusion import KinectFusion
     from .io.mesh import save_mesh
     from .io.trajectory import write_tum
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     fusion = KinectFusion(loader.intrinsics, config=config, device=device)
     try:
         total = len(loader)
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
-    stamps, poses, gt_stamps, gt_poses, gt_est, stage_ms = [], [], [], [], [], []
-    counts = {"tracked": 0, "lost": 0}
+    stamps, poses, stage_ms, lost_frames = [], [], [], []
+    depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics)
     start = time.perf_counter()
-    for frame in prefetch(loader):
-        result = fusion.process(frame)
-        stamps.append(frame.timestamp_s)
-        poses.append(result.T_world_cam)
-        stage_ms.append(result.stage_ms)
-        counts["tracked" if result.tracked else "lost"] += 1
-        if frame.T_world_cam_gt is not None:
-            gt_stamps.append(frame.timestamp_s)
-            gt_poses.append(frame.T_world_cam_gt)
-            gt_est.append(result.T_world_cam)
-        if bar:
-            bar.update(result.state, counts["lost"])
+    with StopOnSignal() as stop:
+        for frame in prefetch(loader):
+            result = fusion.process(frame)
+            stamps.append(frame.timestamp_s)
+            poses.append(result.T_world_cam)
+            stage_ms.append(result.stage_ms)
+            depth.add(frame)
+            if not result.tracked:
+                lost_frames.append({"index": frame.index, "timestamp_s": frame.timestamp_s, "reason": result.reason})
+            if bar:
+                bar.update(result.state, len(lost_frames))
+            if stop.requested:
+                break
     elapsed = time.perf_counter() - start
     if bar:
         bar.close()
@@ -98,27 +154,31 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         raise ValueError("the sequence yielded no frames")
 
     mesh_path, traj_path, summary_path = out / "mesh.ply", out / "trajectory.txt", out / "summary.json"
-    save_mesh(fusion.extract_mesh(), mesh_path)
+    mesh = fusion.extract_mesh()
+    save_mesh(mesh, mesh_path)
     write_tum(traj_path, stamps, np.asarray(poses))
+    warnings = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh, fusion.volume)
     summary: dict[str, Any] = {
+        **describe_data(loader),
         "frames": len(poses),
-        "tracked": counts["tracked"],
-        "lost": counts["lost"],
+        "tracked": len(poses) - len(lost_frames),
+        "lost": len(lost_frames),
+        "lost_frames": lost_frames,
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
+        "interrupted": stop.requested is not None,
+        "warnings": warnings,
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
         "wall_s": elapsed,
         "stage_ms": stage_means(stage_ms),
         "device": fusion.device_name,
         "config": config.to_dict(),
+        "color_frames": fusion.color_frames,
         **fusion.volume.summary(),
+        "validation_messages": len(engine.validation_messages()) if fusion.context.validation else None,
     }
-    if summary.get("map_full"):
-        log.warning("the map ran out of device memory or block capacity: %d block allocations were refused "
-                    "and those parts of the scene were not fused (summary.json: dropped_blocks)",
-                    summary["dropped_blocks"])
-    if os.environ.get("VKFUSION_VALIDATION", "0") not in ("", "0"):
-        summary["validation_messages"] = len(engine.validation_messages())
-    summary.update(_accuracy(gt_stamps, gt_poses, gt_stamps, gt_est))
-    summary_path.write_text(json.dumps(summary, indent=2, default=float))
+    summary.update(accuracy(loader.ground_truth(), stamps, poses))
+    for warning in warnings:
+        log.warning("warning: %s", warning)
+    write_json(summary_path, summary)
     return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)

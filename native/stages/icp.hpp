@@ -8,7 +8,7 @@
 // part of J is taken about the model camera centre c (world): the increment x = (w, t) solves
 // (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
 //
-// Also records the model pyramid (map_downsample) and rigid map transforms (map_transform).
+// Also records the model pyramid (icp_downsample) and rigid map transforms (icp_transform).
 #pragma once
 
 #include <array>
@@ -62,7 +62,7 @@ public:
     // model_level: pyramid level of the caller's model maps (< levels); live levels finer than it
     // associate against it (ICP_MODEL_SHIFT), coarser levels are downsampled from it.
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-        bool use_subgroups = true, bool noise_weights = true, uint32_t model_level = 0);
+        bool use_subgroups, bool noise_weights, uint32_t model_level);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     uint32_t model_level() const { return model_level_; }
@@ -70,19 +70,19 @@ public:
     bool uses_subgroups() const { return uses_subgroups_; }
 
     // Keeps the model maps of level model_level (world frame) and records their downsampling
-    // into the coarser levels.
+    // into the coarser levels (max_spread_m: as record_downsample).
     void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
-                              std::shared_ptr<Buffer> model_normal, float max_spread_m = 0.05f);
+                              std::shared_ptr<Buffer> model_normal, float max_spread_m);
     // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);
     std::array<float, kIcpTerms> read_result() const;
 
-    // Halves a vertex/normal map pair of src_width x src_height into dst (map_downsample).
+    // Halves a vertex/normal map pair of src_width x src_height into dst (icp_downsample).
     void record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
                            uint32_t src_width, uint32_t src_height, const Buffer& dst_vertex,
                            const Buffer& dst_normal, float max_spread_m) const;
-    // dst = T * src for `pixels` entries (map_transform); T row-major 4x4 rigid.
+    // dst = T * src for `pixels` entries (icp_transform); T row-major 4x4 rigid.
     void record_transform(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
                           const std::array<double, 16>& T, uint32_t pixels, const Buffer& dst_vertex,
                           const Buffer& dst_normal) const;

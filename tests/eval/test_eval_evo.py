@@ -11,7 +11,7 @@ from data_paths import dataset
 from vkfusion.errors import DataError
 from vkfusion.eval import ate, plot_trajectories, rpe
 from vkfusion.eval import cli
-from vkfusion.io.trajectory import pose_from_tq, read_trajectory, write_trajectory
+from vkfusion.io.trajectory import frame_time_s, pose_from_tq, read_trajectory, write_trajectory
 
 evo_sync = pytest.importorskip("evo.core.sync", reason="evo not importable")
 from evo.core import metrics  # noqa: E402
@@ -98,13 +98,15 @@ def test_synthetic_ate_and_rpe_against_evo(tmp_path):
             assert ours[prefix + key] == pytest.approx(theirs[key], abs=1e-6)
 
 
-def test_exact_copy_has_zero_error_and_index_formats_match_by_index(tmp_path):
+def test_exact_copy_has_zero_error_and_frame_numbered_formats_match_frame_to_frame(tmp_path):
     P = synthetic_circle(30)
-    write_trajectory(tmp_path / "gt.log", np.arange(30), P)
-    write_trajectory(tmp_path / "est.txt", np.arange(30), P @ pose_from_tq([1, 2, 3], [0, 0, 0, 1]), fmt="matrix")
-    result = ate(tmp_path / "gt.log", (np.arange(30.0), P))
+    t = frame_time_s(np.arange(30))  # the clock of frame-numbered formats: frame / 30 Hz
+    write_trajectory(tmp_path / "gt.log", t, P)
+    write_trajectory(tmp_path / "est.txt", t, P @ pose_from_tq([1, 2, 3], [0, 0, 0, 1]), fmt="matrix")
+    result = ate(tmp_path / "gt.log", (t, P))
     assert result["rmse"] < 1e-9 and result["pairs"] == 30
-    assert rpe(tmp_path / "gt.log", (np.arange(30.0), P), delta_s=1)["pairs"] == 29
+    assert ate(tmp_path / "gt.log", tmp_path / "est.txt")["pairs"] == 30
+    assert rpe(tmp_path / "gt.log", (t, P), delta_s=1 / 30)["pairs"] == 29
 
 
 def test_no_matching_timestamps_is_data_error(tmp_path):
@@ -129,3 +131,22 @@ def test_plot_and_cli(tmp_path, capsys):
     assert args.func(args) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["ate"]["pairs"] == 60 and out["rpe"]["pairs"] == 30 and (tmp_path / "q.png").is_file()
+
+
+def test_plot_has_the_ate_in_its_title_and_readable_time_ticks(tmp_path):
+    from vkfusion.eval.plot import trajectory_figure
+
+    P = synthetic_circle(90)
+    t = 1341847980.7 + np.arange(90) / 30  # TUM-style absolute timestamps
+    write_trajectory(tmp_path / "gt.txt", t, P)
+    write_trajectory(tmp_path / "est.txt", t, perturbed(P, 5, 0.01))
+    fig = trajectory_figure(tmp_path / "gt.txt", tmp_path / "est.txt")
+    fig.canvas.draw()
+    rmse = ate(tmp_path / "gt.txt", tmp_path / "est.txt")["rmse"]
+    assert fig._suptitle.get_text().startswith(f"ATE RMSE {rmse * 100:.2f} cm over 90 poses (3.0 s)")
+    over_time = fig.axes[1]
+    assert over_time.get_xlabel() == "time since the first matched pose [s]"
+    assert over_time.xaxis.get_offset_text().get_text() == ""
+    ticks = [float(label.get_text().replace("\N{MINUS SIGN}", "-")) for label in over_time.get_xticklabels()]
+    assert min(ticks) <= 0.0 and 2.5 <= max(ticks) <= 4.0  # seconds from the start, not 1.3e9
+    assert all(len(axis.get_ticklocs()) <= 7 for axis in (fig.axes[0].xaxis, fig.axes[0].yaxis))  # no overlaps

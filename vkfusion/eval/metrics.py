@@ -28,7 +28,9 @@ def load(traj: TrajectoryLike) -> Tuple[np.ndarray, np.ndarray, str]:
 def matched(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02):
     """Associated (timestamps (M,), gt poses (M, 4, 4), est poses (M, 4, 4)) by TUM's rule.
 
-    Formats without timestamps carry frame indices, which then match index to index.
+    Frame-numbered formats carry frame_time_s(frame number) (vkfusion.io.trajectory), the clock
+    the loaders give such data, so they match frame to frame with each other and with the
+    trajectory `vkfusion run` wrote for that data set.
     DataError (naming the estimate) when fewer than 3 pairs match.
     """
     t_gt, p_gt, gt_name = load(gt)
@@ -65,10 +67,11 @@ def stats(errors: np.ndarray) -> Dict[str, float]:
 
 
 def aligned(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02):
-    """(gt positions (M, 3), est positions aligned to gt by Umeyama SE(3) (M, 3))."""
-    _, p_gt, p_est = matched(gt, est, max_difference)
+    """(timestamps (M,), gt positions (M, 3), est positions aligned to gt by Umeyama SE(3) (M, 3))
+    of the matched poses."""
+    t, p_gt, p_est = matched(gt, est, max_difference)
     T = umeyama_se3(p_est[:, :3, 3], p_gt[:, :3, 3])
-    return p_gt[:, :3, 3], p_est[:, :3, 3] @ T[:3, :3].T + T[:3, 3]
+    return t, p_gt[:, :3, 3], p_est[:, :3, 3] @ T[:3, :3].T + T[:3, 3]
 
 
 def ate(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02) -> Dict[str, float]:
@@ -78,7 +81,7 @@ def ate(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02) -
     Returns rmse, mean, median, std, min, max (metres) and pairs (number of matched poses);
     equals `evo_ape tum GT EST --align` with the same max_difference.
     """
-    x_gt, x_est = aligned(gt, est, max_difference)
+    _, x_gt, x_est = aligned(gt, est, max_difference)
     out: Dict[str, float] = stats(np.linalg.norm(x_gt - x_est, axis=1))
     out["pairs"] = len(x_gt)
     return out
@@ -93,8 +96,8 @@ def rpe(gt: TrajectoryLike, est: TrajectoryLike, delta_s: float = 1.0,
     """Relative pose error over a time step of `delta_s` (TUM evaluate_rpe.py style).
 
     For each matched pose i, j is the first matched pose with t_j >= t_i + delta_s; the error is
-    E = (G_i^-1 G_j)^-1 (P_i^-1 P_j). For formats without timestamps t is the frame index, so
-    delta_s counts frames (delta_s=1: consecutive frames, as evo_rpe --delta 1 --delta_unit f).
+    E = (G_i^-1 G_j)^-1 (P_i^-1 P_j). Frame-numbered formats are stamped frame / 30 Hz, so there
+    delta_s=1/30 pairs consecutive frames (as evo_rpe --delta 1 --delta_unit f).
     Returns trans_{rmse,mean,median,std,min,max} in metres, rot_{...} in degrees, pairs, delta.
     """
     t, p_gt, p_est = matched(gt, est, max_difference)

@@ -15,6 +15,7 @@ import numpy as np
 from ..camera import Intrinsics
 from ..errors import DataError, DataWarning
 from ..frame import RAW_MAX, Frame, raw_depth_to_m
+from ..io.trajectory import read_trajectory
 from ..se3 import check_rigid, orthonormalize
 
 log = logging.getLogger("vkfusion.loaders")
@@ -95,7 +96,13 @@ class DataLoader(ABC):
     Construction raises DataError for a missing/empty folder, malformed metadata and intrinsics
     that do not fit the images; it warns (DataWarning) when the first frame's median depth is
     outside 0.1..20 m, which usually means a wrong depth scale.
+
+    What was read: `format_name` (as vkfusion.loaders.detect_format names it), `source` (the
+    folder, file or pseudo-path), `intrinsics` with `intrinsics_source` (the file or preset they
+    came from), `depth_scale`, and `ground_truth()`.
     """
+
+    format_name = ""
 
     def __init__(self, *, max_frames: Optional[int] = None, stride: int = 1, start: int = 0,
                  depth_min_m: float = 0.0, depth_max_m: Optional[float] = None, on_bad_frame: str = "skip",
@@ -113,6 +120,9 @@ class DataLoader(ABC):
         self._depth_scale = float("nan")
         self._intrinsics: Optional[Intrinsics] = None
         self._closed = False
+        self.ground_truth_source: Optional[Path] = None  # the data set's ground-truth file or folder
+        self.source = self.format_name  # subclasses reading files replace it by their path
+        self.intrinsics_source = ""
 
     # --- subclass hooks -------------------------------------------------------------------
     @abstractmethod
@@ -144,6 +154,13 @@ class DataLoader(ABC):
     def depth_scale(self) -> float:
         """Raw depth units per metre (5000 for TUM, 1000 for millimetres)."""
         return self._depth_scale
+
+    def ground_truth(self) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """The data set's ground-truth trajectory as `vkfusion eval --gt` reads it: (timestamps (N,)
+        seconds, T_world_cam (N, 4, 4)) of `ground_truth_source`, or None when the data has none."""
+        if self.ground_truth_source is None:
+            return None
+        return read_trajectory(self.ground_truth_source)
 
     def __len__(self) -> int:
         """Frames selected by start/stride/max_frames (bad frames skipped later are not subtracted)."""
@@ -203,6 +220,7 @@ class DataLoader(ABC):
         if camera is None:
             raise DataError(first.source, "no intrinsics known for this data; pass intrinsics=")
         self._intrinsics = _fit_intrinsics(camera, width, height, first.source)
+        self.intrinsics_source = camera.source or first.source
         _warn_if_absurd(first, self._depth_scale)
 
     def _frames(self, indices: Iterable[int], load: Callable[[int], RawFrame]) -> Iterator[Frame]:

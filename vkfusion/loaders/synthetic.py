@@ -19,6 +19,8 @@ class SyntheticLoader(DataLoader):
     clamp, on_bad_frame, intrinsics) are keyword-only; everything else goes to the sequence.
     """
 
+    format_name = SOURCE
+
     def __init__(self, *, n_frames: int = 60, width: int = 640, height: int = 480, seed: int = 0,
                  max_frames: Optional[int] = None, stride: int = 1, start: int = 0, depth_min_m: float = 0.0,
                  depth_max_m: Optional[float] = None, on_bad_frame: str = "skip", depth_scale: Optional[float] = None,
@@ -35,6 +37,11 @@ class SyntheticLoader(DataLoader):
         k = self.sequence.intrinsics
         camera = CameraInfo(k.fx, k.fy, k.cx, k.cy, k.width, k.height, SOURCE)
         self._setup_camera(camera, self._first_frame(SOURCE))
+
+    def ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        """(timestamps (N,) s, T_world_cam (N, 4, 4) in scene coordinates) of every frame."""
+        seq = self.sequence
+        return np.arange(len(seq)) / seq.fps, seq.poses
 
     def _num_source_frames(self) -> int:
         return len(self.sequence)
