@@ -11,9 +11,6 @@ from fake_data import tum_folder
 from vkfusion.cli import build_parser, main
 from vkfusion.config import FusionConfig
 
-VOLUME_FLAGS = {"--resolution", "--volume-size", "--voxel-size", "--volume-origin", "--truncation"}
-
-
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
     action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     return dict(action.choices)
@@ -24,7 +21,7 @@ def test_every_flag_but_the_volume_flags_shows_its_default():
     for name, sub in _subparsers(build_parser()).items():
         for action in sub._actions:
             flag = max(action.option_strings, key=len, default=None)
-            if flag is None or flag in VOLUME_FLAGS or action.required or action.nargs == 0:
+            if flag is None or action.required or action.nargs == 0:
                 continue  # positionals, required flags and on/off switches have no default to state
             if "default" not in (action.help or ""):
                 missing.append(f"{name} {flag}")

@@ -7,20 +7,22 @@ import trimesh
 from data_paths import dataset
 from mapping_helpers import backprojected_points, covering_volume, fuse_with_ground_truth, save_picture
 
-from vkfusion import TSDFVolume
+from vkfusion import SparseTSDFVolume, TSDFVolume
 from vkfusion.io.mesh import save_mesh
 from vkfusion.loaders import ReplicaLoader, SevenScenesLoader, SyntheticLoader
 
 pytestmark = pytest.mark.e2e
 
 
-def test_synthetic_room_at_1cm_is_within_3mm(output_dir):
+@pytest.mark.parametrize("kind", ["sparse", "dense"])
+def test_synthetic_room_at_1cm_is_within_3mm(output_dir, kind):
     loader = SyntheticLoader(n_frames=20, width=640, height=480, seed=3)
     scene = loader.sequence.scene
     lo, hi = scene.bounds_m
     voxel = 0.01
     resolution = tuple(int(np.ceil(e / voxel)) + 4 for e in hi - lo)
-    volume = TSDFVolume(resolution, voxel, tuple(lo - 2 * voxel), 4 * voxel, 128.0, color=True)
+    volume = (SparseTSDFVolume(voxel, 4 * voxel, color=True) if kind == "sparse" else
+              TSDFVolume(resolution, voxel, tuple(lo - 2 * voxel), 4 * voxel, 128.0, color=True))
     frames = list(loader)
     fuse_with_ground_truth(volume, frames, loader.intrinsics)
     mesh = volume.extract_mesh()
@@ -34,11 +36,13 @@ def test_synthetic_room_at_1cm_is_within_3mm(output_dir):
 
 @pytest.mark.realdata
 @pytest.mark.slow
-def test_replica_office_at_1cm_is_within_1_5cm(output_dir):
+@pytest.mark.parametrize("kind", ["sparse", "dense"])
+def test_replica_office_at_1cm_is_within_1_5cm(output_dir, kind):
     root = dataset("replica-office0-4")
     loader = ReplicaLoader(root)
     frames = list(loader)
-    volume = covering_volume(backprojected_points(frames, loader.intrinsics), 0.01, color=True)
+    volume = (SparseTSDFVolume(0.01, 0.04, color=True) if kind == "sparse" else
+              covering_volume(backprojected_points(frames, loader.intrinsics), 0.01, color=True))
     fuse_with_ground_truth(volume, frames, loader.intrinsics)
     mesh = volume.extract_mesh()
     save_mesh(mesh, output_dir / "replica_office0.ply")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from data_paths import dataset
 
-from vkfusion import TSDFVolume
+from vkfusion import SparseTSDFVolume, TSDFVolume
 from vkfusion.eval.coverage import prediction_coverage
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader, TUMLoader
 from vkfusion.synthetic import NoiseModel
@@ -16,9 +16,14 @@ VOXEL_M = 0.01
 DEPTH_MAX_M = 5.0  # the dense volume below reaches 5.12 m ahead of the camera
 
 
-def _dense(truncation_m: float) -> TSDFVolume:
+def _map(kind: str):
+    if kind == "sparse":
+        return SparseTSDFVolume(VOXEL_M, 0.04)
     side = 512 * VOXEL_M
-    return TSDFVolume(512, VOXEL_M, (-side / 2, -side / 2, 0.0), truncation_m, max_weight=128.0)
+    return TSDFVolume(512, VOXEL_M, (-side / 2, -side / 2, 0.0), 0.04)
+
+
+MAPS = pytest.mark.parametrize("kind", ["sparse", "dense"])
 
 
 def _coverage(volume, frame, intrinsics) -> float:
@@ -28,17 +33,19 @@ def _coverage(volume, frame, intrinsics) -> float:
     return prediction_coverage(depth, predicted)
 
 
+@MAPS
 @pytest.mark.parametrize("seed,missing", [(0, 0.005), (3, 0.02)])
-def test_synthetic_room_with_noise_and_missing_pixels(ctx, seed, missing):
+def test_synthetic_room_with_noise_and_missing_pixels(ctx, kind, seed, missing):
     loader = SyntheticLoader(n_frames=1, seed=seed, noise=NoiseModel(missing_fraction=missing))
-    coverage = _coverage(_dense(0.04), next(iter(loader)), loader.intrinsics)
+    coverage = _coverage(_map(kind), next(iter(loader)), loader.intrinsics)
     assert coverage >= 0.95, coverage
 
 
+@MAPS
 @pytest.mark.realdata
 @pytest.mark.parametrize("name,cls", [("7scenes-redkitchen", SevenScenesLoader),
                                       ("tum-fr3-long-office-household-16", TUMLoader)])
-def test_real_first_frame(ctx, name, cls):
+def test_real_first_frame(ctx, kind, name, cls):
     with cls(dataset(name), max_frames=1) as loader:
-        coverage = _coverage(_dense(0.04), next(iter(loader)), loader.intrinsics)
+        coverage = _coverage(_map(kind), next(iter(loader)), loader.intrinsics)
     assert coverage >= 0.95, coverage

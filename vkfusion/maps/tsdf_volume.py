@@ -14,23 +14,32 @@ import numpy as np
 
 from .. import _native
 from ..checks import check_positive
+from ..config import DEFAULT_MAX_WEIGHT, default_truncation_m
 from ..voxel_grid import EMPTY_VOXEL, to_grid, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap, check_resolution, vec3
 
 
 class TSDFVolume(TSDFMap):
-    """Dense TSDF volume on the GPU (optionally with per-voxel RGB)."""
+    """Dense TSDF volume on the GPU (optionally with per-voxel RGB).
+
+    resolution: voxels per axis (one int or three); voxel_size_m: voxel edge in metres; origin_m:
+    world corner of voxel (0, 0, 0); truncation_m: TSDF truncation (None: 4 voxels, at least
+    2.5 cm, as FusionConfig); max_weight: cap of the running weights; color: keep an RGB colour per
+    voxel; device: Vulkan device index, name substring or Context.
+    """
 
     kind = "dense"
 
     def __init__(self, resolution: Union[int, Sequence[int]], voxel_size_m: float, origin_m=(0.0, 0.0, 0.0),
-                 truncation_m: float = 0.04, max_weight: float = 128.0, color: bool = False, device=None):
+                 truncation_m: Optional[float] = None, max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
+                 device=None):
         super().__init__(device)
         desc = _native.GridDesc()
         desc.resolution = check_resolution(resolution)
         desc.voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
         desc.origin_m = vec3("origin_m", origin_m)
-        desc.truncation_m = check_positive("truncation_m", truncation_m)
+        desc.truncation_m = (default_truncation_m(desc.voxel_size_m) if truncation_m is None
+                             else check_positive("truncation_m", truncation_m))
         desc.max_weight = check_positive("max_weight", max_weight)
         desc.color = bool(color)
         self._native = _native.TsdfVolume(self._ctx, desc)
