@@ -1,11 +1,10 @@
 // block_publish: gives each claim of the last allocation round (block_alloc.glsl) a pool slot:
 // slot = stats[STAT_USED]++ below `capacity`, keys[slot] = the block, the claimed hash entry = slot,
-// the slot listed visible (last_frame = frame) and new. When the pool is full the entry goes back
+// the slot marked requested this frame (last_frame = 2 frame; block_list lists it) and new. When the pool is full the entry goes back
 // to empty and stats[STAT_POOL_FULL] counts the block (the host grows the pool and integrates the
 // frame's missing blocks, or reports them when it cannot).
-// Bindings: 0 table (uint[]), 1 keys (ivec4[capacity]), 2 last_frame (uint[capacity]), 3 visible
-//   (uint[capacity]), 4 stats (uint[16]), 5 claims (uvec4[]: entry, block xyz), 6 new_blocks
-//   (uint[capacity]). A fresh slot's voxels are already empty (the pool is filled with empty
+// Bindings: 0 table (uint[]), 1 keys (ivec4[capacity]), 2 last_frame (uint[capacity]), 3 stats
+//   (uint[16]), 4 claims (uvec4[]: entry, block xyz), 5 new_blocks (uint[capacity]). A fresh slot's voxels are already empty (the pool is filled with empty
 //   voxels when it is created, grown or reset).
 // Push constants: uvec4 (frame, capacity, claims_cap, 0) (16 bytes).
 // Local size: 64; the workgroups loop over the claims with a grid stride.
@@ -24,10 +23,9 @@ layout(local_size_x = 64) in;
 #include "block_stats.glsl"
 
 layout(std430, binding = 2) writeonly buffer LastFrame { uint last_frame[]; };
-layout(std430, binding = 3) writeonly buffer Visible { uint visible[]; };
-layout(std430, binding = 4) buffer Stats { uint stats[]; };
-layout(std430, binding = 5) readonly buffer Claims { uvec4 claims[]; };
-layout(std430, binding = 6) writeonly buffer NewBlocks { uint new_blocks[]; };
+layout(std430, binding = 3) buffer Stats { uint stats[]; };
+layout(std430, binding = 4) readonly buffer Claims { uvec4 claims[]; };
+layout(std430, binding = 5) writeonly buffer NewBlocks { uint new_blocks[]; };
 
 layout(push_constant) uniform Push {
     uvec4 params;
@@ -47,8 +45,7 @@ void main() {
             continue;
         }
         block_keys[slot] = ivec4(ivec3(c.yzw), 0);
-        last_frame[slot] = frame;
-        visible[atomicAdd(stats[STAT_VISIBLE], 1u)] = slot;
+        last_frame[slot] = 2u * frame;
         new_blocks[atomicAdd(stats[STAT_NEW], 1u)] = slot;
         block_table[c.x] = slot;
     }

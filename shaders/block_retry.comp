@@ -1,7 +1,7 @@
 // block_retry: allocation rounds 2.. of a sparse integration: the requests a previous round
 // deferred (block_alloc.glsl) are made again; every claim of the previous round has been published
 // since, so each round settles at least the requests that met it.
-// Bindings: 0 deferred_in (ivec4[], block xyz), 1..8 as block_alloc.glsl.
+// Bindings: 0 deferred_in (ivec4[], block xyz), 1..7 as block_alloc.glsl.
 // Push constants: uvec4 alloc (frame, table_mask, claims_cap, deferred_cap); uvec4 lists
 //   (stat_in, stat_out, 0, 0) (32 bytes).
 // Local size: 64; the workgroups loop over the deferred_in list with a grid stride.

@@ -8,7 +8,9 @@
 //   4 keys (ivec4[capacity]: block coordinates), 5..8 TSDF pool pages, 9..12 colour pool pages
 //   (tsdf_voxel.glsl slabs; pool index = slot * 512 + local index, block_map.glsl).
 // Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, truncation_m,
-//   max_weight, 0); uvec4 image_flags (W, H, flags, 0) (112 bytes). flags: tsdf_update.glsl FLAG_*.
+//   max_weight, 0); uvec4 image (W, H, 0, 0) (112 bytes).
+// Specialisation constants: 0 page count (tsdf_voxel.glsl slabs), 1 INTEGRATE_FLAGS
+//   (tsdf_update.glsl FLAG_*).
 // Local size: 8 x 8 x 1, one workgroup per block at a time.
 // Reference: vkfusion.reference.sparse_tsdf.integrate
 #version 450
@@ -33,21 +35,20 @@ layout(push_constant) uniform Push {
     mat4 T_cam_world;
     vec4 intr;
     vec4 geom;
-    uvec4 image_flags;
+    uvec4 image;
 } pc;
 
-float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image_flags.x + uint(px.x)]; }
+float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image.x + uint(px.x)]; }
 
 void integrate_voxel(uint index, vec3 p_c) {
     float truncation_m = pc.geom.y, max_weight = pc.geom.z;
-    uint flags = pc.image_flags.z;
     Observation o;
-    if (!observe(p_c, pc.intr, ivec2(pc.image_flags.xy), truncation_m, flags, o)) return;
+    if (!observe(p_c, pc.intr, ivec2(pc.image.xy), truncation_m, o)) return;
     uint v = load_voxel(index);
     uint packed = tsdf_update(v, o, truncation_m, max_weight);
     if (packed != v) store_voxel(index, packed);
-    if ((flags & FLAG_COLOR) != 0u && o.band)
-        store_color(index, color_update(load_color(index), color_rgba[uint(o.px.y) * pc.image_flags.x + uint(o.px.x)],
+    if ((INTEGRATE_FLAGS & FLAG_COLOR) != 0u && o.band)
+        store_color(index, color_update(load_color(index), color_rgba[uint(o.px.y) * pc.image.x + uint(o.px.x)],
                                         o.w_obs, max_weight));
 }
 

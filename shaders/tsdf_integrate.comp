@@ -11,8 +11,10 @@
 //   4..7 TSDF slabs, 8..11 colour slabs (tsdf_voxel.glsl; colour alpha = colour weight in units of
 //   1/8), 12 brick occupancy flags (uint[brick count]).
 // Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 grid (origin_m xyz,
-//   voxel_m); uvec4 res_flags (X, Y, Z, flags); uvec2 image (W, H); float truncation_m;
-//   float max_weight (128 bytes). flags: 1 = cos θ / depth weights, 2 = integrate colour.
+//   voxel_m); uvec4 res (X, Y, Z, 0); uvec2 image (W, H); float truncation_m; float max_weight
+//   (128 bytes).
+// Specialisation constants: 0 slab count (tsdf_voxel.glsl), 1 INTEGRATE_FLAGS (tsdf_update.glsl:
+//   1 = cos θ / depth weights, 2 = integrate colour).
 // Local size: 8 x 8 x 1, one workgroup per brick at a time.
 // Reference: vkfusion.reference.tsdf.integrate
 #version 450
@@ -36,7 +38,7 @@ layout(push_constant) uniform Push {
     mat4 T_cam_world;
     vec4 intr;
     vec4 grid;
-    uvec4 res_flags;
+    uvec4 res;
     uvec2 image;
     float truncation_m;
     float max_weight;
@@ -47,18 +49,18 @@ float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image.x + uint(px.x)];
 // true when the voxel was written with weight > 0.
 bool integrate_voxel(uint index, vec3 p_c) {
     Observation o;
-    if (!observe(p_c, pc.intr, ivec2(pc.image), pc.truncation_m, pc.res_flags.w, o)) return false;
+    if (!observe(p_c, pc.intr, ivec2(pc.image), pc.truncation_m, o)) return false;
     uint v = load_voxel(index);
     uint packed = tsdf_update(v, o, pc.truncation_m, pc.max_weight);
     if (packed != v) store_voxel(index, packed);
-    if ((pc.res_flags.w & FLAG_COLOR) != 0u && o.band)
+    if ((INTEGRATE_FLAGS & FLAG_COLOR) != 0u && o.band)
         store_color(index, color_update(load_color(index), color_rgba[uint(o.px.y) * pc.image.x + uint(o.px.x)],
                                         o.w_obs, pc.max_weight));
     return (packed >> 16) != 0u;
 }
 
 void main() {
-    uvec3 res = pc.res_flags.xyz;
+    uvec3 res = pc.res.xyz;
     uvec3 bres = brick_res(res);
     float voxel = pc.grid.w;
     vec3 dz = rotate_vector(pc.T_cam_world, vec3(0.0, 0.0, voxel));

@@ -95,4 +95,13 @@ std::shared_ptr<Kernel> load_kernel(std::shared_ptr<Context> context, const std:
                                     specialization);
 }
 
+KernelVariants::KernelVariants(std::shared_ptr<Context> context, std::string name, uint32_t push_constant_bytes)
+    : context_(std::move(context)), name_(std::move(name)), push_bytes_(push_constant_bytes) {}
+
+const Kernel& KernelVariants::operator()(const std::vector<uint32_t>& specialization) {
+    auto& k = variants_[specialization];
+    if (!k) k = load_kernel(context_, name_, push_bytes_, specialization);
+    return *k;
+}
+
 }  // namespace vkf

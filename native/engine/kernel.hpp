@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <array>
+#include <map>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -44,6 +45,21 @@ private:
     VkPipeline pipeline_ = VK_NULL_HANDLE;
 
     void destroy();
+};
+
+// Variants of one library kernel by specialisation constants, each created on first use
+// (lavapipe runs every branch of a kernel with masked lanes, taken or not, so options that a
+// constant decides cost nothing only when they are specialised away).
+class KernelVariants {
+public:
+    KernelVariants(std::shared_ptr<Context> context, std::string name, uint32_t push_constant_bytes);
+    const Kernel& operator()(const std::vector<uint32_t>& specialization);
+
+private:
+    std::shared_ptr<Context> context_;
+    std::string name_;
+    uint32_t push_bytes_;
+    std::map<std::vector<uint32_t>, std::shared_ptr<Kernel>> variants_;
 };
 
 // A kernel from the shader library (embedded SPIR-V, or VKFUSION_SHADER_DIR/<name>.spv).

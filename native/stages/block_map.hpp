@@ -58,6 +58,9 @@ public:
     const SparseDesc& desc() const { return desc_; }
     Context& context() const { return *context_; }
     uint32_t capacity() const { return capacity_; }
+    // Pool pages in use (1..4): the kernels reading the pool are specialised on it
+    // (TSDF_SLAB_COUNT of tsdf_voxel.glsl: one page needs no page selection per voxel).
+    uint32_t page_count() const { return static_cast<uint32_t>(tsdf_pages_.size()); }
     // The most blocks the pool may ever hold (max_blocks, or 4 pages).
     uint32_t max_capacity() const;
     // Blocks allocated, as of the last finished integration or upload.

@@ -30,10 +30,10 @@ constexpr uint32_t kMaxWorkgroups = 512;  // each loops over the blocks with thi
 
 SparseMarchingCubes::SparseMarchingCubes(std::shared_ptr<Context> context)
     : context_(std::move(context)),
-      classify_(load_kernel(context_, "sparse_mc_classify", sizeof(SparseMcPush), {BlockMap::kMaxPages})),
+      classify_(context_, "sparse_mc_classify", sizeof(SparseMcPush)),
+      vertices_(context_, "sparse_mc_vertices", sizeof(SparseMcPush)),
+      triangles_(context_, "sparse_mc_triangles", sizeof(SparseMcPush)),
       edges_(load_kernel(context_, "sparse_mc_edges", sizeof(SparseMcPush))),
-      vertices_(load_kernel(context_, "sparse_mc_vertices", sizeof(SparseMcPush), {BlockMap::kMaxPages})),
-      triangles_(load_kernel(context_, "sparse_mc_triangles", sizeof(SparseMcPush), {BlockMap::kMaxPages})),
       table_(make_case_table(context_)),
       scan_(context_, 1),
       output_(context_),
@@ -55,6 +55,7 @@ void SparseMarchingCubes::reserve_rows(uint32_t blocks) {
 HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     const SparseDesc& d = map.desc();
     const uint32_t blocks = map.allocated();
+    const uint32_t pages = std::max<uint32_t>(map.page_count(), 1);
     stage_ms_.clear();
     if (blocks == 0) return output_.download({}, d.color);
     reserve_rows(blocks);
@@ -67,7 +68,7 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     classify.insert(classify.end(), {rows_.get(), cells_.get(), table_.get()});
     stream_->begin();
     stream_->begin_stage("mc_classify");
-    stream_->dispatch(*classify_, classify, &p, sizeof(p), groups);
+    stream_->dispatch(classify_({pages}), classify, &p, sizeof(p), groups);
     stream_->barrier();
     stream_->begin_stage("mc_edges");
     stream_->dispatch(*edges_, {&map.keys(), &map.neighbors(), rows_.get(), cells_.get(), &scan_.counts()}, &p,
@@ -93,10 +94,10 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
                                        &output_.triangles(), table_.get()});
     stream_->begin();
     stream_->begin_stage("mc_vertices");
-    stream_->dispatch(*vertices_, vertices, &p, sizeof(p), groups);
+    stream_->dispatch(vertices_({pages}), vertices, &p, sizeof(p), groups);
     stream_->barrier();
     stream_->begin_stage("mc_triangles");
-    stream_->dispatch(*triangles_, triangles, &p, sizeof(p), groups);
+    stream_->dispatch(triangles_({pages}), triangles, &p, sizeof(p), groups);
     stream_->end_stage();
     stream_->submit();
     stream_->wait();

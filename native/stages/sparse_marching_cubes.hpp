@@ -13,6 +13,7 @@
 #include <string>
 
 #include "block_map.hpp"
+#include "kernel.hpp"
 #include "mesh_output.hpp"
 
 namespace vkf {
@@ -35,7 +36,8 @@ public:
 
 private:
     std::shared_ptr<Context> context_;
-    std::shared_ptr<Kernel> classify_, edges_, vertices_, triangles_;
+    KernelVariants classify_, vertices_, triangles_;  // by page count
+    std::shared_ptr<Kernel> edges_;
     std::shared_ptr<Buffer> table_, rows_, cells_, row_first_;
     uint64_t row_capacity_ = 0;
     PrefixScan scan_;

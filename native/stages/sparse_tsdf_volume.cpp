@@ -37,7 +37,7 @@ struct IntegratePush {
     float T_cam_world[16];
     float intr[4];
     float geom[4];            // voxel_m, truncation_m, max_weight, 0
-    uint32_t image_flags[4];  // W, H, flags, 0
+    uint32_t image[4];  // W, H, 0, 0
 };
 static_assert(sizeof(IntegratePush) == 112);
 
@@ -68,9 +68,11 @@ static_assert(sizeof(RaycastPush) == 128);
 
 // Counters of shaders/include/block_stats.glsl and their byte offsets in the stats buffer.
 constexpr uint32_t kStatVisible = 1, kStatClaims = 2, kStatDeferredA = 3, kStatDeferredB = 4, kStatNew = 5;
+constexpr uint32_t kStatSlowTiles = 9;
 constexpr uint64_t stat_offset(uint32_t stat) { return uint64_t(stat) * 4; }
 constexpr uint32_t kRetryRounds = 3;  // A -> B, B -> A, A -> B: the last round writes list B
 constexpr uint32_t kLoopGroups = 32;  // workgroups of the kernels that loop over a list
+constexpr uint32_t kListGroups = 64;  // workgroups of block_list (it loops over every allocated slot)
 // Workgroups of sparse_tsdf_integrate (as tsdf_integrate: lavapipe pays per workgroup).
 constexpr uint32_t kIntegrateGroups = 128;
 constexpr uint32_t kRangeTile = 8;  // sparse_raycast.comp / block_range.comp RANGE_TILE
@@ -83,24 +85,27 @@ constexpr uint32_t kMinHeadroom = 1024;  // blocks kept free ahead of the next f
 SparseTsdfVolume::SparseTsdfVolume(std::shared_ptr<Context> context, const SparseDesc& desc)
     : context_(std::move(context)),
       map_(std::make_shared<BlockMap>(context_, desc)),
-      request_(load_kernel(context_, "block_request", sizeof(RequestPush))),
+      request_(load_kernel(context_, "block_request", sizeof(RequestPush), {1, 0})),
+      claim_(load_kernel(context_, "block_request", sizeof(RequestPush), {1, 1})),
       retry_(load_kernel(context_, "block_retry", sizeof(RetryPush))),
       publish_(load_kernel(context_, "block_publish", sizeof(ParamsPush))),
       neighbors_(load_kernel(context_, "block_neighbors", sizeof(ParamsPush))),
-      integrate_(load_kernel(context_, "sparse_tsdf_integrate", sizeof(IntegratePush), {BlockMap::kMaxPages})),
       insert_(load_kernel(context_, "block_insert", sizeof(ParamsPush))),
+      list_(load_kernel(context_, "block_list", sizeof(ParamsPush))),
       range_(load_kernel(context_, "block_range", sizeof(RangePush))),
-      raycast_(load_kernel(context_, "sparse_raycast", sizeof(RaycastPush), {BlockMap::kMaxPages})),
-      gather_(load_kernel(context_, "block_gather", sizeof(GatherPush), {BlockMap::kMaxPages})),
-      shading_(context_, BlockMap::kMaxPages),
+      integrate_(context_, "sparse_tsdf_integrate", sizeof(IntegratePush)),
+      raycast_(context_, "sparse_raycast", sizeof(RaycastPush)),
+      gather_(context_, "block_gather", sizeof(GatherPush)),
       no_hint_(std::make_shared<Buffer>(context_, 4, MemoryKind::Device, "sparse raycast no-hint")) {}
 
 SparseTsdfVolume::~SparseTsdfVolume() = default;
 
+uint32_t SparseTsdfVolume::pages() const { return std::max<uint32_t>(map_->page_count(), 1); }
+
 void SparseTsdfVolume::record_publish(CommandStream& stream) {
     ParamsPush p{{frame_, map_->capacity(), map_->claims_capacity(), 0}};
-    stream.dispatch(*publish_, {&map_->table(), &map_->keys(), &map_->last_frame(), &map_->visible(), &map_->stats(),
-                                &map_->claims(), &map_->new_blocks()},
+    stream.dispatch(*publish_, {&map_->table(), &map_->keys(), &map_->last_frame(), &map_->stats(), &map_->claims(),
+                                &map_->new_blocks()},
                     &p, sizeof(p), kLoopGroups);
     stream.barrier();
 }
@@ -118,9 +123,9 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
                                          const std::array<float, 16>& T_world_cam) {
     const SparseDesc& d = map_->desc();
     const uint32_t mask = BlockMap::kTableEntries - 1;
-    std::vector<const Buffer*> alloc{&map_->table(),  &map_->keys(),   &map_->last_frame(), &map_->visible(),
-                                     &map_->stats(),  &map_->claims(), &map_->deferred(0), &map_->entry_keys()};
-    stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(8) - stat_offset(kStatVisible));
+    std::vector<const Buffer*> alloc{&map_->table(),  &map_->keys(),       &map_->last_frame(), &map_->stats(),
+                                     &map_->claims(), &map_->deferred(0), &map_->entry_keys()};
+    stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(kStatSlowTiles + 1) - stat_offset(kStatVisible));
     stream.barrier();
     RequestPush r{};
     to_column_major(T_world_cam, r.T_world_cam);
@@ -136,7 +141,10 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
     r.caps[2] = kStatDeferredA;
     std::vector<const Buffer*> request{&depth_m};
     request.insert(request.end(), alloc.begin(), alloc.end());
+    request.push_back(&tile_buffer(width, height));
     stream.dispatch_threads(*request_, request, &r, sizeof(r), (width + 1) / 2, (height + 1) / 2);
+    stream.barrier();
+    stream.dispatch(*claim_, request, &r, sizeof(r), kLoopGroups);
     stream.barrier();
     record_publish(stream);
     for (uint32_t round = 0; round < kRetryRounds; ++round) {
@@ -149,12 +157,15 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
                     {in ? kStatDeferredB : kStatDeferredA, stat_out, 0, 0}};
         std::vector<const Buffer*> retry{&map_->deferred(in)};
         retry.insert(retry.end(), alloc.begin(), alloc.end());
-        retry[7] = &map_->deferred(out);
+        retry[6] = &map_->deferred(out);
         stream.dispatch(*retry_, retry, &p, sizeof(p), kLoopGroups);
         stream.barrier();
         record_publish(stream);
     }
     record_neighbors(stream);
+    ParamsPush l{{frame_, 0, 0, 0}};
+    stream.dispatch(*list_, {&map_->last_frame(), &map_->visible(), &map_->stats()}, &l, sizeof(l), kListGroups);
+    stream.barrier();
 }
 
 void SparseTsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, const Buffer* color,
@@ -182,14 +193,14 @@ void SparseTsdfVolume::record_integrate(CommandStream& stream, const Buffer& dep
     p.geom[0] = d.voxel_size_m;
     p.geom[1] = d.truncation_m;
     p.geom[2] = d.max_weight;
-    p.image_flags[0] = width;
-    p.image_flags[1] = height;
-    p.image_flags[2] = (weighting == Weighting::CosDepth ? kFlagCosDepth : 0) | (color && d.color ? kFlagColor : 0);
+    p.image[0] = width;
+    p.image[1] = height;
+    const uint32_t flags = (weighting == Weighting::CosDepth ? kFlagCosDepth : 0) | (color && d.color ? kFlagColor : 0);
     std::vector<const Buffer*> buffers{&depth_m, color ? color : &depth_m, &map_->visible(), &map_->stats(),
                                        &map_->keys()};
     for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
     for (const Buffer* b : map_->color_bindings()) buffers.push_back(b);
-    stream.dispatch(*integrate_, buffers, &p, sizeof(p), kIntegrateGroups);
+    stream.dispatch(integrate_({pages(), flags}), buffers, &p, sizeof(p), kIntegrateGroups);
     stream.barrier();
     stream.copy(map_->stats(), map_->stats_readback(), BlockMap::kStats * 4);
     stream.end_stage();
@@ -229,6 +240,17 @@ void SparseTsdfVolume::grow_ahead() {
     if (map_->capacity() - map_->allocated() >= headroom || map_->capacity() >= map_->max_capacity()) return;
     uint32_t want = std::max(2 * map_->capacity(), map_->allocated() + headroom);
     map_->grow(std::min(want, map_->max_capacity()));  // a failure shows as pool_full in the next frame
+}
+
+const Buffer& SparseTsdfVolume::tile_buffer(uint32_t width, uint32_t height) {
+    auto key = std::make_pair(width, height);
+    auto it = tiles_.find(key);
+    if (it == tiles_.end()) {
+        uint64_t tiles = uint64_t((width + 1) / 2) * ((height + 1) / 2);
+        it = tiles_.emplace(key, std::make_shared<Buffer>(context_, tiles * 4, MemoryKind::Device, "request tiles"))
+                 .first;
+    }
+    return *it->second;
 }
 
 const Buffer& SparseTsdfVolume::range_buffer(uint32_t width, uint32_t height) {
@@ -289,7 +311,7 @@ void SparseTsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& tar
     for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
     buffers.push_back(hint_depth_m ? hint_depth_m : no_hint_.get());
     buffers.push_back(&range);
-    stream.dispatch_threads(*raycast_, buffers, &p, sizeof(p), targets.width, targets.height);
+    stream.dispatch_threads(raycast_({pages()}), buffers, &p, sizeof(p), targets.width, targets.height);
     stream.end_stage();
 }
 
@@ -300,7 +322,9 @@ void SparseTsdfVolume::record_render(CommandStream& stream, RenderTargets& targe
     if (mode == RenderMode::Color && !map_->desc().color)
         throw std::invalid_argument("mode 'color' needs a map with colour");
     record_raycast(stream, targets.raycast, pin.intrinsics, pin.T_world_cam, camera.near_m, camera.far_m);
-    shading_.record(stream, targets, camera, mode, light_dir, headlight, map_->tsdf_bindings(),
+    auto& shading = shading_[pages() - 1];
+    if (!shading) shading = std::make_unique<Shading>(context_, pages());
+    shading->record(stream, targets, camera, mode, light_dir, headlight, map_->tsdf_bindings(),
                     map_->color_bindings());
 }
 
@@ -324,7 +348,7 @@ std::vector<uint32_t> SparseTsdfVolume::gather(const std::array<int32_t, 3>& ori
         std::vector<const Buffer*> buffers{staging.get(), &map_->table(), &map_->keys()};
         for (const Buffer* b : color ? map_->color_bindings() : map_->tsdf_bindings()) buffers.push_back(b);
         stream.begin();
-        stream.dispatch_threads(*gather_, buffers, &p, sizeof(p), static_cast<uint32_t>(slice * n));
+        stream.dispatch_threads(gather_({pages()}), buffers, &p, sizeof(p), static_cast<uint32_t>(slice * n));
         stream.submit();
         stream.wait();
         staging->download(out.data() + slice * z, slice * n * 4);

@@ -6,10 +6,11 @@
 //
 // An integration (record_integrate, shaders/block_*.comp then sparse_tsdf_integrate.comp):
 // block_request requests the blocks the depth image's truncation band can reach (the dense
-// map's brick-marking rule on the world block grid), block_publish allocates the new ones,
+// map's brick-marking rule on the world block grid; pixel blocks that reach a missing block are
+// requested again by its claiming variant), block_publish allocates the new ones,
 // block_retry rounds settle requests that met a claim in progress, block_neighbors links the new
-// blocks to their neighbours, and the listed (visible) blocks are integrated with the dense map's
-// per-voxel rule. After the submission, finish_integration() reads the counters: when the pool or
+// blocks to their neighbours, block_list lists the requested (visible) blocks, and those are
+// integrated with the dense map's per-voxel rule. After the submission, finish_integration() reads the counters: when the pool or
 // a list ran full it grows them and returns false, and the caller records the same integration
 // again, which integrates only the blocks still missing (the frame id is kept until an
 // integration completes). When the pool cannot grow (max_blocks, or the device's memory), the
@@ -24,6 +25,7 @@
 #include <vector>
 
 #include "block_map.hpp"
+#include "kernel.hpp"
 #include "surface_prediction.hpp"
 #include "tsdf_volume.hpp"
 
@@ -74,10 +76,12 @@ public:
 private:
     std::shared_ptr<Context> context_;
     std::shared_ptr<BlockMap> map_;
-    std::shared_ptr<Kernel> request_, retry_, publish_, neighbors_, integrate_, insert_, range_, raycast_, gather_;
-    Shading shading_;
+    std::shared_ptr<Kernel> request_, claim_, retry_, publish_, neighbors_, insert_, list_, range_;
+    KernelVariants integrate_, raycast_, gather_;  // by page count (and the integration's options)
+    std::array<std::unique_ptr<Shading>, BlockMap::kMaxPages> shading_;  // per page count
     std::shared_ptr<Buffer> no_hint_;
     std::map<std::pair<uint32_t, uint32_t>, std::shared_ptr<Buffer>> ranges_;  // per image size
+    std::map<std::pair<uint32_t, uint32_t>, std::shared_ptr<Buffer>> tiles_;   // per image size
     IntegrationStats stats_;
     uint32_t frame_ = 0;           // id of the frame being integrated (block_alloc.glsl last_frame)
     bool frame_complete_ = true;   // the next record_integrate starts a new frame
@@ -91,7 +95,9 @@ private:
     void record_publish(CommandStream& stream);
     void record_neighbors(CommandStream& stream);
     const Buffer& range_buffer(uint32_t width, uint32_t height);
+    const Buffer& tile_buffer(uint32_t width, uint32_t height);
     void grow_ahead();
+    uint32_t pages() const;
 };
 
 }  // namespace vkf

@@ -33,7 +33,7 @@ struct IntegratePush {
     float T_cam_world[16];
     float intr[4];
     float grid[4];
-    uint32_t res_flags[4];
+    uint32_t res[4];  // X, Y, Z, 0
     uint32_t image[2];
     float truncation_m;
     float max_weight;
@@ -73,7 +73,7 @@ TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
       grid_(std::make_shared<VoxelGrid>(context_, desc)),
       brick_mark_(load_kernel(context_, "tsdf_brick_mark", sizeof(BrickMarkPush), {grid_->slab_count()})),
       brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush), {grid_->slab_count()})),
-      integrate_(load_kernel(context_, "tsdf_integrate", sizeof(IntegratePush), {grid_->slab_count()})),
+      integrate_(context_, "tsdf_integrate", sizeof(IntegratePush)),
       raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush), {grid_->slab_count()})),
       shading_(context_, grid_->slab_count()),
       brick_marks_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
@@ -98,8 +98,8 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     IntegratePush p{};
     to_column_major(rigid_inverse(T_world_cam), p.T_cam_world);
     std::copy(intrinsics.begin(), intrinsics.end(), p.intr);
-    grid_push(d, p.grid, p.res_flags);
-    p.res_flags[3] = (weighting == Weighting::CosDepth ? kFlagCosDepth : 0) | (color && d.color ? kFlagColor : 0);
+    grid_push(d, p.grid, p.res);
+    const uint32_t flags = (weighting == Weighting::CosDepth ? kFlagCosDepth : 0) | (color && d.color ? kFlagColor : 0);
     p.image[0] = width;
     p.image[1] = height;
     p.truncation_m = d.truncation_m;
@@ -129,7 +129,8 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     stream.dispatch_threads(*brick_compact_, {brick_marks_.get(), brick_list_.get(), brick_count_.get()}, &compact,
                             sizeof(compact), compact.brick_count);
     stream.barrier();
-    stream.dispatch(*integrate_, buffers, &p, sizeof(p), static_cast<uint32_t>(std::min(bricks, kIntegrateGroups)));
+    stream.dispatch(integrate_({grid_->slab_count(), flags}), buffers, &p, sizeof(p),
+                    static_cast<uint32_t>(std::min(bricks, kIntegrateGroups)));
     stream.end_stage();
 }
 

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "kernel.hpp"
 #include "surface_prediction.hpp"
 #include "voxel_grid.hpp"
 
@@ -58,7 +59,7 @@ private:
     std::shared_ptr<VoxelGrid> grid_;
     std::shared_ptr<Kernel> brick_mark_;
     std::shared_ptr<Kernel> brick_compact_;
-    std::shared_ptr<Kernel> integrate_;
+    mutable KernelVariants integrate_;  // by slab count and the integration's options
     std::shared_ptr<Kernel> raycast_;
     Shading shading_;
     std::shared_ptr<Buffer> brick_marks_;  // uint per brick: 1 = the frame may change it

@@ -13,6 +13,9 @@
 
 const uint FLAG_COS_DEPTH = 1u;   // w_obs = |cos θ| / depth instead of 1
 const uint FLAG_COLOR = 2u;       // integrate colour
+// The integration's options (FLAG_*), a specialisation constant: on lavapipe an option decided at
+// run time costs its code on every voxel whether it is on or not.
+layout(constant_id = 1) const uint INTEGRATE_FLAGS = 0u;
 const float COLOR_WEIGHT_SCALE = 8.0;  // the colour weight is stored in the alpha byte in 1/8 units
 
 float depth_at(ivec2 px);
@@ -40,7 +43,7 @@ float cos_depth_weight(vec4 intr, ivec2 image, ivec2 px, float depth) {
 }
 
 // The observation of the voxel at camera point p_c; false when the rule leaves the voxel alone.
-bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, uint flags, out Observation o) {
+bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, out Observation o) {
     o = Observation(ivec2(0), 0.0, 0.0, false);
     if (p_c.z <= 0.0) return false;
     o.px = ivec2(floor(project(intr, p_c) + 0.5));
@@ -48,7 +51,7 @@ bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, uint flags, o
     float depth = depth_at(o.px);
     o.sdf = depth - p_c.z;
     if (!(depth > 0.0) || o.sdf < -truncation_m) return false;
-    o.w_obs = (flags & FLAG_COS_DEPTH) != 0u ? cos_depth_weight(intr, image, o.px, depth) : 1.0;
+    o.w_obs = (INTEGRATE_FLAGS & FLAG_COS_DEPTH) != 0u ? cos_depth_weight(intr, image, o.px, depth) : 1.0;
     o.band = o.sdf <= truncation_m;
     return o.w_obs > 0.0;
 }
