@@ -62,26 +62,45 @@ const float BRICK_EXIT_MARGIN = 0.01;  // voxels past the exit of an unallocated
 
 float hint_at(ivec2 px) { return hint_depth_m[uint(px.y) * (pc.image.x & 0xffffu) + uint(px.x)]; }
 
-// The block `b` as a BlockRef, through `near`'s neighbours when b is beside it, else the hash.
-BlockRef block_ref(BlockRef near, ivec3 b) {
+const uint UNRESOLVED = 0xfffffffeu;  // a BlockRef slot not looked up yet (resolve() does)
+
+// The block `b` as a BlockRef through `near`'s neighbours when b is beside it, else UNRESOLVED:
+// no hash lookup here, so that the sampling loops (which lavapipe runs for every lane, taken
+// branches or not) carry none.
+BlockRef near_ref(BlockRef near, ivec3 b) {
     ivec3 d = b - near.block;
     if (all(equal(d, ivec3(0)))) return near;
-    if (near.slot != NO_BLOCK && all(lessThanEqual(abs(d), ivec3(1)))) return BlockRef(b, neighbor_slot(near, d));
-    return BlockRef(b, find_block(b, pc.image.y));
+    bool beside = near.slot < UNRESOLVED && all(lessThanEqual(abs(d), ivec3(1)));
+    return BlockRef(b, beside ? neighbor_slot(near, d) : UNRESOLVED);
 }
 
-// Trilinear TSDF at p_w (tsdf_sample.glsl rule); `anchor` is updated to the block of the lowest
-// corner voxel; false where that block is unallocated or no corner is observed.
+// `near_ref`, then the hash when that left the slot unresolved.
+BlockRef block_ref(BlockRef near, ivec3 b) {
+    BlockRef r = near_ref(near, b);
+    if (r.slot == UNRESOLVED) r.slot = find_block(b, pc.image.y);
+    return r;
+}
+
+// Trilinear TSDF at p_w (tsdf_sample.glsl rule); `anchor` moves to the block of the lowest corner
+// voxel (UNRESOLVED when that is not beside it); false where that block is not known allocated or
+// no corner is observed.
 bool sample_sparse(inout BlockRef anchor, vec3 p_w, out float f) {
     f = 0.0;
     vec3 c = p_w / pc.geom.x - 0.5;
     vec3 c0 = floor(c);
     ivec3 v0 = ivec3(c0);
-    anchor = block_ref(anchor, block_of_voxel(v0));
-    if (anchor.slot == NO_BLOCK) return false;
+    anchor = near_ref(anchor, block_of_voxel(v0));
+    if (anchor.slot >= UNRESOLVED) return false;
     uint v[8];
     for (uint n = 0u; n < 8u; ++n) v[n] = load_world_voxel(anchor, v0 + ivec3(n & 1u, (n >> 1) & 1u, n >> 2));
     return trilinear_observed(v, c - c0, f);
+}
+
+// As sample_sparse, resolving the block through the hash when needed.
+bool sample_resolved(inout BlockRef anchor, vec3 p_w, out float f) {
+    vec3 c0 = floor(p_w / pc.geom.x - 0.5);
+    anchor = block_ref(anchor, block_of_voxel(ivec3(c0)));
+    return sample_sparse(anchor, p_w, f);
 }
 
 bool gradient_sparse(BlockRef anchor, vec3 p_w, out vec3 grad) {
@@ -91,7 +110,7 @@ bool gradient_sparse(BlockRef anchor, vec3 p_w, out vec3 grad) {
         vec3 h = vec3(0.0);
         h[a] = pc.geom.x;
         BlockRef ap = anchor, am = anchor;
-        if (!sample_sparse(ap, p_w + h, fp) || !sample_sparse(am, p_w - h, fm)) return false;
+        if (!sample_resolved(ap, p_w + h, fp) || !sample_resolved(am, p_w - h, fm)) return false;
         grad[a] = fp - fm;
     }
     return true;
@@ -101,7 +120,7 @@ bool gradient_sparse(BlockRef anchor, vec3 p_w, out vec3 grad) {
 float refine(inout BlockRef anchor, vec3 c, vec3 d, float z0, float f0, float z1, float f1) {
     float z_hit = z0 + (z1 - z0) * f0 / (f0 - f1);
     float f_hit;
-    if (!sample_sparse(anchor, c + z_hit * d, f_hit) || f_hit == 0.0) return z_hit;
+    if (!sample_resolved(anchor, c + z_hit * d, f_hit) || f_hit == 0.0) return z_hit;
     if (f_hit > 0.0) return z_hit + (z1 - z_hit) * f_hit / (f_hit - f1);
     return z0 + (z_hit - z0) * f0 / (f0 - f_hit);
 }
@@ -124,9 +143,9 @@ float march(inout BlockRef anchor, vec3 c, vec3 d, vec2 window) {
     vec3 inv_dv = mix(vec3(1.0e30), 1.0 / dv, notEqual(dv, vec3(0.0)));
     vec3 exit_face = mix(vec3(0.0), vec3(BRICK_SIZE), greaterThan(dv, vec3(0.0)));
     float margin = BRICK_EXIT_MARGIN / length(dv);
-    float z = window.x, z_prev = 0.0, f_prev = 0.0, f;
-    bool prev_ok = false;
-    while (z <= window.y) {
+    float z = window.x, z_prev = 0.0, f_prev = 0.0, f = 0.0;
+    bool prev_ok = false, crossed = false;
+    while (z <= window.y && !crossed) {
         while (z <= window.y) {
             ivec3 b;
             float z_exit = block_exit(o, dv, inv_dv, exit_face, z, b);
@@ -137,8 +156,9 @@ float march(inout BlockRef anchor, vec3 c, vec3 d, vec2 window) {
         }
         while (z <= window.y) {
             bool ok = sample_sparse(anchor, c + z * d, f);
-            if (anchor.slot == NO_BLOCK) break;
-            if (ok && prev_ok && f_prev > 0.0 && f <= 0.0) return refine(anchor, c, d, z_prev, f_prev, z, f);
+            if (anchor.slot >= UNRESOLVED) break;  // unallocated or not looked up yet: the skip loop
+            crossed = ok && prev_ok && f_prev > 0.0 && f <= 0.0;
+            if (crossed) break;
             if (ok && prev_ok && f_prev < 0.0 && f > 0.0) return 0.0;
             prev_ok = ok;
             f_prev = f;
@@ -146,7 +166,7 @@ float march(inout BlockRef anchor, vec3 c, vec3 d, vec2 window) {
             z += (ok && f > 0.0 ? max(voxel, 0.8 * f * pc.geom.y) : voxel) * per_metre;
         }
     }
-    return 0.0;
+    return crossed ? refine(anchor, c, d, z_prev, f_prev, z, f) : 0.0;
 }
 
 // Camera-z window of the pixel: the depth limits, the tile's block range, the hint.
@@ -180,7 +200,7 @@ void main() {
     if (z > 0.0 && gradient_sparse(anchor, c + z * d, grad) && dot(grad, grad) > 0.0) {
         vec3 p = c + z * d;
         ivec3 v = ivec3(floor(p / pc.geom.x));
-        BlockRef hit = block_ref(anchor, block_of_voxel(v));
+        BlockRef hit = block_ref(anchor, block_of_voxel(v));  // NO_BLOCK when unallocated
         vertex_w[index] = vec4(p, 1.0);
         normal_w[index] = vec4(normalize(grad), 1.0);
         depth_m[index] = z;

@@ -1,17 +1,27 @@
-"""vkfusion vs Open3D dense SLAM on the same frames: speed, per-stage GPU time, memory, accuracy.
+"""vkfusion vs Open3D dense SLAM on the same frames at the same voxel size, truncation and depth range:
+speed, per-stage GPU time, memory, accuracy, and mesh quality where the scene's true surface is known.
 
-    OPENBLAS_NUM_THREADS=1 python tools/bench.py SEQUENCE [--frames N] [--rounds R] [--out DIR]
+    OPENBLAS_NUM_THREADS=1 python tools/bench.py SEQUENCE [--frames N] [--rounds R] [--voxel M]
+        [--truncation-voxels T] [--depth-max M] [--map sparse|dense] [--out DIR]
 
 SEQUENCE is a data folder (any format vkfusion.loaders.open reads, e.g. a 7-Scenes sequence) or
 `synthetic` (vkfusion's synthetic room, N frames at 640x480, default 300), which is rendered once
 to a temporary 7-Scenes-layout folder of 16-bit millimetre PNGs so that both engines decode files.
 Each of the R rounds (default 3) runs each engine once, in its own subprocess (so the peak RSS,
 ru_maxrss of the child, is that engine's alone), alternating which goes first. Both time the
-whole sequence by wall clock with the depth PNG decoding inside the loop.
+whole sequence by wall clock with the depth PNG decoding inside the loop, from before the engine
+is created (its start-up counts) to after the last frame; the mesh is extracted afterwards,
+untimed, for the quality figures.
 
-vkfusion: KinectFusion with FusionConfig defaults except a volume covering the scene at
---voxel (vkfusion/eval/scene_volume.py), colour off, depth_max_m=3.0. Open3D: tools/bench_open3d.py
-(its dense_slam defaults). ATE: vkfusion.eval.metrics.ate, SE(3)-aligned, index-matched frames.
+Like with like: both engines fuse with voxel edge --voxel (default Open3D's 3/512 m), truncation
+--truncation-voxels voxels (default vkfusion's default truncation at that voxel size, 4 voxels
+and at least 2.5 cm, expressed in voxels) and depths up to --depth-max (default FusionConfig's);
+every value is printed in the table. Nothing from ground truth shapes either run: vkfusion runs
+FusionConfig defaults otherwise (the sparse map; --map dense for the dense box placed by the
+defaults), Open3D its dense_slam example (tools/bench_open3d.py). Ground truth only scores: ATE
+(vkfusion.eval.metrics.ate, SE(3)-aligned, index-matched frames) and, for the synthetic room, mesh
+accuracy (median distance of the mesh's vertices to the true surface) and completeness (share of
+points sampled on the true surface every 1 cm that lie within 2 cm of the mesh).
 Prints a markdown table and writes DIR/bench.md and DIR/bench.json (every number, per round,
 and the machine: CPU model, cores, Vulkan device, Open3D version).
 """
@@ -35,8 +45,9 @@ import numpy as np
 from vkfusion.run import stage_means
 
 TOOLS = Path(__file__).resolve().parent
-DEPTH_MAX_M = 3.0
+OPEN3D_VOXEL_M = 3.0 / 512  # Open3D's dense_slam default voxel (its default_config.yml writes 0.0058)
 SYNTHETIC_DEFAULT_FRAMES = 300
+COMPLETENESS_M = 0.02  # a true-surface point counts as reconstructed within this distance of the mesh
 ENGINES = ("vkfusion", "open3d")
 
 
@@ -64,8 +75,9 @@ def summarize(rounds: Sequence[dict]) -> dict:
         rs = [r[engine] for r in rounds]
         e = {"fps": spread([r["fps"] for r in rs]), "peak_rss_mib": spread([r["peak_rss_mib"] for r in rs]),
              "frames": rs[0]["frames"], "tracked": spread([r["tracked"] for r in rs])}
-        ates = [r.get("ate_rmse_m") for r in rs]
-        e["ate_rmse_m"] = spread(ates) if all(a is not None for a in ates) else None
+        for key in ("ate_rmse_m", "mesh_accuracy_m", "mesh_completeness"):
+            values = [r.get(key) for r in rs]
+            e[key] = spread(values) if all(v is not None for v in values) else None
         if engine == "vkfusion":
             stages = sorted({k for r in rs for k in r["stage_ms"]})
             e["stage_ms"] = {k: statistics.median([r["stage_ms"][k] for r in rs if k in r["stage_ms"]])
@@ -100,6 +112,11 @@ def format_table(summary: dict, info: dict) -> str:
         f"| peak RSS (MiB) | {_med(vk['peak_rss_mib'], '.0f')} | {_med(o3['peak_rss_mib'], '.0f')} |",
         f"| ATE RMSE (cm) | {_med(vk['ate_rmse_m'], '.2f', 100.0)} | {_med(o3['ate_rmse_m'], '.2f', 100.0)} |",
         f"| frames tracked | {vk['tracked']['min']:.0f}/{vk['frames']} | {o3['tracked']['min']:.0f}/{o3['frames']} |",
+        f"| mesh accuracy: median distance to the true surface (mm) | {_med(vk.get('mesh_accuracy_m'), '.2f', 1000.0)} "
+        f"| {_med(o3.get('mesh_accuracy_m'), '.2f', 1000.0)} |",
+        f"| mesh completeness: true surface within {COMPLETENESS_M * 100:g} cm of the mesh (%) | "
+        f"{_med(vk.get('mesh_completeness'), '.1f', 100.0)} | {_med(o3.get('mesh_completeness'), '.1f', 100.0)} |",
+        f"| voxel, truncation, depth range (both) | {info.get('fusion', '?')} | |",
         f"| map | {info.get('vkfusion_volume', '?')} | {info.get('open3d_volume', '?')} |",
         f"| **fps ratio vkfusion / Open3D** | **{ratio['median']:.2f}** (min–max {ratio['min']:.2f}–{ratio['max']:.2f}) | |",
         "",
@@ -131,8 +148,9 @@ def open_sequence(sequence: str, frames: Optional[int]):
     return loader, [str(files[i]) for i in selected]
 
 
-def render_synthetic(n_frames: int, folder: Path, width: int = 640, height: int = 480) -> Path:
-    """Write vkfusion's synthetic room as a 7-Scenes folder (depth mm PNG, pose.txt, intrinsics)."""
+def render_synthetic(n_frames: int, folder: Path, width: int = 640, height: int = 480):
+    """Write vkfusion's synthetic room as a 7-Scenes folder (depth mm PNG, pose.txt, intrinsics);
+    -> (folder, the room's true surface as a trimesh in the first camera's frame, both engines' world)."""
     from PIL import Image
     from vkfusion.loaders import SyntheticLoader
 
@@ -143,7 +161,7 @@ def render_synthetic(n_frames: int, folder: Path, width: int = 640, height: int 
         mm = np.where(frame.depth_m > 0, np.round(frame.depth_m * 1000.0), 0).clip(0, 65534).astype(np.uint16)
         Image.fromarray(mm).save(folder / f"frame-{frame.index:06d}.depth.png")
         np.savetxt(folder / f"frame-{frame.index:06d}.pose.txt", frame.T_world_cam_gt)
-    return folder
+    return folder, loader.sequence.true_mesh_cam0()
 
 
 def ground_truth(loader) -> list:
@@ -172,18 +190,17 @@ def peak_rss_mib() -> float:
 
 
 def run_vkfusion(spec: dict) -> dict:
-    """KinectFusion over the spec's sequence; wall clock over the loop (PNG decoding included)."""
-    from vkfusion import loaders
+    """KinectFusion over the spec's sequence; wall clock from before KinectFusion is created to after
+    the last frame (PNG decoding included); then the mesh, untimed, to spec["mesh_path"]."""
     from vkfusion.config import FusionConfig
     from vkfusion.fusion import KinectFusion
 
     loader, files = open_sequence(spec["sequence"], spec.get("frames"))
     if files != spec["depth_files"]:
         raise SystemExit("vkfusion child: the loader selected other frames than the parent")
-    config = FusionConfig(**spec["vkfusion_config"])
-    fusion = KinectFusion(loader.intrinsics, config)
     poses, stages, tracked = [], [], 0
     start = time.perf_counter()
+    fusion = KinectFusion(loader.intrinsics, FusionConfig(**spec["vkfusion_config"]))
     for frame in loader:
         result = fusion.process(frame)
         poses.append(result.T_world_cam)
@@ -194,10 +211,29 @@ def run_vkfusion(spec: dict) -> dict:
                   file=sys.stderr, flush=True)
     wall = time.perf_counter() - start
     n = len(poses)
+    fusion.extract_mesh().export(spec["mesh_path"])
     return {"engine": "vkfusion", "frames": n, "wall_s": wall, "fps": n / wall if wall > 0 else 0.0,
             "poses": np.asarray(poses).tolist(), "tracked": tracked, "stage_ms": stage_means(stages),
-            "vulkan_device": fusion.device_name, "skipped": len(loader.skipped),
+            "vulkan_device": fusion.device_name, "skipped": len(loader.skipped), "map": fusion.volume.summary(),
             "peak_rss_mib": peak_rss_mib()}
+
+
+def mesh_quality(mesh_path: Path, true_mesh, spacing_m: float = 0.01) -> dict:
+    """Accuracy (median distance of the mesh's vertices to the true surface, m) and completeness
+    (share of points sampled every spacing_m on the true surface within COMPLETENESS_M of the mesh)."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    mesh = trimesh.load(mesh_path, force="mesh")
+    if len(mesh.vertices) == 0:
+        return {"mesh_accuracy_m": None, "mesh_completeness": 0.0}
+    vertices = np.asarray(mesh.vertices)
+    _, accuracy, _ = trimesh.proximity.closest_point(true_mesh, vertices[:: max(1, len(vertices) // 200000)])
+    n = max(1000, int(true_mesh.area / spacing_m**2))
+    samples, _ = trimesh.sample.sample_surface_even(true_mesh, n, seed=0)
+    near = trimesh.sample.sample_surface(mesh, 4 * n, seed=1)[0] if len(mesh.faces) else vertices
+    distance, _ = cKDTree(np.concatenate([near, vertices])).query(samples)
+    return {"mesh_accuracy_m": float(np.median(accuracy)), "mesh_completeness": float(np.mean(distance <= COMPLETENESS_M))}
 
 
 def run_child(engine: str, spec_path: Path, result_path: Path) -> dict:
@@ -234,10 +270,9 @@ def git_commit() -> Optional[str]:
         return None
 
 
-def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m: float, progress: bool,
-          label: Optional[str] = None) -> dict:
+def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m: float, truncation_voxels: float,
+          depth_max_m: float, map_kind: str, progress: bool, label: Optional[str] = None, true_mesh=None) -> dict:
     sys.path.insert(0, str(TOOLS))
-    from vkfusion.eval.scene_volume import config_fields, covering_volume
     from bench_open3d import DEFAULTS as O3D
 
     out.mkdir(parents=True, exist_ok=True)
@@ -245,43 +280,51 @@ def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m:
     k = loader.intrinsics
     print(f"{sequence}: {len(files)} frames {k.width}x{k.height}, depth scale {loader.depth_scale:g}", flush=True)
     gt = ground_truth(loader)
-    fit = covering_volume(loader, voxel_m, depth_max_m=DEPTH_MAX_M)
-    print(f"vkfusion volume: {fit.describe()}", flush=True)
+    truncation_m = truncation_voxels * voxel_m
+    vk_config = {"map": map_kind, "voxel_size_m": voxel_m, "truncation_m": truncation_m, "depth_max_m": depth_max_m,
+                 "color": False}
+    o3d_settings = {"voxel_size": voxel_m, "trunc_voxel_multiplier": truncation_voxels, "depth_max": depth_max_m}
     spec = {"sequence": str(sequence), "frames": frames, "depth_files": files, "depth_scale": loader.depth_scale,
             "intrinsics": [k.width, k.height, k.fx, k.fy, k.cx, k.cy], "progress": progress,
-            "vkfusion_config": config_fields(fit, depth_max_m=DEPTH_MAX_M), "open3d_settings": {}}
+            "vkfusion_config": vk_config, "open3d_settings": o3d_settings}
     spec_path = out / "bench_spec.json"
-    spec_path.write_text(json.dumps(spec))
     results = []
     for r in range(rounds):
         order = ENGINES if r % 2 == 0 else ENGINES[::-1]
         got = {}
         for engine in order:
+            spec["mesh_path"] = str(out / f"mesh_{engine}.ply")
+            spec_path.write_text(json.dumps(spec))
             res = run_child(engine, spec_path, out / f"result_{engine}.json")
             res["ate_rmse_m"] = ate_rmse(gt, res["poses"])
+            if true_mesh is not None:
+                res.update(mesh_quality(Path(spec["mesh_path"]), true_mesh))
             ate = res["ate_rmse_m"]
+            quality = (f", mesh accuracy {1000 * res['mesh_accuracy_m']:.2f} mm, completeness "
+                       f"{100 * res['mesh_completeness']:.1f} %" if res.get("mesh_accuracy_m") is not None else "")
             print(f"round {r + 1}/{rounds} {engine}: {res['fps']:.2f} fps, peak RSS {res['peak_rss_mib']:.0f} MiB, "
-                  f"ATE {'n/a' if ate is None else f'{100 * ate:.2f} cm'}, tracked {res['tracked']}/{res['frames']}",
-                  flush=True)
+                  f"ATE {'n/a' if ate is None else f'{100 * ate:.2f} cm'}, tracked {res['tracked']}/{res['frames']}"
+                  f"{quality}", flush=True)
             got[engine] = res
         results.append(got)
     summary = summarize(results)
     info = machine_info()
+    vk_map = results[0]["vkfusion"]["map"]
+    map_text = (f"sparse 8³ blocks grown on demand ({vk_map['allocated_blocks']} blocks, "
+                f"{vk_map['map_memory_bytes'] / 2**20:.0f} MiB device memory)" if vk_map["map"] == "sparse" else
+                f"dense {'×'.join(map(str, vk_map['volume_resolution']))} box (FusionConfig placement)")
     info.update({"sequence": label or Path(sequence).name,
                  "width": k.width, "height": k.height,
                  "vulkan_device": results[0]["vkfusion"]["vulkan_device"],
                  "open3d_version": results[0]["open3d"]["open3d_version"], "vkfusion_commit": git_commit(),
-                 "vkfusion_volume": f"{'×'.join(map(str, fit.resolution))} dense, {100 * voxel_m:g} cm voxels",
-                 "open3d_volume": f"hashed {O3D['block_resolution']}³ blocks ×{O3D['block_count']}, "
-                                  f"{100 * O3D['voxel_size']:g} cm voxels"})
+                 "fusion": f"{1000 * voxel_m:.3g} mm, {truncation_voxels:.3g} voxels ({100 * truncation_m:.3g} cm), "
+                           f"depth up to {depth_max_m:g} m",
+                 "vkfusion_volume": map_text,
+                 "open3d_volume": f"hashed {O3D['block_resolution']}³ blocks ×{O3D['block_count']}"})
     table = format_table(summary, info)
     (out / "bench.md").write_text(table)
     report = {"machine": info, "sequence": label or str(sequence), "frames": len(files), "rounds": rounds,
-              "summary": summary,
-              "vkfusion_volume": {"resolution": list(fit.resolution), "size_m": list(fit.size_m),
-                                  "origin_m": list(fit.origin_m), "voxel_size_m": voxel_m,
-                                  "margin_m": fit.margin_m, "one_slab": fit.one_slab},
-              "vkfusion_config": spec["vkfusion_config"], "open3d_settings": {**O3D},
+              "summary": summary, "vkfusion_config": vk_config, "open3d_settings": {**O3D, **o3d_settings},
               "open3d_color": results[0]["open3d"]["color"],
               "per_round": [{e: {k_: v for k_, v in res.items() if k_ != "poses"} for e, res in rr.items()}
                             for rr in results]}
@@ -296,28 +339,38 @@ def main() -> None:
         result = run_vkfusion(json.loads(Path(sys.argv[2]).read_text()))
         Path(sys.argv[3]).write_text(json.dumps(result))
         return
+    from vkfusion.config import FusionConfig, default_truncation_m
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sequence", help="data folder, or 'synthetic'")
     ap.add_argument("--frames", type=int, default=None,
                     help=f"first N frames (default: all; synthetic: {SYNTHETIC_DEFAULT_FRAMES})")
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--out", default="bench-out", help="output folder (default bench-out)")
-    ap.add_argument("--voxel", type=float, default=0.01, help="vkfusion voxel edge in metres (default 0.01)")
+    ap.add_argument("--voxel", type=float, default=OPEN3D_VOXEL_M, help="voxel edge in metres for both (default 3/512)")
+    ap.add_argument("--truncation-voxels", type=float, default=None,
+                    help="truncation in voxels for both (default vkfusion's default truncation at --voxel)")
+    ap.add_argument("--depth-max", type=float, default=FusionConfig().depth_max_m,
+                    help="ignore depth beyond M metres, both engines (default FusionConfig's)")
+    ap.add_argument("--map", choices=("sparse", "dense"), default="sparse", help="vkfusion's map (default sparse)")
     ap.add_argument("--progress", action="store_true", help="print frame rates every 50 frames")
     args = ap.parse_args()
     if args.rounds < 1 or (args.frames is not None and args.frames < 3):
         ap.error("need --rounds >= 1 and --frames >= 3")
+    truncation_voxels = args.truncation_voxels or default_truncation_m(args.voxel) / args.voxel
     out = Path(args.out)
+    common = dict(rounds=args.rounds, out=out, voxel_m=args.voxel, truncation_voxels=truncation_voxels,
+                  depth_max_m=args.depth_max, map_kind=args.map, progress=args.progress)
     if args.sequence == "synthetic":
         n = args.frames or SYNTHETIC_DEFAULT_FRAMES
         with tempfile.TemporaryDirectory(prefix="vkfusion-bench-synthetic-") as tmp:
             t = time.perf_counter()
-            folder = render_synthetic(n, Path(tmp) / "synthetic-room")
+            folder, true_mesh = render_synthetic(n, Path(tmp) / "synthetic-room")
             print(f"rendered {n} synthetic frames to {folder} in {time.perf_counter() - t:.0f} s", flush=True)
-            result = bench(str(folder), n, args.rounds, out, args.voxel, args.progress,
-                           label=f"synthetic room ({n} frames rendered to 16-bit PNG)")
+            result = bench(str(folder), n, label=f"synthetic room ({n} frames rendered to 16-bit PNG)",
+                           true_mesh=true_mesh, **common)
     else:
-        result = bench(args.sequence, args.frames, args.rounds, out, args.voxel, args.progress)
+        result = bench(args.sequence, args.frames, **common)
     print()
     print(result["table"], end="")
     print(f"\nwrote {out / 'bench.md'} and {out / 'bench.json'}")

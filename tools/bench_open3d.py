@@ -45,17 +45,19 @@ def peak_rss_mib() -> float:
 
 
 def run_open3d(depth_files, intrinsics, depth_scale: float, settings: dict = DEFAULTS,
-               progress: bool = False) -> dict:
+               progress: bool = False, mesh_path=None) -> dict:
     """Dense SLAM over `depth_files` (paths of 16-bit depth images, in order).
 
-    intrinsics: (width, height, fx, fy, cx, cy). Returns frames, wall_s (the whole loop, image
-    reading included), fps, poses ((N, 4, 4) list, camera-to-world, world = first camera),
-    failed (frames whose tracking raised; they keep the previous pose), open3d_version.
+    intrinsics: (width, height, fx, fy, cx, cy). Returns frames, wall_s (from before the model is
+    created to after the last frame, image reading included), fps, poses ((N, 4, 4) list,
+    camera-to-world, world = first camera), failed (frames whose tracking raised; they keep the
+    previous pose), open3d_version. mesh_path: where to write the model's mesh afterwards (untimed).
     """
     import open3d as o3d
     import open3d.core as o3c
 
     s = {**DEFAULTS, **settings}
+    start = time.perf_counter()
     width, height, fx, fy, cx, cy = intrinsics
     device = o3c.Device(s["device"])
     K = o3c.Tensor(np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]))
@@ -66,7 +68,6 @@ def run_open3d(depth_files, intrinsics, depth_scale: float, settings: dict = DEF
     raycast_frame = o3d.t.pipelines.slam.Frame(int(height), int(width), K, device)
     color = o3d.t.geometry.Image(o3c.Tensor(np.full((int(height), int(width), 3), 128, np.uint8))).to(device)
     poses, failed = [], []
-    start = time.perf_counter()
     for i, path in enumerate(depth_files):
         depth = o3d.t.io.read_image(str(path)).to(device)
         input_frame.set_data_from_image("depth", depth)
@@ -88,6 +89,8 @@ def run_open3d(depth_files, intrinsics, depth_scale: float, settings: dict = DEF
                   file=sys.stderr, flush=True)
     wall = time.perf_counter() - start
     n = len(poses)
+    if mesh_path is not None:
+        o3d.io.write_triangle_mesh(str(mesh_path), model.voxel_grid.extract_triangle_mesh().to_legacy())
     return {"engine": "open3d", "frames": n, "wall_s": wall, "fps": n / wall if wall > 0 else 0.0,
             "poses": np.asarray(poses).tolist(), "failed": failed, "tracked": n - len(failed),
             "open3d_version": o3d.__version__, "settings": s, "depth_scale": depth_scale, "color": COLOR_NOTE}
@@ -97,7 +100,8 @@ def child_main(spec_path: str, result_path: str) -> None:
     """Run as tools/bench.py's subprocess: read the job, run, write the result with peak RSS."""
     spec = json.loads(Path(spec_path).read_text())
     result = run_open3d(spec["depth_files"], spec["intrinsics"], spec["depth_scale"],
-                        spec.get("open3d_settings", {}), progress=spec.get("progress", False))
+                        spec.get("open3d_settings", {}), progress=spec.get("progress", False),
+                        mesh_path=spec.get("mesh_path"))
     result["peak_rss_mib"] = peak_rss_mib()
     Path(result_path).write_text(json.dumps(result))
 
