@@ -25,6 +25,8 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #include "tsdf_update.glsl"
 #include "block_stats.glsl"
 
+const uint BLOCK_VOXELS = 512u;
+
 layout(std430, binding = 0) readonly buffer Depth { float depth_m[]; };
 layout(std430, binding = 1) readonly buffer Color { uint color_rgba[]; };
 layout(std430, binding = 2) readonly buffer Visible { uint visible[]; };
@@ -40,28 +42,49 @@ layout(push_constant) uniform Push {
 
 float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image.x + uint(px.x)]; }
 
-void integrate_voxel(uint index, vec3 p_c) {
-    float truncation_m = pc.geom.y, max_weight = pc.geom.z;
-    Observation o;
-    if (!observe(p_c, pc.intr, ivec2(pc.image.xy), truncation_m, o)) return;
-    uint v = load_voxel(index);
-    uint packed = tsdf_update(v, o, truncation_m, max_weight);
-    if (packed != v) store_voxel(index, packed);
-    if ((INTEGRATE_FLAGS & FLAG_COLOR) != 0u && o.band)
-        store_color(index, color_update(load_color(index), color_rgba[uint(o.px.y) * pc.image.x + uint(o.px.x)],
-                                        o.w_obs, max_weight));
-}
+// The voxel update written once per pool page (DEFINE_INTEGRATE_PAGE(P): integrate_voxel_P reads
+// and writes page P directly). A block lies in one page, the same for the whole workgroup, so
+// main runs the copy of its page only: lavapipe skips a loop no invocation enters, but would run
+// every case of load_voxel's page switch for every voxel.
+#define DEFINE_INTEGRATE_PAGE(P)                                                                         \
+    void integrate_voxel_##P(uint offset, vec3 p_c) {                                                    \
+        float truncation_m = pc.geom.y, max_weight = pc.geom.z;                                          \
+        Observation o;                                                                                   \
+        if (!observe(p_c, pc.intr, ivec2(pc.image.xy), truncation_m, o)) return;                         \
+        uint v = tsdf_slab##P.v[offset];                                                                 \
+        uint packed = tsdf_update(v, o, truncation_m, max_weight);                                       \
+        if (packed != v) tsdf_slab##P.v[offset] = packed;                                                \
+        if ((INTEGRATE_FLAGS & FLAG_COLOR) != 0u && o.band)                                              \
+            color_slab##P.v[offset] = color_update(color_slab##P.v[offset],                              \
+                                                   color_rgba[uint(o.px.y) * pc.image.x + uint(o.px.x)], \
+                                                   o.w_obs, max_weight);                                 \
+    }
+DEFINE_INTEGRATE_PAGE(0)
+DEFINE_INTEGRATE_PAGE(1)
+DEFINE_INTEGRATE_PAGE(2)
+DEFINE_INTEGRATE_PAGE(3)
 
 void main() {
     float voxel = pc.geom.x;
     vec3 dz = rotate_vector(pc.T_cam_world, vec3(0.0, 0.0, voxel));
     uint count = stats[STAT_VISIBLE];
     uvec2 l = gl_LocalInvocationID.xy;
+    const uint step = BRICK_SIZE * BRICK_SIZE;
     for (uint n = gl_WorkGroupID.x; n < count; n += gl_NumWorkGroups.x) {
         uint slot = visible[n];
         ivec3 v0 = block_keys[slot].xyz * int(BRICK_SIZE) + ivec3(l, 0);
-        vec3 p = transform_point(pc.T_cam_world, (vec3(v0) + 0.5) * voxel);
-        uint index = slot * 512u + l.x + BRICK_SIZE * l.y;
-        for (uint k = 0u; k < BRICK_SIZE; ++k, index += BRICK_SIZE * BRICK_SIZE, p += dz) integrate_voxel(index, p);
+        vec3 p0 = transform_point(pc.T_cam_world, (vec3(v0) + 0.5) * voxel);
+        uint index = slot * BLOCK_VOXELS + l.x + BRICK_SIZE * l.y;
+        uint page = index >> SLAB_SHIFT, offset = index & SLAB_MASK;
+#define INTEGRATE_PAGE(P)                                                                             \
+        if (uint(P) < TSDF_SLAB_COUNT) {                                                               \
+            vec3 p = p0;                                                                              \
+            for (uint k = page == uint(P) ? 0u : BRICK_SIZE; k < BRICK_SIZE; ++k, p += dz)            \
+                integrate_voxel_##P(offset + k * step, p);                                            \
+        }
+        INTEGRATE_PAGE(0)
+        INTEGRATE_PAGE(1)
+        INTEGRATE_PAGE(2)
+        INTEGRATE_PAGE(3)
     }
 }

@@ -1,10 +1,13 @@
 """Memory soak: does a long KinectFusion run leak host or device memory?
 
-    OPENBLAS_NUM_THREADS=1 python tools/memory_soak.py [--frames 2000] [--distinct 100] [--out DIR]
+    OPENBLAS_NUM_THREADS=1 python tools/memory_soak.py [--frames 2000] [--distinct 100] [--static]
+        [--map sparse|dense] [--out DIR]
 
 Renders `--distinct` synthetic-room frames (320x240 by default) once, then feeds KinectFusion
 `--frames` frames ping-ponging over them (0, 1, ..., 99, 98, ..., 1, 0, 1, ...), so the camera
-motion stays continuous and tracking never has to jump; the fusion is never reset. Every
+motion stays continuous and tracking never has to jump, or with --static the first frame again
+and again (a camera that does not move); the fusion is never reset. The map is FusionConfig's
+default (sparse) or, with --map dense, a dense box around the room. Every
 `--every` frames (50) it samples host RSS (/proc/self/status VmRSS) and the device memory
 held (KinectFusion.context.allocated_bytes, live Vulkan buffer bytes). Prints the samples,
 writes DIR/memory_soak.csv and DIR/memory_soak.png, and reports growth = last sample minus the
@@ -98,23 +101,26 @@ def main() -> int:
     ap.add_argument("--every", type=int, default=50, help="sample every N frames")
     ap.add_argument("--settle", type=int, default=100, help="growth is measured from this frame on")
     ap.add_argument("--max-rss-growth", type=float, default=20.0, help="MiB")
+    ap.add_argument("--static", action="store_true", help="the first frame every time (a static camera)")
+    ap.add_argument("--map", choices=("sparse", "dense"), default="sparse", help="the map (default sparse)")
     ap.add_argument("--out", default="soak-out")
     args = ap.parse_args()
     if args.frames < args.settle + args.every:
         ap.error(f"--frames must be at least --settle + --every ({args.settle + args.every})")
 
+    from vkfusion.config import FusionConfig
     from vkfusion.demo import room_volume_in_first_camera
     from vkfusion.frame import Frame
     from vkfusion.fusion import KinectFusion
     from vkfusion.loaders import SyntheticLoader
 
     t0 = time.perf_counter()
-    loader = SyntheticLoader(n_frames=args.distinct, width=args.width, height=args.height)
+    loader = SyntheticLoader(n_frames=1 if args.static else args.distinct, width=args.width, height=args.height)
     frames = [(f.depth_m, f.color) for f in loader]
-    config = room_volume_in_first_camera(loader.sequence)
+    config = room_volume_in_first_camera(loader.sequence) if args.map == "dense" else FusionConfig()
     fusion = KinectFusion(loader.intrinsics, config)
     print(f"rendered {len(frames)} frames {args.width}x{args.height} in {time.perf_counter() - t0:.0f} s; "
-          f"volume {config.volume_resolution}, device {fusion.device_name}", flush=True)
+          f"{fusion.volume.summary()}, device {fusion.device_name}", flush=True)
 
     def sample(k: int, start: float) -> dict:
         s = {"frame": k, "rss_bytes": vm_rss_bytes(Path("/proc/self/status").read_text()),
@@ -132,6 +138,7 @@ def main() -> int:
         lost += not result.tracked
         if (k + 1) % args.every == 0:
             samples.append(sample(k + 1, start))
+    print(f"map after the run: {fusion.volume.summary()}")
     wall = time.perf_counter() - start
 
     out = Path(args.out)

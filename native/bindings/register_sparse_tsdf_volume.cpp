@@ -36,6 +36,7 @@ void register_block_map(py::module_& m) {
     py::class_<BlockMap, std::shared_ptr<BlockMap>>(m, "BlockMap")
         .def_property_readonly("desc", &BlockMap::desc)
         .def_property_readonly("capacity", &BlockMap::capacity)
+        .def_property_readonly("page_count", &BlockMap::page_count)
         .def_property_readonly("max_capacity", &BlockMap::max_capacity)
         .def_property_readonly("allocated", &BlockMap::allocated)
         .def_property_readonly("memory_bytes", &BlockMap::memory_bytes)

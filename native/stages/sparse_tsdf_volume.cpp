@@ -213,10 +213,14 @@ bool SparseTsdfVolume::finish_integration() {
     frame_new_ += stats_.new_blocks;
     bool retry = stats_.deferred_left > 0;
     if (stats_.deferred_full > 0) retry = map_->grow_deferred() || retry;
-    uint32_t refused = stats_.pool_full + stats_.claims_full;  // new blocks that found no room
+    // New blocks that found no room. pool_full counts distinct blocks; claims_full counts requests, and a
+    // block whose claim was given back is requested again by its next pixel: bounded, growth stays near
+    // doubling per round (the rounds repeat until everything fits).
+    const uint64_t claimed = std::min<uint64_t>(stats_.claims_full, map_->capacity());
+    const uint64_t refused = stats_.pool_full + claimed;
     if (refused > 0) {
-        uint32_t want = std::max(2 * map_->capacity(), stats_.allocated + 2 * refused + kMinHeadroom);
-        uint32_t target = std::min(want, map_->max_capacity());
+        uint64_t needed = stats_.allocated + refused + refused / 4 + kMinHeadroom;
+        uint32_t target = next_capacity(static_cast<uint32_t>(std::min<uint64_t>(needed, map_->max_capacity())));
         bool grown = false;
         while (target > map_->capacity() && !(grown = map_->grow(target)))
             target = map_->capacity() + (target - map_->capacity()) / 2;
@@ -229,17 +233,25 @@ bool SparseTsdfVolume::finish_integration() {
     }
     frame_complete_ = !retry;
     if (frame_complete_) {
-        max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);
+        if (frame_ > 1) max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);  // not the first view
         grow_ahead();
     }
     return frame_complete_;
 }
 
+uint32_t SparseTsdfVolume::next_capacity(uint32_t needed) const {
+    // At least double, but open no page beyond the one `needed` reaches: every page the pool spans
+    // costs the kernels that select a page per voxel.
+    const uint64_t page = BlockMap::kPageBlocks;
+    uint64_t target = std::max<uint64_t>(2 * uint64_t(map_->capacity()), needed);
+    target = std::min(target, (uint64_t(needed) + page - 1) / page * page);
+    return static_cast<uint32_t>(std::min<uint64_t>(target, map_->max_capacity()));
+}
+
 void SparseTsdfVolume::grow_ahead() {
-    uint32_t headroom = std::max(kMinHeadroom, 2 * max_new_per_frame_);
+    uint32_t headroom = std::max(kMinHeadroom, max_new_per_frame_);
     if (map_->capacity() - map_->allocated() >= headroom || map_->capacity() >= map_->max_capacity()) return;
-    uint32_t want = std::max(2 * map_->capacity(), map_->allocated() + headroom);
-    map_->grow(std::min(want, map_->max_capacity()));  // a failure shows as pool_full in the next frame
+    map_->grow(next_capacity(map_->allocated() + headroom));  // a failure shows as pool_full in the next frame
 }
 
 const Buffer& SparseTsdfVolume::tile_buffer(uint32_t width, uint32_t height) {

@@ -97,6 +97,7 @@ private:
     const Buffer& range_buffer(uint32_t width, uint32_t height);
     const Buffer& tile_buffer(uint32_t width, uint32_t height);
     void grow_ahead();
+    uint32_t next_capacity(uint32_t needed) const;
     uint32_t pages() const;
 };
 

@@ -27,3 +27,23 @@ def test_coverage_counts_predicted_pixels_among_counted_ones():
     assert np.isnan(prediction_coverage(np.zeros((3, 3), np.float32), np.zeros((3, 3), np.float32)))
     with pytest.raises(ValueError, match="shape"):
         prediction_coverage(depth, predicted[:, :-1])
+
+
+def test_fraction_near_mesh_counts_points_within_tolerance():
+    import trimesh
+
+    from vkfusion import Intrinsics
+    from vkfusion.eval.mesh_coverage import fraction_near_mesh, frame_points
+
+    plane = trimesh.creation.box((2.0, 2.0, 0.001))  # z = 0 +- 0.5 mm, x, y in -1 .. 1
+    points = np.array([[0.0, 0.0, 0.005], [0.5, 0.5, -0.015], [0.2, 0.1, 0.05], [3.0, 0.0, 0.0]])
+    assert fraction_near_mesh(points, plane, 0.02) == pytest.approx(0.5)  # two within 2 cm
+    assert fraction_near_mesh(points, trimesh.Trimesh(), 0.02) == 0.0
+    assert np.isnan(fraction_near_mesh(np.zeros((0, 3)), plane, 0.02))
+    intr = Intrinsics(4, 2, 2.0, 2.0, 1.5, 0.5)
+    depth = np.array([[1.0, 0.0, 5.0, 1.0], [1.0, 1.0, 1.0, 0.1]], np.float32)
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.0, -1.0)  # the camera 1 m behind the plane z = 0
+    p = frame_points(depth, intr, T, 0.2, 4.0, step=1)
+    assert len(p) == 5 and np.allclose(p[:, 2], 0.0)  # out-of-range and invalid pixels left out
+    assert fraction_near_mesh(p, plane, 0.01) == 1.0

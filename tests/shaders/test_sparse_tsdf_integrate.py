@@ -98,3 +98,27 @@ def test_same_voxels_as_the_dense_map(ctx):
     assert same.mean() > 0.9999, same.mean()  # rounding at pixel boundaries: a handful of voxels
     c_s, c_d = sparse.color_region(origin, 128), dense.color()
     assert np.mean(np.all(c_s == c_d, axis=-1)) > 0.9999
+
+
+def test_a_pool_of_several_pages(ctx):
+    """More than 65536 blocks: the pool spans two pages (two 128 MiB buffers); blocks of the second
+    page integrate and raycast as those of the first, and equal an aligned dense box."""
+    W, H = 520, 400
+    intr = Intrinsics(W, H, 200.0, 200.0, (W - 1) / 2, (H - 1) / 2)
+    depth = np.full((H, W), 1.2, np.float32)
+    depth[:, W // 2:] = 1.5  # two planes, a step between them
+    vol = SparseTSDFVolume(0.002, truncation_m=0.01)
+    vol.integrate(depth, intr, np.eye(4))
+    keys = vol.block_keys()
+    assert len(keys) > 65536 and vol.native.map.page_count == 2
+    block = keys[65536 + (len(keys) - 65536) // 2]  # a block of the second page, the box around it
+    corner = ((block - 4) * 8) * 0.002
+    dense = TSDFVolume((64, 64, 64), 0.002, tuple(corner), 0.01)
+    dense.integrate(depth, intr, np.eye(4))
+    t_s, w_s = vol.tsdf_region(corner, 64), vol.weight_region(corner, 64)
+    assert (dense.weight() > 0).sum() > 10000
+    same = np.isclose(t_s, dense.tsdf(), atol=TSDF_TOL) & np.isclose(w_s, dense.weight(), atol=WEIGHT_TOL)
+    assert same.mean() > 0.9999, same.mean()  # rounding at pixel boundaries, as above
+    _, _, predicted = vol.raycast(intr, np.eye(4), depth_hint_m=depth, hint_window_m=0.015)
+    inner = predicted[2:-2, 2:W // 2 - 3]
+    assert np.all(inner > 0) and np.abs(inner - 1.2).max() < 1e-3
