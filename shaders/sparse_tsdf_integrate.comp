@@ -45,7 +45,8 @@ float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image.x + uint(px.x)];
 // The voxel update written once per pool page (DEFINE_INTEGRATE_PAGE(P): integrate_voxel_P reads
 // and writes page P directly). A block lies in one page, the same for the whole workgroup, so
 // main runs the copy of its page only: lavapipe skips a loop no invocation enters, but would run
-// every case of load_voxel's page switch for every voxel.
+// every case of load_voxel's page switch for every voxel. With one page the loop bounds are
+// constant, a plainer loop for lavapipe.
 #define DEFINE_INTEGRATE_PAGE(P)                                                                         \
     void integrate_voxel_##P(uint offset, vec3 p_c) {                                                    \
         float truncation_m = pc.geom.y, max_weight = pc.geom.z;                                          \
@@ -79,7 +80,7 @@ void main() {
 #define INTEGRATE_PAGE(P)                                                                             \
         if (uint(P) < TSDF_SLAB_COUNT) {                                                               \
             vec3 p = p0;                                                                              \
-            for (uint k = page == uint(P) ? 0u : BRICK_SIZE; k < BRICK_SIZE; ++k, p += dz)            \
+            for (uint k = TSDF_SLAB_COUNT == 1u || page == uint(P) ? 0u : BRICK_SIZE; k < BRICK_SIZE; ++k, p += dz) \
                 integrate_voxel_##P(offset + k * step, p);                                            \
         }
         INTEGRATE_PAGE(0)

@@ -100,7 +100,7 @@ class FusionConfig:
     bilateral_sigma_space_px: float = 4.5
     bilateral_sigma_depth_m: float = 0.03
     pyramid_levels: int = 3
-    icp_iterations: tuple[int, ...] = (10, 5, 4)  # per level, finest first
+    icp_iterations: tuple[int, ...] = (0, 5, 4)  # per level, finest first (the paper: 10, 5, 4; see README)
     icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these

@@ -2,7 +2,7 @@
 camera-frame vertex/normal maps per level, kept on the GPU for tracking (see `native`)."""
 from __future__ import annotations
 
-from typing import Optional
+from typing import Iterable, Optional
 
 import numpy as np
 
@@ -74,19 +74,28 @@ class SurfaceMeasurement:
             raise ValueError(f"depth_min_m must be finite and in [0, depth_max_m], got {depth_min_m!r}")
         self.native.upload_depth_raw(np.ascontiguousarray(depth_raw), depth_scale, depth_min_m, depth_max_m)
 
-    def record(self, stream: CommandStream) -> None:
-        """Records the stage (timed as "surface_measurement") into `stream` after an upload."""
-        self.native.record(stream, self.intrinsics.as_array().tolist())
+    def _check_level(self, level: int) -> int:
+        if int(level) != level or not 0 <= level < self.levels:
+            raise ValueError(f"level must be an integer in [0, {self.levels - 1}], got {level!r}")
+        return int(level)
 
-    def measure(self, depth_m: np.ndarray) -> list[dict[str, np.ndarray]]:
-        """Runs the stage on `depth_m` ((H, W) float32 metres, finite, >= 0, 0 = invalid).
+    def record(self, stream: CommandStream, map_levels: Optional[Iterable[int]] = None) -> None:
+        """Records the stage (timed as "surface_measurement") into `stream` after an upload.
+        map_levels: the pyramid levels whose vertex and normal maps are computed (None: all; the
+        others keep their previous contents); every level's filtered depth is computed."""
+        mask = 0xFFFFFFFF if map_levels is None else sum(1 << self._check_level(l) for l in set(map_levels))
+        self.native.record(stream, self.intrinsics.as_array().tolist(), mask)
+
+    def measure(self, depth_m: np.ndarray, map_levels: Optional[Iterable[int]] = None) -> list[dict[str, np.ndarray]]:
+        """Runs the stage on `depth_m` ((H, W) float32 metres, finite, >= 0, 0 = invalid);
+        map_levels as in `record`.
 
         Returns one dict per level l: "depth_m" (H_l, W_l) float32 filtered metres (0 invalid),
         "vertex_map" and "normal_map" (H_l, W_l, 3) float32 in the camera frame (metres / unit
         vectors), NaN where invalid.
         """
         self.upload_depth_m(depth_m)
-        return self._run()
+        return self._run(map_levels)
 
     def measure_raw(self, depth_raw: np.ndarray, depth_scale: float, depth_min_m: float,
                     depth_max_m: float) -> list[dict[str, np.ndarray]]:
@@ -98,9 +107,9 @@ class SurfaceMeasurement:
         """(H, W) float32 unfiltered metres as the last run left them (after GPU conversion)."""
         return self._download(self.native.raw_depth_m(), (self.intrinsics.height, self.intrinsics.width))
 
-    def _run(self) -> list[dict[str, np.ndarray]]:
+    def _run(self, map_levels: Optional[Iterable[int]] = None) -> list[dict[str, np.ndarray]]:
         self._stream.begin()
-        self.record(self._stream)
+        self.record(self._stream, map_levels)
         self._stream.submit()
         self._stream.wait()
         self.last_stage_ms = dict(self._stream.stage_ms)

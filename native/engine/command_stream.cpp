@@ -1,5 +1,8 @@
 #include "command_stream.hpp"
 
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include "buffer.hpp"
@@ -18,6 +21,9 @@ uint32_t groups_for(uint32_t threads, uint32_t local) { return (threads + local 
 
 CommandStream::CommandStream(std::shared_ptr<Context> context, StreamLimits limits)
     : context_(std::move(context)), limits_(limits) {
+    const char* profile = std::getenv("VKFUSION_PROFILE");
+    profile_dispatches_ = profile && std::strcmp(profile, "1") == 0;
+    if (profile_dispatches_) limits_.max_stages = std::max(limits_.max_stages, limits_.max_dispatches);
     VkDevice device = context_->device();
     VkCommandPoolCreateInfo pool{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     pool.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
@@ -73,6 +79,7 @@ void CommandStream::begin() {
     sets_used_ = 0;
     stage_names_.clear();
     stage_open_ = false;
+    stage_.clear();
     recording_ = true;
 }
 
@@ -121,7 +128,10 @@ void CommandStream::dispatch(const Kernel& kernel, const std::vector<const Buffe
     vkCmdBindPipeline(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.pipeline());
     if (set) vkCmdBindDescriptorSets(cmd_, VK_PIPELINE_BIND_POINT_COMPUTE, kernel.layout(), 0, 1, &set, 0, nullptr);
     if (push_bytes) vkCmdPushConstants(cmd_, kernel.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes, push);
+    const bool timed = profile_dispatches_ && queries_;
+    if (timed) write_start(stage_ + "/" + kernel.name());
     vkCmdDispatch(cmd_, gx, gy, gz);
+    if (timed) write_end();
 }
 
 void CommandStream::dispatch_threads(const Kernel& kernel, const std::vector<const Buffer*>& buffers,
@@ -172,21 +182,31 @@ void CommandStream::fill(const Buffer& dst, uint32_t value, uint64_t offset, uin
 void CommandStream::begin_stage(const std::string& name) {
     require_recording("begin_stage");
     if (stage_open_) end_stage();
-    if (!queries_) return;
-    if (stage_names_.size() == limits_.max_stages)
-        throw std::invalid_argument("more than " + std::to_string(limits_.max_stages) + " timed stages per submission");
-    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_,
-                        2 * static_cast<uint32_t>(stage_names_.size()));
-    stage_names_.push_back(name);
+    stage_ = name;
+    if (!queries_ || profile_dispatches_) return;
+    write_start(name);
     stage_open_ = true;
 }
 
 void CommandStream::end_stage() {
     require_recording("end_stage");
+    stage_.clear();
     if (!queries_ || !stage_open_) return;
+    write_end();
+    stage_open_ = false;
+}
+
+void CommandStream::write_start(const std::string& name) {
+    if (stage_names_.size() == limits_.max_stages)
+        throw std::invalid_argument("more than " + std::to_string(limits_.max_stages) + " timed stages per submission");
+    vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, queries_,
+                        2 * static_cast<uint32_t>(stage_names_.size()));
+    stage_names_.push_back(name);
+}
+
+void CommandStream::write_end() {
     vkCmdWriteTimestamp(cmd_, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, queries_,
                         2 * static_cast<uint32_t>(stage_names_.size() - 1) + 1);
-    stage_open_ = false;
 }
 
 void CommandStream::submit() {

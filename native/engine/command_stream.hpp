@@ -1,5 +1,6 @@
 // Records many dispatches, copies and barriers into one command buffer, submits once and waits
-// only when the caller needs the results. Named stages are bracketed by timestamp queries.
+// only when the caller needs the results. Named stages are bracketed by timestamp queries; with
+// VKFUSION_PROFILE=1 in the environment every dispatch is timed instead, as "stage/kernel".
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -67,11 +68,16 @@ private:
     std::vector<std::string> stage_names_;
     bool stage_open_ = false;
     std::map<std::string, double> stage_ms_;
+    bool profile_dispatches_ = false;  // VKFUSION_PROFILE=1
+    std::string stage_;                // the open stage's name, for the dispatch names when profiling
 
     void require_recording(const char* what) const;
     // Orders this submission after everything earlier on the queue (other streams included).
     void record_submission_barrier();
     void read_timestamps();
+    // Opens the timed interval number stage_names_.size() under `name`.
+    void write_start(const std::string& name);
+    void write_end();
 };
 
 }  // namespace vkf

@@ -106,7 +106,8 @@ void SurfaceMeasurement::upload_depth_raw(const uint16_t* raw, float depth_scale
     convert_params_ = {true, 1.0f / depth_scale, depth_min_m, depth_max_m};
 }
 
-void SurfaceMeasurement::record(CommandStream& stream, const std::array<float, 4>& intrinsics_level0) const {
+void SurfaceMeasurement::record(CommandStream& stream, const std::array<float, 4>& intrinsics_level0,
+                                uint32_t map_levels) const {
     stream.begin_stage("surface_measurement");
     if (convert_params_.pending) {
         record_convert(stream);
@@ -120,7 +121,7 @@ void SurfaceMeasurement::record(CommandStream& stream, const std::array<float, 4
         std::array<float, 4> intr{float(intrinsics_level0[0] / s), float(intrinsics_level0[1] / s),
                                   float((intrinsics_level0[2] + 0.5) / s - 0.5),
                                   float((intrinsics_level0[3] + 0.5) / s - 0.5)};
-        record_vertex_normal(stream, l, intr);
+        if (map_levels & (1u << l)) record_vertex_normal(stream, l, intr);
     }
     stream.end_stage();
 }

@@ -38,7 +38,10 @@ public:
 
     // Records (convert if the last upload was raw) -> bilateral -> pyramid -> vertex/normal maps,
     // with barriers, as timed stage "surface_measurement". intrinsics_level0 = fx, fy, cx, cy.
-    void record(CommandStream& stream, const std::array<float, 4>& intrinsics_level0) const;
+    // map_levels: bit l set = compute level l's vertex and normal maps (the others keep what they
+    // held); every level's filtered depth is always computed.
+    void record(CommandStream& stream, const std::array<float, 4>& intrinsics_level0,
+                uint32_t map_levels = ~0u) const;
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     std::pair<uint32_t, uint32_t> level_size(uint32_t level) const;  // (width, height)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from data_paths import dataset
 
-from vkfusion import KinectFusion
+from vkfusion import FusionConfig, KinectFusion
 from vkfusion.demo import room_volume_in_first_camera
 from vkfusion.eval.scene_volume import covering_config
 from vkfusion.eval.metrics import ate
@@ -41,7 +41,8 @@ def test_tracking_failure_is_reported_and_reacquired():
     assert all(r.tracked for r in clean)
     for r in clean[1:]:  # each ICP health figure lands in its own field
         assert isinstance(r.inliers, int) and r.inliers > 300 and 0.0 < r.inlier_ratio <= 1.0
-        assert 1 <= r.icp_iterations <= 19 and 0.0 < r.rms_residual_m < 0.03 and r.condition_number >= 1.0
+        assert 1 <= r.icp_iterations <= sum(FusionConfig().icp_iterations)
+        assert 0.0 < r.rms_residual_m < 0.03 and r.condition_number >= 1.0
     failure = FailureSpec(start=25, length=8, keep_fraction=0.05, jump_m=0.15, jump_deg=10.0)
     results, gt = _run(*_synthetic(failure))
     assert len(results) == 60  # the run went on

@@ -138,3 +138,20 @@ def test_record_into_caller_stream(ctx):
     np.testing.assert_array_equal(sm.raw_depth_m(), np.full((30, 40), 7500 * (np.float32(1) / np.float32(5000))))
     coarse = sm.native.depth(1).download(20 * 15 * 4).view(np.float32)
     np.testing.assert_allclose(coarse, 1.5, rtol=0, atol=1e-6)  # a constant image filters to itself
+
+
+def test_map_levels_computes_only_the_levels_asked_for(ctx):
+    """record(map_levels={1, 2}): levels 1 and 2 get this frame's maps, level 0 keeps the last."""
+    intr = _intrinsics(33, 21)
+    sm = SurfaceMeasurement(intr, levels=3, device=ctx)
+    first = sm.measure(ref.smooth_scene_depth_m(21, 33, seed=1, hole_fraction=0.1))
+    full = sm.measure(ref.smooth_scene_depth_m(21, 33, seed=2, hole_fraction=0.1))
+    sm.measure(ref.smooth_scene_depth_m(21, 33, seed=1, hole_fraction=0.1))
+    out = sm.measure(ref.smooth_scene_depth_m(21, 33, seed=2, hole_fraction=0.1), map_levels={1, 2})
+    np.testing.assert_array_equal(out[0]["vertex_map"], first[0]["vertex_map"])
+    np.testing.assert_array_equal(out[0]["depth_m"], full[0]["depth_m"])  # depth: every level
+    for level in (1, 2):
+        for key in ("vertex_map", "normal_map", "depth_m"):
+            np.testing.assert_array_equal(out[level][key], full[level][key])
+    with pytest.raises(ValueError, match="level must be"):
+        sm.measure(ref.smooth_scene_depth_m(21, 33, seed=2), map_levels={3})

@@ -10,6 +10,7 @@ PATH_REFERENCE = re.compile(r"(?<![\w./-])((?:tools|vkfusion|tests|docs|shaders|
                             r"\.(?:py|md|comp|glsl|cpp|hpp|png|json|sh|txt|toml))\b")
 TEXT_SUFFIXES = {".py", ".md", ".comp", ".glsl", ".cpp", ".hpp", ".toml", ".sh", ".txt"}
 LOAD_KERNEL = re.compile(r'load_kernel\(\s*context_,\s*(?:[^"]*\?\s*)?"(\w+)"(?:\s*:\s*"(\w+)")?')
+KERNEL_VARIANTS = re.compile(r'\b\w+_\(\s*context_,\s*"(\w+)",\s*sizeof\(')  # KernelVariants members
 
 
 def tracked_text_files():
@@ -26,13 +27,13 @@ def test_referenced_project_files_exist():
 
 def loaded_kernels(stage: str) -> list[str]:
     text = (REPO_ROOT / "native" / "stages" / f"{stage}.cpp").read_text()
-    return [name for match in LOAD_KERNEL.findall(text) for name in match if name]
+    return [name for match in LOAD_KERNEL.findall(text) for name in match if name] + KERNEL_VARIANTS.findall(text)
 
 
 def test_every_loaded_kernel_has_its_shader_and_the_shader_names_itself():
     stages = sorted(p.stem for p in (REPO_ROOT / "native" / "stages").glob("*.cpp"))
     kernels = [k for stage in stages for k in loaded_kernels(stage)]
-    assert "icp_reduce_shared" in kernels and "tsdf_integrate" in kernels  # the pattern finds them
+    assert {"icp_reduce_shared", "tsdf_integrate", "sparse_raycast", "block_request"} <= set(kernels)  # found
     for kernel in kernels:
         shader = REPO_ROOT / "shaders" / f"{kernel}.comp"
         assert shader.is_file(), kernel
