@@ -199,9 +199,10 @@ def test_bad_arguments_name_the_argument(icp_320, ctx):
 
 
 def test_track_640x480_recovers_motion(ctx):
-    """Full-resolution coarse-to-fine tracking (ICP timings: stage_ms of tools/bench.py and summary.json)."""
+    """Full-resolution coarse-to-fine tracking with the paper's iterations at every level, the finest included
+    (ICP timings: stage_ms of tools/bench.py and summary.json)."""
     intr = intrinsics(640)
-    icp = ICP(intr, device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
+    icp = ICP(intr, iterations=(10, 5, 4), device=ctx, min_rotation_rad=1e-12, min_translation_m=1e-12)
     B = A @ pose(*MOTIONS[0])
     model_v, model_n = render(intr, A)
     live_v, live_n = to_camera(*render(intr, B), B)
