@@ -21,7 +21,10 @@ FusionConfig defaults otherwise (the sparse map; --map dense for the dense box p
 defaults), Open3D its dense_slam example (tools/bench_open3d.py). Ground truth only scores: ATE
 (vkfusion.eval.metrics.ate, SE(3)-aligned, index-matched frames) and, for the synthetic room, mesh
 accuracy (median distance of the mesh's vertices to the true surface) and completeness (share of
-points sampled on the true surface every 1 cm that lie within 2 cm of the mesh).
+the points sampled on the true surface every 1 cm that the frames observed, i.e. that some 10th
+frame measured within 2 cm, which lie within 2 cm of the mesh), each mesh placed
+by the SE(3) that aligns its engine's trajectory to the ground truth (as ATE does), so that an
+early tracking offset is not counted a second time as a mesh error.
 Prints a markdown table and writes DIR/bench.md and DIR/bench.json (every number, per round,
 and the machine: CPU model, cores, Vulkan device, Open3D version).
 """
@@ -114,7 +117,7 @@ def format_table(summary: dict, info: dict) -> str:
         f"| frames tracked | {vk['tracked']['min']:.0f}/{vk['frames']} | {o3['tracked']['min']:.0f}/{o3['frames']} |",
         f"| mesh accuracy: median distance to the true surface (mm) | {_med(vk.get('mesh_accuracy_m'), '.2f', 1000.0)} "
         f"| {_med(o3.get('mesh_accuracy_m'), '.2f', 1000.0)} |",
-        f"| mesh completeness: true surface within {COMPLETENESS_M * 100:g} cm of the mesh (%) | "
+        f"| mesh completeness: observed true surface within {COMPLETENESS_M * 100:g} cm of the mesh (%) | "
         f"{_med(vk.get('mesh_completeness'), '.1f', 100.0)} | {_med(o3.get('mesh_completeness'), '.1f', 100.0)} |",
         f"| voxel, truncation, depth range (both) | {info.get('fusion', '?')} | |",
         f"| map | {info.get('vkfusion_volume', '?')} | {info.get('open3d_volume', '?')} |",
@@ -218,21 +221,58 @@ def run_vkfusion(spec: dict) -> dict:
             "peak_rss_mib": peak_rss_mib()}
 
 
-def mesh_quality(mesh_path: Path, true_mesh, spacing_m: float = 0.01) -> dict:
+def trajectory_alignment(gt: Sequence[np.ndarray], poses: np.ndarray) -> np.ndarray:
+    """4x4 SE(3) that maps an engine's world (its first camera) onto the first ground-truth camera's
+    frame: the Umeyama fit of its camera positions to the ground truth's, as ATE aligns them."""
+    from vkfusion.eval.metrics import umeyama_se3
+
+    gt0_inv = np.linalg.inv(gt[0])
+    p_gt = np.stack([(gt0_inv @ T)[:3, 3] for T in gt])
+    return umeyama_se3(np.asarray(poses)[:, :3, 3], p_gt)
+
+
+def observed_surface(true_mesh, loader, depth_max_m: float, spacing_m: float = 0.01, every: int = 10) -> np.ndarray:
+    """(N, 3) points sampled every spacing_m on the true surface (first camera's frame) that the
+    sequence observed: some every-th frame measured depth within COMPLETENESS_M of the point where
+    it projects, with depth <= depth_max_m (ground-truth poses place the frames)."""
+    import trimesh
+
+    n = max(1000, int(true_mesh.area / spacing_m**2))
+    samples, _ = trimesh.sample.sample_surface_even(true_mesh, n, seed=0)
+    seen = np.zeros(len(samples), bool)
+    k, T0_inv = loader.intrinsics, None
+    for i, frame in enumerate(loader):
+        if i % every or frame.T_world_cam_gt is None:
+            continue
+        T0_inv = np.linalg.inv(frame.T_world_cam_gt) if T0_inv is None else T0_inv
+        T_cam = np.linalg.inv(T0_inv @ frame.T_world_cam_gt)
+        p = samples @ T_cam[:3, :3].T + T_cam[:3, 3]
+        z = np.where(p[:, 2] > 1e-6, p[:, 2], np.nan)
+        u = np.round(k.fx * p[:, 0] / z + k.cx)
+        v = np.round(k.fy * p[:, 1] / z + k.cy)
+        inside = (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height) & (z <= depth_max_m)
+        depth = frame.depth_m
+        d = np.zeros(len(samples))
+        d[inside] = depth[v[inside].astype(int), u[inside].astype(int)]
+        seen |= inside & (d > 0) & (np.abs(d - z) <= COMPLETENESS_M)
+    return samples[seen]
+
+
+def mesh_quality(mesh_path: Path, true_mesh, observed: np.ndarray, T_align: np.ndarray) -> dict:
     """Accuracy (median distance of the mesh's vertices to the true surface, m) and completeness
-    (share of points sampled every spacing_m on the true surface within COMPLETENESS_M of the mesh)."""
+    (share of the `observed` true-surface points within COMPLETENESS_M of the mesh), the mesh
+    placed by T_align (trajectory_alignment) in the true surface's frame."""
     import trimesh
     from scipy.spatial import cKDTree
 
     mesh = trimesh.load(mesh_path, force="mesh")
     if len(mesh.vertices) == 0:
         return {"mesh_accuracy_m": None, "mesh_completeness": 0.0}
+    mesh.apply_transform(T_align)
     vertices = np.asarray(mesh.vertices)
     _, accuracy, _ = trimesh.proximity.closest_point(true_mesh, vertices[:: max(1, len(vertices) // 200000)])
-    n = max(1000, int(true_mesh.area / spacing_m**2))
-    samples, _ = trimesh.sample.sample_surface_even(true_mesh, n, seed=0)
-    near = trimesh.sample.sample_surface(mesh, 4 * n, seed=1)[0] if len(mesh.faces) else vertices
-    distance, _ = cKDTree(np.concatenate([near, vertices])).query(samples)
+    near = trimesh.sample.sample_surface(mesh, 4 * len(observed), seed=1)[0] if len(mesh.faces) else vertices
+    distance, _ = cKDTree(np.concatenate([near, vertices])).query(observed)
     return {"mesh_accuracy_m": float(np.median(accuracy)), "mesh_completeness": float(np.mean(distance <= COMPLETENESS_M))}
 
 
@@ -280,6 +320,7 @@ def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m:
     k = loader.intrinsics
     print(f"{sequence}: {len(files)} frames {k.width}x{k.height}, depth scale {loader.depth_scale:g}", flush=True)
     gt = ground_truth(loader)
+    observed = None if true_mesh is None else observed_surface(true_mesh, loader, depth_max_m)
     truncation_m = truncation_voxels * voxel_m
     vk_config = {"map": map_kind, "voxel_size_m": voxel_m, "truncation_m": truncation_m, "depth_max_m": depth_max_m,
                  "color": False}
@@ -298,7 +339,8 @@ def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m:
             res = run_child(engine, spec_path, out / f"result_{engine}.json")
             res["ate_rmse_m"] = ate_rmse(gt, res["poses"])
             if true_mesh is not None:
-                res.update(mesh_quality(Path(spec["mesh_path"]), true_mesh))
+                res.update(mesh_quality(Path(spec["mesh_path"]), true_mesh, observed,
+                                        trajectory_alignment(gt, res["poses"])))
             ate = res["ate_rmse_m"]
             quality = (f", mesh accuracy {1000 * res['mesh_accuracy_m']:.2f} mm, completeness "
                        f"{100 * res['mesh_completeness']:.1f} %" if res.get("mesh_accuracy_m") is not None else "")

@@ -1,7 +1,8 @@
 """Memory soak: does a long KinectFusion run leak host or device memory?
 
     OPENBLAS_NUM_THREADS=1 python tools/memory_soak.py [--frames 2000] [--distinct 100] [--static]
-        [--map sparse|dense] [--out DIR]
+        [--map sparse|dense] [--voxel M] [--out DIR]
+    OPENBLAS_NUM_THREADS=1 python tools/memory_soak.py --data DATA [--voxel M] [--out DIR]
 
 Renders `--distinct` synthetic-room frames (320x240 by default) once, then feeds KinectFusion
 `--frames` frames ping-ponging over them (0, 1, ..., 99, 98, ..., 1, 0, 1, ...), so the camera
@@ -13,6 +14,10 @@ held (KinectFusion.context.allocated_bytes, live Vulkan buffer bytes). Prints th
 writes DIR/memory_soak.csv and DIR/memory_soak.png, and reports growth = last sample minus the
 first sample at or after frame `--settle` (100). Exit status 1 when RSS grows by more than
 `--max-rss-growth` MiB (20) or the device memory changes at all after `--settle` frames.
+
+With --data, a real sequence (any folder vkfusion.loaders.open reads) is fused once, frame by
+frame, and the samples report how the map's memory follows the scene (no verdict: exit status 0).
+--voxel sets FusionConfig.voxel_size_m (sparse map).
 """
 from __future__ import annotations
 
@@ -103,24 +108,33 @@ def main() -> int:
     ap.add_argument("--max-rss-growth", type=float, default=20.0, help="MiB")
     ap.add_argument("--static", action="store_true", help="the first frame every time (a static camera)")
     ap.add_argument("--map", choices=("sparse", "dense"), default="sparse", help="the map (default sparse)")
+    ap.add_argument("--voxel", type=float, default=None, help="voxel edge in metres (sparse map)")
+    ap.add_argument("--data", default=None, help="fuse this real sequence once instead (reports, no verdict)")
     ap.add_argument("--out", default="soak-out")
     args = ap.parse_args()
-    if args.frames < args.settle + args.every:
+    if args.frames < args.settle + args.every and args.data is None:
         ap.error(f"--frames must be at least --settle + --every ({args.settle + args.every})")
+    if args.map == "dense" and (args.voxel is not None or args.data is not None):
+        ap.error("--voxel and --data use the sparse map")
 
     from vkfusion.config import FusionConfig
     from vkfusion.demo import room_volume_in_first_camera
     from vkfusion.frame import Frame
     from vkfusion.fusion import KinectFusion
-    from vkfusion.loaders import SyntheticLoader
+    from vkfusion.loaders import SyntheticLoader, open as open_data
 
     t0 = time.perf_counter()
-    loader = SyntheticLoader(n_frames=1 if args.static else args.distinct, width=args.width, height=args.height)
-    frames = [(f.depth_m, f.color) for f in loader]
-    config = room_volume_in_first_camera(loader.sequence) if args.map == "dense" else FusionConfig()
+    sparse = FusionConfig() if args.voxel is None else FusionConfig(voxel_size_m=args.voxel)
+    if args.data is not None:
+        loader = open_data(args.data)
+        config = sparse
+    else:
+        loader = SyntheticLoader(n_frames=1 if args.static else args.distinct, width=args.width, height=args.height)
+        frames = [(f.depth_m, f.color) for f in loader]
+        config = room_volume_in_first_camera(loader.sequence) if args.map == "dense" else sparse
     fusion = KinectFusion(loader.intrinsics, config)
-    print(f"rendered {len(frames)} frames {args.width}x{args.height} in {time.perf_counter() - t0:.0f} s; "
-          f"{fusion.volume.summary()}, device {fusion.device_name}", flush=True)
+    print(f"{'opened ' + args.data if args.data else f'rendered {len(frames)} frames {args.width}x{args.height}'} "
+          f"in {time.perf_counter() - t0:.0f} s; {fusion.volume.summary()}, device {fusion.device_name}", flush=True)
 
     def sample(k: int, start: float) -> dict:
         s = {"frame": k, "rss_bytes": vm_rss_bytes(Path("/proc/self/status").read_text()),
@@ -132,12 +146,13 @@ def main() -> int:
     start = time.perf_counter()
     samples = [sample(0, start)]
     lost = 0
-    for k in range(args.frames):
-        depth, color = frames[ping_pong(k, len(frames))]
-        result = fusion.process(Frame(k, k / 30.0, depth, color))
-        lost += not result.tracked
+    stream = iter(loader) if args.data is not None else (
+        Frame(k, k / 30.0, *frames[ping_pong(k, len(frames))]) for k in range(args.frames))
+    for k, frame in enumerate(stream):
+        lost += not fusion.process(frame).tracked
         if (k + 1) % args.every == 0:
             samples.append(sample(k + 1, start))
+    n_frames = k + 1
     print(f"map after the run: {fusion.volume.summary()}")
     wall = time.perf_counter() - start
 
@@ -148,9 +163,15 @@ def main() -> int:
         w.writeheader()
         w.writerows(samples)
     plot(samples, out / "memory_soak.png", args.settle)
-    ok, text = verdict(samples, args.settle, args.max_rss_growth)
-    print(f"{args.frames} frames in {wall:.0f} s ({args.frames / wall:.1f} fps), {lost} lost")
-    print(text)
+    print(f"{n_frames} frames in {wall:.0f} s ({n_frames / wall:.1f} fps), {lost} lost")
+    first, last = samples[0], samples[-1]
+    if args.data is not None:
+        print(f"device memory {first['device_bytes'] / MIB:.1f} -> {last['device_bytes'] / MIB:.1f} MiB, "
+              f"host RSS {first['rss_bytes'] / MIB:.0f} -> {last['rss_bytes'] / MIB:.0f} MiB over {n_frames} frames")
+        ok = True
+    else:
+        ok, text = verdict(samples, args.settle, args.max_rss_growth)
+        print(text)
     print(f"wrote {out / 'memory_soak.csv'} and {out / 'memory_soak.png'}")
     return 0 if ok else 1
 

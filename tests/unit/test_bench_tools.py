@@ -155,3 +155,43 @@ def test_open3d_api_present():
     model = o3d.t.pipelines.slam.Model
     for name in ("track_frame_to_model", "update_frame_pose", "integrate", "synthesize_model_frame"):
         assert hasattr(model, name)
+
+
+def _pose(rx: float, ry: float, t) -> np.ndarray:
+    from vkfusion.se3 import exp_so3
+
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = exp_so3([rx, ry, 0.0]), t
+    return T
+
+
+def test_trajectory_alignment_maps_engine_world_to_first_camera():
+    """Engine poses are the true ones relative to the first camera, seen in a frame rotated and
+    shifted by D: the alignment undoes D (1e-9 m)."""
+    world_offset = _pose(0.3, -0.2, [1.0, 2.0, 0.5])
+    gt = [world_offset @ _pose(0.1 * i, 0.05 * i, [0.2 * i, 0.03 * i * i, -0.1 * i]) for i in range(6)]
+    D = _pose(0.0, 0.4, [0.3, -0.1, 0.2])
+    relative = [np.linalg.inv(gt[0]) @ T for T in gt]
+    engine = np.stack([D @ T for T in relative])
+    T_align = bench.trajectory_alignment(gt, engine)
+    for T, R in zip(engine, relative):
+        np.testing.assert_allclose((T_align @ T)[:3, 3], R[:3, 3], atol=1e-9)
+
+
+def test_observed_surface_keeps_what_a_frame_measured():
+    """A 2 m x 2 m wall 2 m ahead, one frame whose depth sees only its left half: the observed samples
+    are the left half (x <= 0 within a sample), every 10th frame only."""
+    import trimesh
+
+    from vkfusion.camera import Intrinsics
+    from vkfusion.frame import Frame
+
+    wall = trimesh.Trimesh([[-1, -1, 2], [1, -1, 2], [1, 1, 2], [-1, 1, 2]], [[0, 1, 2], [0, 2, 3]])
+    k = Intrinsics(64, 48, 20.0, 20.0, 31.5, 23.5)
+    depth = np.full((48, 64), 2.0, np.float32)
+    depth[:, 32:] = 0.0
+    frames = [Frame(i, i / 30.0, depth if i == 0 else np.full_like(depth, 2.0), None, np.eye(4)) for i in range(5)]
+    loader = type("L", (), {"intrinsics": k, "__iter__": lambda self: iter(frames)})()
+    seen = bench.observed_surface(wall, loader, depth_max_m=4.0, spacing_m=0.05)
+    assert len(seen) > 100 and np.all(seen[:, 0] <= 0.05)
+    assert len(bench.observed_surface(wall, loader, depth_max_m=1.9, spacing_m=0.05)) == 0
