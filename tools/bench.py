@@ -24,7 +24,11 @@ accuracy (median distance of the mesh's vertices to the true surface) and comple
 the points sampled on the true surface every 1 cm that the frames observed, i.e. that some 10th
 frame measured within 2 cm, which lie within 2 cm of the mesh), each mesh placed
 by the SE(3) that aligns its engine's trajectory to the ground truth (as ATE does), so that an
-early tracking offset is not counted a second time as a mesh error.
+early tracking offset is not counted a second time as a mesh error. Nothing cut off: the share of
+the first and the last frame's depth points, placed with the engine's own poses, within 2 voxels of
+its mesh (where drift between visits moves a surface, or the sensor's noise at range exceeds 2
+voxels, this falls below 100 % with nothing cut off). Each engine's last-round trajectory is
+written to DIR/trajectory_<engine>.txt (TUM format, frame / 30 Hz) beside DIR/mesh_<engine>.ply.
 Prints a markdown table and writes DIR/bench.md and DIR/bench.json (every number, per round,
 and the machine: CPU model, cores, Vulkan device, Open3D version).
 """
@@ -45,12 +49,14 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from vkfusion.io.trajectory import frame_time_s, write_tum
 from vkfusion.run import stage_means
 
 TOOLS = Path(__file__).resolve().parent
 OPEN3D_VOXEL_M = 3.0 / 512  # Open3D's dense_slam default voxel (its default_config.yml writes 0.0058)
 SYNTHETIC_DEFAULT_FRAMES = 300
 COMPLETENESS_M = 0.02  # a true-surface point counts as reconstructed within this distance of the mesh
+REACH_VOXELS = 2  # a measured depth point counts as in the map within this many voxels of the mesh
 ENGINES = ("vkfusion", "open3d")
 
 
@@ -78,7 +84,7 @@ def summarize(rounds: Sequence[dict]) -> dict:
         rs = [r[engine] for r in rounds]
         e = {"fps": spread([r["fps"] for r in rs]), "peak_rss_mib": spread([r["peak_rss_mib"] for r in rs]),
              "frames": rs[0]["frames"], "tracked": spread([r["tracked"] for r in rs])}
-        for key in ("ate_rmse_m", "mesh_accuracy_m", "mesh_completeness"):
+        for key in ("ate_rmse_m", "mesh_accuracy_m", "mesh_completeness", "reach_first", "reach_last"):
             values = [r.get(key) for r in rs]
             e[key] = spread(values) if all(v is not None for v in values) else None
         if engine == "vkfusion":
@@ -97,6 +103,10 @@ def _med(s: Optional[dict], fmt: str, scale: float = 1.0) -> str:
     if len(s["values"]) == 1:
         return format(med, fmt)
     return f"{format(med, fmt)} ({format(lo, fmt)}–{format(hi, fmt)})"
+
+
+def _pair(engine: dict) -> str:
+    return f"{_med(engine.get('reach_first'), '.1f', 100.0)} / {_med(engine.get('reach_last'), '.1f', 100.0)}"
 
 
 def format_table(summary: dict, info: dict) -> str:
@@ -119,6 +129,7 @@ def format_table(summary: dict, info: dict) -> str:
         f"| {_med(o3.get('mesh_accuracy_m'), '.2f', 1000.0)} |",
         f"| mesh completeness: observed true surface within {COMPLETENESS_M * 100:g} cm of the mesh (%) | "
         f"{_med(vk.get('mesh_completeness'), '.1f', 100.0)} | {_med(o3.get('mesh_completeness'), '.1f', 100.0)} |",
+        f"| first / last frame's depth within {REACH_VOXELS} voxels of the mesh (%) | {_pair(vk)} | {_pair(o3)} |",
         f"| voxel, truncation, depth range (both) | {info.get('fusion', '?')} | |",
         f"| map | {info.get('vkfusion_volume', '?')} | {info.get('open3d_volume', '?')} |",
         f"| **fps ratio vkfusion / Open3D** | **{ratio['median']:.2f}** (min–max {ratio['min']:.2f}–{ratio['max']:.2f}) | |",
@@ -167,10 +178,28 @@ def render_synthetic(n_frames: int, folder: Path, width: int = 640, height: int 
     return folder, loader.sequence.true_mesh_cam0()
 
 
-def ground_truth(loader) -> list:
-    """Ground-truth camera-to-world poses of every frame (None where absent); reads the whole sequence
-    once, which also puts the files in the page cache before the timed runs."""
-    return [f.T_world_cam_gt for f in loader]
+def ground_truth(loader) -> tuple[list, list]:
+    """(ground-truth camera-to-world poses of every frame (None where absent), [first, last] depth in
+    metres); reads the whole sequence once, which also puts the files in the page cache before the
+    timed runs."""
+    poses, ends = [], []
+    for f in loader:
+        poses.append(f.T_world_cam_gt)
+        ends = [ends[0] if ends else f.depth_m, f.depth_m]
+    return poses, ends
+
+
+def mesh_reach(mesh_path: Path, ends: list, intrinsics, poses: np.ndarray, tolerance_m: float,
+               depth_max_m: float) -> dict:
+    """Is anything cut off? For the first and the last frame: the share of its depth points in
+    (0.1 m, depth_max_m], placed with the engine's own pose, that lie within tolerance_m of the mesh."""
+    import trimesh
+    from vkfusion.eval.mesh_coverage import fraction_near_mesh, frame_points
+
+    mesh = trimesh.load(mesh_path, force="mesh")
+    shares = [fraction_near_mesh(frame_points(depth, intrinsics, poses[i], 0.1, depth_max_m), mesh, tolerance_m)
+              for depth, i in zip(ends, (0, -1))]
+    return {"reach_first": shares[0], "reach_last": shares[1]}
 
 
 def ate_rmse(gt: Sequence[Optional[np.ndarray]], poses: np.ndarray) -> Optional[float]:
@@ -319,7 +348,7 @@ def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m:
     loader, files = open_sequence(sequence, frames)
     k = loader.intrinsics
     print(f"{sequence}: {len(files)} frames {k.width}x{k.height}, depth scale {loader.depth_scale:g}", flush=True)
-    gt = ground_truth(loader)
+    gt, ends = ground_truth(loader)
     observed = None if true_mesh is None else observed_surface(true_mesh, loader, depth_max_m)
     truncation_m = truncation_voxels * voxel_m
     vk_config = {"map": map_kind, "voxel_size_m": voxel_m, "truncation_m": truncation_m, "depth_max_m": depth_max_m,
@@ -338,6 +367,10 @@ def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m:
             spec_path.write_text(json.dumps(spec))
             res = run_child(engine, spec_path, out / f"result_{engine}.json")
             res["ate_rmse_m"] = ate_rmse(gt, res["poses"])
+            res.update(mesh_reach(Path(spec["mesh_path"]), ends, k, np.asarray(res["poses"]), REACH_VOXELS * voxel_m,
+                                  depth_max_m))
+            write_tum(out / f"trajectory_{engine}.txt", frame_time_s(np.arange(len(res["poses"]))),
+                      np.asarray(res["poses"]))
             if true_mesh is not None:
                 res.update(mesh_quality(Path(spec["mesh_path"]), true_mesh, observed,
                                         trajectory_alignment(gt, res["poses"])))

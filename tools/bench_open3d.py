@@ -125,7 +125,7 @@ def main() -> None:
 
     loader, depth_files = open_sequence(args.sequence, args.frames)
     k = loader.intrinsics
-    gt = ground_truth(loader)
+    gt, _ = ground_truth(loader)
     result = run_open3d(depth_files, (k.width, k.height, k.fx, k.fy, k.cx, k.cy), loader.depth_scale, progress=True)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,11 @@ defaults; --intrinsics as the CLI flag), then back-projects every valid depth pi
 depth range) of the first and the last frame with the estimated pose and reports the share that
 lies within 2 voxels of the output mesh ("nothing cut off": >= 95 %), writes DIR/<name>/picture.png
 (the fused map rendered from above and behind the first camera, looking at the map's centre) and
-prints the summary figures a user reads: frames, lost, fps, ATE, map, memory, warnings.
+prints the summary figures a user reads: frames, lost, fps, ATE, map, memory, warnings. Beside the
+2-voxel share it reports the same share for depth up to 2.5 m and the share within 10 cm: a point
+beyond 2.5 m from a Kinect-like sensor may lie 2 cm off the fused surface by its own noise and
+depth quantisation (about 2.6 cm steps at 3 m for Kinect v1) or by drift between visits of the
+same surface, whereas a point whose surface the map cut off has no mesh within 10 cm.
 """
 from __future__ import annotations
 
@@ -18,6 +22,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+CLOSE_M = 2.5  # depth up to which a structured-light sensor's noise stays well below 2 voxels of 1 cm
 
 
 def picture(fusion, path: Path) -> None:
@@ -55,10 +61,14 @@ def check(data: str, out: Path, intrinsics) -> dict:
     _, poses = read_trajectory(result.trajectory_path)
     mesh = trimesh.load(result.mesh_path, force="mesh")
     tolerance = 2 * config.voxel_size_m
-    near = {}
+    near, near_close, within_10cm = {}, {}, {}
     for name, frame, i in (("first", first, 0), ("last", last, -1)):
         pts = frame_points(frame.depth_m, loader.intrinsics, poses[i], config.depth_min_m, config.depth_max_m)
+        close = frame_points(frame.depth_m, loader.intrinsics, poses[i], config.depth_min_m,
+                             min(config.depth_max_m, CLOSE_M))
         near[name] = fraction_near_mesh(pts, mesh, tolerance)
+        near_close[name] = fraction_near_mesh(close, mesh, tolerance)
+        within_10cm[name] = fraction_near_mesh(pts, mesh, 0.1)
     picture(result.fusion, out / "picture.png")
     s = result.summary
     return {"data": data, "frames": s["frames"], "lost": s["lost"], "fps": round(s["fps"], 2),
@@ -66,7 +76,9 @@ def check(data: str, out: Path, intrinsics) -> dict:
             "map": s["map"], "voxel_size_m": s["voxel_size_m"], "allocated_blocks": s.get("allocated_blocks"),
             "map_memory_mib": round(s["map_memory_bytes"] / 2**20, 1), "mesh_vertices": len(mesh.vertices),
             "near_mesh_first": round(near["first"], 4), "near_mesh_last": round(near["last"], 4),
-            "nothing_cut_off": min(near.values()) >= 0.95, "warnings": s.get("warnings", [])}
+            "nothing_cut_off": min(near.values()) >= 0.95,
+            f"near_mesh_within_{CLOSE_M:g}m": [round(near_close["first"], 4), round(near_close["last"], 4)],
+            "within_10cm": [round(within_10cm["first"], 4), round(within_10cm["last"], 4)], "warnings": s.get("warnings", [])}
 
 
 def main() -> int:

@@ -1,10 +1,10 @@
 """Frame-to-model vs frame-to-frame tracking drift against ground truth (the paper's comparison).
 
     OPENBLAS_NUM_THREADS=1 python tools/drift_plot.py ../shared/data/7scenes-redkitchen \
-        [--frames N] [--voxel 0.01] [--out drift.png]
+        [--frames N] [--voxel M] [--out drift.png]
 
 Runs KinectFusion twice on the sequence (tracking="model", then "frame"), with FusionConfig
-defaults and a volume covering the scene (vkfusion.eval.scene_volume), and plots, per frame,
+defaults (the sparse map; --voxel sets its voxel edge), and plots, per frame,
 the translational error after SE(3) alignment of each trajectory to the ground truth. Prints the
 ATE RMSE of both and writes the PNG (and a JSON of the per-frame errors beside it).
 """
@@ -44,7 +44,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("sequence")
     ap.add_argument("--frames", type=int, default=None)
-    ap.add_argument("--voxel", type=float, default=0.01)
+    ap.add_argument("--voxel", type=float, default=None, help="voxel edge in metres (default FusionConfig's)")
     ap.add_argument("--out", type=Path, default=Path("drift.png"))
     args = ap.parse_args()
     import matplotlib
@@ -52,12 +52,9 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vkfusion.eval.scene_volume import covering_config
-    from vkfusion.loaders import open as open_data
+    from vkfusion.config import FusionConfig
 
-    options = {"max_frames": args.frames} if args.frames else {}
-    with open_data(args.sequence, **options) as loader:
-        config = covering_config(loader, args.voxel)
+    config = FusionConfig() if args.voxel is None else FusionConfig(voxel_size_m=args.voxel)
     errors = {}
     for mode in ("model", "frame"):
         gt, est = track(args.sequence, args.frames, config.with_(tracking=mode))
