@@ -7,7 +7,6 @@ from data_paths import dataset
 
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.demo import room_volume_in_first_camera
-from vkfusion.eval.scene_volume import covering_config
 from vkfusion.eval.metrics import ate
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
 from vkfusion.synthetic import FailureSpec
@@ -66,13 +65,14 @@ def test_tracking_failure_is_reported_and_reacquired():
 @pytest.mark.realdata
 @pytest.mark.slow
 def test_7scenes_redkitchen_frame_to_model_within_3cm_and_beats_frame_to_frame(output_dir):
+    """All 1000 frames with FusionConfig defaults (the sparse map: nothing fitted to the scene)."""
     loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
-    config = covering_config(loader)
+    config = FusionConfig()
     model, gt = _run(loader, config)
     assert all(r.tracked for r in model), [r.frame_index for r in model if not r.tracked]  # no frame lost
     model_ate = _ate(model, gt)
     frame, _ = _run(SevenScenesLoader(dataset("7scenes-redkitchen")), config.with_(tracking="frame"))
     frame_ate = _ate(frame, gt)
     (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm\nframe-to-frame {frame_ate * 100:.2f} cm\n")
-    assert model_ate <= 0.030  # issue: ATE RMSE <= 3.0 cm (Open3D's dense SLAM: 3.51 cm here)
+    assert model_ate <= 0.030  # ATE RMSE <= 3.0 cm (2.57 cm measured; Open3D's dense SLAM: 3.4-3.5 cm here)
     assert model_ate < frame_ate

@@ -4,7 +4,7 @@ import pytest
 import trimesh
 from PIL import Image
 
-from conftest import small_config, synthetic_loader
+from conftest import MAPS, small_config, synthetic_loader
 from vkfusion.ar.anchor import ball_mesh
 from vkfusion.ar.compositor import ARCompositor
 from vkfusion.ar.field import TSDFField, sample_sdf
@@ -81,20 +81,28 @@ def test_balls_come_to_rest_on_the_floor(fused, maps):
     world.burst(fusion)
     spawned = len(world.particles)
     assert spawned == 120
-    for _ in range(90):  # 3 s of simulated time
+    for _ in range(75):  # 2.5 s of simulated time
+        world.step_physics(world.field)
+    before = world.particles.positions.copy()
+    for _ in range(15):  # 0.5 s more
         world.step_physics(world.field)
     n, d = seq.floor_plane_cam0()
     bottoms = world.particles.positions @ n + d - world.particles.radius_m
     assert len(bottoms) >= 0.9 * spawned, "most balls must stay on the fused floor"
     assert np.all(np.abs(bottoms) < 0.02), f"ball bottoms from the floor: {np.sort(bottoms)[[0, -1]]}"
-    assert np.all(world.particles.speeds() < 0.1), f"speeds {np.sort(world.particles.speeds())[-5:]}"
+    # At rest: a resting ball's velocity still holds up to two physics substeps of gravity between
+    # contacts (0.16 m/s), so rest is judged by where the balls are, not how fast they move.
+    assert len(before) == len(bottoms)
+    moved = np.linalg.norm(world.particles.positions - before, axis=1)
+    assert np.all(moved < 0.01), f"moved in the last 0.5 s (m): {np.sort(moved)[-5:]}"
 
 
-def test_ar_headless_run_shows_anchor_and_balls(tmp_path):
+@pytest.mark.parametrize("map_kind", MAPS)
+def test_ar_headless_run_shows_anchor_and_balls(tmp_path, map_kind):
     from vkfusion.ar import build_ar
     from vkfusion.viewer.headless import run_headless
 
-    scene = build_ar(synthetic_loader(8), small_config(), place_after=3, n_balls=150)
+    scene = build_ar(synthetic_loader(8), small_config(map_kind), place_after=3, n_balls=150)
     paths = run_headless(scene, tmp_path)
     assert len(paths) == 8
     payload = scene.worker.latest().payload

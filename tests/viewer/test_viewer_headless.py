@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import SIZE, small_config, synthetic_loader
+from conftest import MAPS, SIZE, small_config, synthetic_loader
 from vkfusion.viewer import build_viewer
 from vkfusion.viewer.headless import run_headless
 
@@ -23,9 +23,9 @@ def _lambert_from_depth(depth_m, intr):
     return 0.2 + 0.8 * np.clip(np.sum(n * light, axis=2), 0, 1)
 
 
-@pytest.fixture(scope="module")
-def viewer_run(tmp_path_factory):
-    scene = build_viewer(synthetic_loader(6), small_config(), size=SIZE, save_dir=tmp_path_factory.mktemp("save"))
+@pytest.fixture(scope="module", params=MAPS)
+def viewer_run(tmp_path_factory, request):
+    scene = build_viewer(synthetic_loader(6), small_config(request.param), size=SIZE, save_dir=tmp_path_factory.mktemp("save"))
     images = []
     paths = run_headless(scene, tmp_path_factory.mktemp("frames"), on_image=lambda i, rgb: images.append(rgb))
     return scene, images, paths
