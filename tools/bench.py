@@ -8,7 +8,7 @@ SEQUENCE is a data folder (any format vkfusion.loaders.open reads, e.g. a 7-Scen
 `synthetic` (vkfusion's synthetic room, N frames at 640x480, default 300), which is rendered once
 to a temporary 7-Scenes-layout folder of 16-bit millimetre PNGs so that both engines decode files.
 Each of the R rounds (default 3) runs each engine once, in its own subprocess (so the peak RSS,
-ru_maxrss of the child, is that engine's alone), alternating which goes first. Both time the
+VmHWM of the child, is that engine's alone), alternating which goes first. Both time the
 whole sequence by wall clock with the depth PNG decoding inside the loop, from before the engine
 is created (its start-up counts) to after the last frame; the mesh is extracted afterwards,
 untimed, for the quality figures.
@@ -38,7 +38,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -218,7 +217,9 @@ def ate_rmse(gt: Sequence[Optional[np.ndarray]], poses: np.ndarray) -> Optional[
 
 # --- the engines' subprocesses ------------------------------------------------------------------
 def peak_rss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    from bench_open3d import peak_rss_mib as vm_hwm_mib
+
+    return vm_hwm_mib()
 
 
 def run_vkfusion(spec: dict) -> dict:

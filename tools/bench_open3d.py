@@ -39,8 +39,18 @@ DEFAULTS = {
 COLOR_NOTE = "constant grey colour image (created once, not decoded)"
 
 
-def peak_rss_mib() -> float:
-    """Peak resident set size of this process in MiB (ru_maxrss is KiB on Linux)."""
+def peak_rss_mib(status_text: str | None = None) -> float:
+    """Peak resident set size of this process in MiB: VmHWM of /proc/self/status (ru_maxrss would
+    also count the parent's memory at the fork before exec, which Linux keeps in it); ru_maxrss
+    where there is no /proc."""
+    if status_text is None:
+        try:
+            status_text = Path("/proc/self/status").read_text()
+        except OSError:
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    for line in status_text.splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 

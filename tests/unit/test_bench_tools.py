@@ -195,3 +195,11 @@ def test_observed_surface_keeps_what_a_frame_measured():
     seen = bench.observed_surface(wall, loader, depth_max_m=4.0, spacing_m=0.05)
     assert len(seen) > 100 and np.all(seen[:, 0] <= 0.05)
     assert len(bench.observed_surface(wall, loader, depth_max_m=1.9, spacing_m=0.05)) == 0
+
+
+def test_peak_rss_reads_vm_hwm():
+    import bench_open3d
+
+    status = "Name:\tpython\nVmPeak:\t 900000 kB\nVmHWM:\t  524288 kB\nVmRSS:\t  100000 kB\n"
+    assert bench_open3d.peak_rss_mib(status) == 512.0
+    assert bench_open3d.peak_rss_mib() > 10.0  # this process
