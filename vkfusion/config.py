@@ -17,7 +17,8 @@ def _triple(name: str, value: Any, kind: type) -> tuple:
 
 PREDICTION_MIN_WIDTH_PX = 160  # automatic prediction_level: the prediction stays at least this wide
 MAPS = ("sparse", "dense")
-DEFAULT_VOXEL_SIZE_M = 0.01  # sparse map (and a dense map given only its resolution or size takes 256 voxels)
+# Sparse map voxel edge; why 1 cm: README, "Default voxel size" (speed and mesh quality measured).
+DEFAULT_VOXEL_SIZE_M = 0.01  # (a dense map given only its resolution or size takes 256 voxels)
 DENSE_DEFAULT_RESOLUTION = 256  # dense map: voxels per axis unless the size and voxel size say otherwise
 DENSE_DEFAULT_SIZE_M = 3.0  # dense map: box edge when neither its voxel size nor its size is given
 TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
