@@ -1,0 +1,49 @@
+"""Fast hand-held motion (issue: tracking that holds): a camera circling a 5 x 5 x 3 m room at
+3.5 cm and 1 degree per frame (about 1 m/s at 30 fps), walls 0.5-4.5 m away, Kinect-like depth
+noise, 0.5 % of pixels missing at random, pixels seen beyond 83 degrees from their normal mostly
+dropped, depth measured to 6 m; FusionConfig defaults except the depth range (5 m), both maps."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vkfusion import FusionConfig, KinectFusion
+from vkfusion.eval.metrics import ate
+from vkfusion.synthetic import NoiseModel, SyntheticSequence
+from vkfusion.synthetic.scene import RoomScene
+from vkfusion.synthetic.trajectory import look_at
+
+pytestmark = pytest.mark.e2e
+
+ROOM_M = (5.0, 5.0, 3.0)
+RADIUS_M, STEP_DEG, EYE_HEIGHT_M = 2.0, 1.0, 1.3  # 2 m x 1 degree = 3.5 cm per frame
+NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
+
+
+def fast_orbit(n_frames: int) -> np.ndarray:
+    """(n, 4, 4) scene-frame poses on a 2 m circle about the room's centre, looking at it."""
+    poses = []
+    for i in range(n_frames):
+        a = -np.pi / 2 + np.deg2rad(STEP_DEG) * i
+        poses.append(look_at([RADIUS_M * np.cos(a), RADIUS_M * np.sin(a), EYE_HEIGHT_M], [0.0, 0.0, 0.5]))
+    return np.stack(poses)
+
+
+@pytest.mark.parametrize("config", [FusionConfig(depth_max_m=5.0),
+                                    FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0),
+                                                 volume_resolution=(256, 256, 256), depth_max_m=5.0)],
+                         ids=["sparse", "dense"])
+def test_fast_orbit_tracks_every_frame(config):
+    seq = SyntheticSequence(n_frames=40, width=640, height=480, seed=1, trajectory=fast_orbit(40),
+                            scene=RoomScene(room_size_m=ROOM_M), noise=NOISE)
+    step = np.linalg.norm(np.diff(seq.poses[:, :3, 3], axis=0), axis=1)
+    assert np.all((step > 0.034) & (step < 0.036))  # the motion under test: 3.5 cm per frame
+    fusion = KinectFusion(seq.intrinsics, config)
+    results, gt = [], []
+    for frame in seq:
+        results.append(fusion.process(frame))
+        gt.append(frame.T_world_cam_gt)
+    assert [r.frame_index for r in results if not r.tracked] == []
+    t = np.arange(len(results), dtype=float)
+    rmse = ate((t, np.asarray(gt)), (t, np.asarray([r.T_world_cam for r in results])))["rmse"]
+    assert rmse <= 0.005, rmse  # the issue's bar, 0.5 cm (measured: sparse 0.09 cm, dense 256³ 0.19 cm)
