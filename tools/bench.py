@@ -48,6 +48,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from bench_open3d import DEFAULTS as O3D, peak_rss_mib
 from vkfusion.io.trajectory import frame_time_s, write_tum
 from vkfusion.run import stage_means
 
@@ -216,12 +217,6 @@ def ate_rmse(gt: Sequence[Optional[np.ndarray]], poses: np.ndarray) -> Optional[
 
 
 # --- the engines' subprocesses ------------------------------------------------------------------
-def peak_rss_mib() -> float:
-    from bench_open3d import peak_rss_mib as vm_hwm_mib
-
-    return vm_hwm_mib()
-
-
 def run_vkfusion(spec: dict) -> dict:
     """KinectFusion over the spec's sequence; wall clock from before KinectFusion is created to after
     the last frame (PNG decoding included); then the mesh, untimed, to spec["mesh_path"]."""
@@ -342,9 +337,6 @@ def git_commit() -> Optional[str]:
 
 def bench(sequence: str, frames: Optional[int], rounds: int, out: Path, voxel_m: float, truncation_voxels: float,
           depth_max_m: float, map_kind: str, progress: bool, label: Optional[str] = None, true_mesh=None) -> dict:
-    sys.path.insert(0, str(TOOLS))
-    from bench_open3d import DEFAULTS as O3D
-
     out.mkdir(parents=True, exist_ok=True)
     loader, files = open_sequence(sequence, frames)
     k = loader.intrinsics

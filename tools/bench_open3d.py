@@ -43,15 +43,13 @@ def peak_rss_mib(status_text: str | None = None) -> float:
     """Peak resident set size of this process in MiB: VmHWM of /proc/self/status (ru_maxrss would
     also count the parent's memory at the fork before exec, which Linux keeps in it); ru_maxrss
     where there is no /proc."""
-    if status_text is None:
-        try:
-            status_text = Path("/proc/self/status").read_text()
-        except OSError:
-            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    for line in status_text.splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024.0
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    from memory_soak import status_bytes
+
+    try:
+        text = Path("/proc/self/status").read_text() if status_text is None else status_text
+        return status_bytes(text, "VmHWM") / 2**20
+    except (OSError, ValueError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def run_open3d(depth_files, intrinsics, depth_scale: float, settings: dict = DEFAULTS,

@@ -43,14 +43,19 @@ def ping_pong(k: int, n: int) -> int:
     return j if j < n else period - j
 
 
-def vm_rss_bytes(status_text: str) -> int:
-    """VmRSS of /proc/<pid>/status text, in bytes."""
+def status_bytes(status_text: str, key: str) -> int:
+    """The `key` line (e.g. VmRSS, VmHWM) of /proc/<pid>/status text, in bytes."""
     for line in status_text.splitlines():
-        if line.startswith("VmRSS:"):
+        if line.startswith(f"{key}:"):
             value, unit = line.split()[1:3]
             assert unit.lower() == "kb", unit
             return int(value) * 1024
-    raise ValueError("no VmRSS line")
+    raise ValueError(f"no {key} line")
+
+
+def vm_rss_bytes(status_text: str) -> int:
+    """VmRSS of /proc/<pid>/status text, in bytes."""
+    return status_bytes(status_text, "VmRSS")
 
 
 def growth(samples: Sequence[dict], settle: int, key: str) -> float:
