@@ -71,14 +71,19 @@ class KinectFusion:
         self.context = default_context(device)
         c = config
         self.volume = make_map(c, device=self.context)
-        self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
-                                           c.bilateral_sigma_depth_m, c.bilateral_radius_px, device=self.context)
         self._pred_level = c.effective_prediction_level(intrinsics.width)
         # Live vertex/normal maps are computed only where something reads them: the levels ICP
         # iterates at, and the prediction level that frame-to-frame tracking keeps.
         self._map_levels = {l for l, n in enumerate(c.icp_iterations) if n > 0}
         if c.tracking == "frame":
             self._map_levels.add(self._pred_level)
+        # Integration reads the raw depth, so the bilateral filter runs at the finest level tracking
+        # reads (the live maps and the prediction's depth hint): with ICP off at level 0, on a
+        # quarter of the pixels.
+        filter_level = min(self._map_levels | {self._pred_level})
+        self._measure = SurfaceMeasurement(intrinsics, c.pyramid_levels, c.bilateral_sigma_space_px,
+                                           c.bilateral_sigma_depth_m, c.bilateral_radius_px, filter_level,
+                                           device=self.context)
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
                         min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,

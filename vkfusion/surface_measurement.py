@@ -22,7 +22,10 @@ class SurfaceMeasurement:
     intrinsics: level-0 camera; levels: pyramid levels (>= 1, each halves the size with floor
     division and must stay >= 1x1); sigma_space_px, sigma_depth_m, radius_px: bilateral filter
     (the pyramid also rejects pixels more than 3 sigma_depth_m from a block's reference);
-    defaults are FusionConfig's (pyramid_levels, bilateral_*); device: passed to
+    defaults are FusionConfig's (pyramid_levels, bilateral_*); filter_level: the pyramid level the
+    bilateral filter runs at (0 = the paper; at level l the window is scaled like the pixels,
+    sigma_space_px / 2^l and radius ceil(radius_px / 2^l), and the levels below l are the
+    unfiltered pyramid of the raw depth, level 0 the raw depth itself); device: passed to
     `vkfusion.engine.default_context`.
 
     `native` is the `vkfusion._native.SurfaceMeasurement`; a pipeline uploads through
@@ -34,7 +37,8 @@ class SurfaceMeasurement:
     def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
                  sigma_space_px: float = _DEFAULTS.bilateral_sigma_space_px,
                  sigma_depth_m: float = _DEFAULTS.bilateral_sigma_depth_m,
-                 radius_px: int = _DEFAULTS.bilateral_radius_px, device: Optional[object] = None) -> None:
+                 radius_px: int = _DEFAULTS.bilateral_radius_px, filter_level: int = 0,
+                 device: Optional[object] = None) -> None:
         if not isinstance(intrinsics, Intrinsics):
             raise ValueError(f"intrinsics must be an Intrinsics, got {type(intrinsics).__name__}")
         if int(levels) != levels or levels < 1 or (intrinsics.width >> (levels - 1)) == 0 \
@@ -42,15 +46,18 @@ class SurfaceMeasurement:
             raise ValueError(f"levels must be >= 1 and keep every level >= 1x1, got {levels!r}")
         if int(radius_px) != radius_px or not 0 <= radius_px <= 15:
             raise ValueError(f"radius_px must be an integer in [0, 15], got {radius_px!r}")
+        if int(filter_level) != filter_level or not 0 <= filter_level < levels:
+            raise ValueError(f"filter_level must be an integer in [0, levels - 1], got {filter_level!r}")
         self.intrinsics = intrinsics
         self.levels = int(levels)
+        self.filter_level = int(filter_level)
         self.sigma_space_px = check_positive("sigma_space_px", sigma_space_px)
         self.sigma_depth_m = check_positive("sigma_depth_m", sigma_depth_m)
         self.radius_px = int(radius_px)
         self.context = default_context(device)
         self.native = _native.SurfaceMeasurement(
             self.context, intrinsics.width, intrinsics.height, self.levels,
-            self.sigma_space_px, self.sigma_depth_m, self.radius_px)
+            self.sigma_space_px, self.sigma_depth_m, self.radius_px, self.filter_level)
         self._stream = CommandStream(self.context)
         self.last_stage_ms: dict[str, float] = {}
 

@@ -32,12 +32,12 @@ void register_surface_measurement(py::module_& m) {
     using SM = SurfaceMeasurement;
     py::class_<SM, std::shared_ptr<SM>>(m, "SurfaceMeasurement")
         .def(py::init([](std::shared_ptr<Context> c, uint32_t width, uint32_t height, uint32_t levels,
-                         float sigma_space_px, float sigma_depth_m, uint32_t radius_px) {
+                         float sigma_space_px, float sigma_depth_m, uint32_t radius_px, uint32_t filter_level) {
                  return std::make_shared<SM>(std::move(c), width, height, levels,
-                                             BilateralParams{sigma_space_px, sigma_depth_m, radius_px});
+                                             BilateralParams{sigma_space_px, sigma_depth_m, radius_px}, filter_level);
              }),
              py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("sigma_space_px"),
-             py::arg("sigma_depth_m"), py::arg("radius_px"))
+             py::arg("sigma_depth_m"), py::arg("radius_px"), py::arg("filter_level"))
         .def(
             "upload_depth_m",
             [](SM& s, const py::array_t<float, py::array::c_style>& depth_m) {
@@ -52,6 +52,7 @@ void register_surface_measurement(py::module_& m) {
             py::arg("depth_raw"), py::arg("depth_scale"), py::arg("depth_min_m"), py::arg("depth_max_m"))
         .def("record", &SM::record, py::arg("stream"), py::arg("intrinsics_level0"), py::arg("map_levels") = ~0u)
         .def_property_readonly("levels", &SM::levels)
+        .def_property_readonly("filter_level", &SM::filter_level)
         .def("level_size", &SM::level_size, py::arg("level"))
         .def("raw_depth_m", &SM::raw_depth_m)
         .def("raw_depth_u16", &SM::raw_depth_u16)

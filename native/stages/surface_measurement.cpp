@@ -70,11 +70,14 @@ std::shared_ptr<Buffer> make_buffer(const std::shared_ptr<Context>& ctx, uint64_
 }  // namespace
 
 SurfaceMeasurement::SurfaceMeasurement(std::shared_ptr<Context> context, uint32_t width, uint32_t height,
-                                       uint32_t levels, BilateralParams params)
-    : context_(std::move(context)), params_(params) {
+                                       uint32_t levels, BilateralParams params, uint32_t filter_level)
+    : context_(std::move(context)), params_(params), filter_level_(filter_level) {
     check_params(width, height, levels, params);
+    if (filter_level >= levels)
+        throw std::invalid_argument("SurfaceMeasurement: filter_level=" + std::to_string(filter_level) +
+                                    " must be < levels=" + std::to_string(levels));
     convert_ = load_kernel(context_, "depth_convert", sizeof(ConvertPush));
-    bilateral_ = load_kernel(context_, "bilateral_filter", sizeof(BilateralPush), {params.radius_px});
+    bilateral_ = load_kernel(context_, "bilateral_filter", sizeof(BilateralPush), {filter_radius_px()});
     pyramid_ = load_kernel(context_, "depth_pyramid", sizeof(PyramidPush));
     vertex_normal_ = load_kernel(context_, "vertex_normal_maps", sizeof(VertexNormalPush));
     uint64_t pixels = uint64_t(width) * height;
@@ -85,7 +88,12 @@ SurfaceMeasurement::SurfaceMeasurement(std::shared_ptr<Context> context, uint32_
         uint64_t n = uint64_t(w) * h;
         std::string suffix = "[" + std::to_string(l) + "]";
         sizes_.emplace_back(w, h);
-        depth_.push_back(make_buffer(context_, n * sizeof(float), MemoryKind::Device, "depth_m" + suffix));
+        if (l == 0 && filter_level > 0)
+            depth_.push_back(raw_depth_m_);
+        else
+            depth_.push_back(make_buffer(context_, n * sizeof(float), MemoryKind::Device, "depth_m" + suffix));
+        if (l == filter_level && l > 0)
+            unfiltered_ = make_buffer(context_, n * sizeof(float), MemoryKind::Device, "unfiltered_depth_m" + suffix);
         vertex_.push_back(make_buffer(context_, n * 4 * sizeof(float), MemoryKind::Device, "vertex_map" + suffix));
         normal_.push_back(make_buffer(context_, n * 4 * sizeof(float), MemoryKind::Device, "normal_map" + suffix));
     }
@@ -113,10 +121,14 @@ void SurfaceMeasurement::record(CommandStream& stream, const std::array<float, 4
         record_convert(stream);
         stream.barrier();
     }
+    for (uint32_t l = 1; l <= filter_level_; ++l) {
+        record_pyramid_step(stream, *depth_[l - 1], l, l == filter_level_ ? *unfiltered_ : *depth_[l]);
+        stream.barrier();
+    }
     record_bilateral(stream);
     for (uint32_t l = 0; l < levels(); ++l) {
         stream.barrier();
-        if (l + 1 < levels()) record_pyramid_step(stream, l + 1);
+        if (l + 1 < levels() && l + 1 > filter_level_) record_pyramid_step(stream, *depth_[l], l + 1, *depth_[l + 1]);
         double s = double(1u << l);
         std::array<float, 4> intr{float(intrinsics_level0[0] / s), float(intrinsics_level0[1] / s),
                                   float((intrinsics_level0[2] + 0.5) / s - 0.5),
@@ -134,21 +146,22 @@ void SurfaceMeasurement::record_convert(CommandStream& stream) const {
 }
 
 void SurfaceMeasurement::record_bilateral(CommandStream& stream) const {
-    float ss = params_.sigma_space_px, sd = params_.sigma_depth_m;
-    BilateralPush push{sizes_[0].first, sizes_[0].second, 0, 0,
+    uint32_t l = filter_level_;
+    float ss = params_.sigma_space_px / float(1u << l), sd = params_.sigma_depth_m;
+    BilateralPush push{sizes_[l].first, sizes_[l].second, 0, 0,
                        1.0f / (2.0f * ss * ss), 1.0f / (2.0f * sd * sd), 0.0f, 0.0f};
-    uint32_t threads_x = (sizes_[0].first + kBilateralPixelsPerInvocation - 1) / kBilateralPixelsPerInvocation;
-    stream.dispatch_threads(*bilateral_, {raw_depth_m_.get(), depth_[0].get()}, &push, sizeof(push), threads_x,
-                            sizes_[0].second);
+    uint32_t threads_x = (sizes_[l].first + kBilateralPixelsPerInvocation - 1) / kBilateralPixelsPerInvocation;
+    const Buffer* in = l == 0 ? raw_depth_m_.get() : unfiltered_.get();
+    stream.dispatch_threads(*bilateral_, {in, depth_[l].get()}, &push, sizeof(push), threads_x, sizes_[l].second);
 }
 
-void SurfaceMeasurement::record_pyramid_step(CommandStream& stream, uint32_t coarse_level) const {
+void SurfaceMeasurement::record_pyramid_step(CommandStream& stream, const Buffer& fine_m, uint32_t coarse_level,
+                                             const Buffer& coarse_m) const {
     const auto& fine = sizes_[coarse_level - 1];
     const auto& coarse = sizes_[coarse_level];
     PyramidPush push{fine.first, fine.second, coarse.first, coarse.second, 3.0f * params_.sigma_depth_m,
                      0.0f, 0.0f, 0.0f};
-    stream.dispatch_threads(*pyramid_, {depth_[coarse_level - 1].get(), depth_[coarse_level].get()}, &push,
-                            sizeof(push), coarse.first, coarse.second);
+    stream.dispatch_threads(*pyramid_, {&fine_m, &coarse_m}, &push, sizeof(push), coarse.first, coarse.second);
 }
 
 void SurfaceMeasurement::record_vertex_normal(CommandStream& stream, uint32_t level,

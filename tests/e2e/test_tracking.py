@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from data_paths import dataset
 
-from vkfusion import FusionConfig, KinectFusion
+from vkfusion import FusionConfig, Intrinsics, KinectFusion
 from vkfusion.demo import room_volume_in_first_camera
 from vkfusion.eval.metrics import ate
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
@@ -33,6 +33,20 @@ def _ate(results, gt, mask=None) -> float:
 def _synthetic(failure=None):
     loader = SyntheticLoader(n_frames=60, width=320, height=240, seed=4, failure=failure)
     return loader, room_volume_in_first_camera(loader.sequence, resolution=256)
+
+
+FILTER_LEVELS = [({}, 1), ({"icp_iterations": (10, 5, 4)}, 0), ({"prediction_level": 0}, 0),
+                 ({"icp_iterations": (0, 0, 4), "prediction_level": 2}, 2),
+                 ({"tracking": "frame", "icp_iterations": (0, 0, 4), "prediction_level": 1}, 1)]
+
+
+@pytest.mark.parametrize("changes,level", FILTER_LEVELS)
+def test_bilateral_filter_runs_at_the_finest_level_tracking_reads(changes, level):
+    """Integration reads the raw depth, so the filtered pyramid starts at the finest level that ICP
+    or the prediction (its depth hint, or frame-to-frame's previous maps) reads: 640 x 480 with
+    the defaults (ICP at levels 1 and 2, prediction at 2) filters at 320 x 240."""
+    fusion = KinectFusion(Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5), FusionConfig().with_(**changes))
+    assert fusion._measure.filter_level == level
 
 
 def test_tracking_failure_is_reported_and_reacquired():

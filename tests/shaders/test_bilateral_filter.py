@@ -54,6 +54,27 @@ def test_all_invalid_stays_zero(ctx):
     assert out.dtype == np.float32 and not np.any(out)
 
 
+@pytest.mark.parametrize("width,height,levels,filter_level", [(2, 2, 2, 1), (5, 3, 2, 1), (17, 13, 3, 1),
+                                                               (67, 9, 3, 2), (640, 480, 3, 1)])
+def test_filter_level_matches_reference(ctx, width, height, levels, filter_level):
+    """Filtering at a coarser level: the levels below it are the unfiltered pyramid (level 0 the
+    raw depth, exactly), the filter runs with sigma_space_px / 2^level and radius
+    ceil(radius_px / 2^level), and the levels above are pyramid steps of its output."""
+    depth = ref.smooth_scene_depth_m(height, width, seed=width + height, hole_fraction=0.1)
+    sm = SurfaceMeasurement(_intrinsics(width, height), levels=levels, filter_level=filter_level, device=ctx)
+    out = sm.measure(depth)
+    expected = ref.surface_measurement(depth, _intrinsics(width, height), levels, 4.5, 0.03, 3, filter_level)
+    np.testing.assert_array_equal(out[0]["depth_m"], depth)
+    for maps, want in zip(out, expected):
+        np.testing.assert_allclose(maps["depth_m"], want["depth_m"], rtol=0, atol=TOL_M)
+        np.testing.assert_array_equal(maps["depth_m"] == 0, want["depth_m"] == 0)
+
+
+def test_filter_level_all_invalid_stays_zero(ctx):
+    sm = SurfaceMeasurement(_intrinsics(17, 13), levels=3, filter_level=1, device=ctx)
+    assert not any(np.any(maps["depth_m"]) for maps in sm.measure(np.zeros((13, 17), np.float32)))
+
+
 @pytest.mark.parametrize(
     "depth,match",
     [
@@ -73,7 +94,8 @@ def test_bad_depth_is_value_error(ctx, depth, match):
 @pytest.mark.parametrize(
     "kwargs,match",
     [({"sigma_space_px": 0.0}, "sigma_space_px"), ({"sigma_depth_m": -1.0}, "sigma_depth_m"),
-     ({"radius_px": 16}, "radius_px"), ({"radius_px": 1.5}, "radius_px")],
+     ({"radius_px": 16}, "radius_px"), ({"radius_px": 1.5}, "radius_px"), ({"filter_level": 1}, "filter_level"),
+     ({"filter_level": -1}, "filter_level")],
 )
 def test_bad_parameters_are_value_errors(ctx, kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -97,13 +97,20 @@ def normal_map(vertices: np.ndarray) -> np.ndarray:
 
 
 def surface_measurement(depth_m: np.ndarray, intrinsics: Intrinsics, levels: int, sigma_space_px: float,
-                        sigma_depth_m: float, radius_px: int) -> list[dict[str, np.ndarray]]:
-    """The whole stage: per level {"depth_m", "vertex_map", "normal_map"} as the GPU lays them out."""
-    depth = bilateral_filter(depth_m, sigma_space_px, sigma_depth_m, radius_px)
+                        sigma_depth_m: float, radius_px: int, filter_level: int = 0) -> list[dict[str, np.ndarray]]:
+    """The whole stage: per level {"depth_m", "vertex_map", "normal_map"} as the GPU lays them out.
+
+    The bilateral filter runs at level filter_level with the window scaled like the pixels
+    (sigma_space_px / 2^filter_level, radius ceil(radius_px / 2^filter_level)); the levels below it
+    are the unfiltered pyramid (pyramid_down of the raw depth)."""
+    depth = depth_m
     out = []
     for level in range(levels):
         if level > 0:
             depth = pyramid_down(depth, 3.0 * sigma_depth_m)
+        if level == filter_level:
+            radius = -(-radius_px // 2 ** level)
+            depth = bilateral_filter(depth, sigma_space_px / 2.0 ** level, sigma_depth_m, radius)
         vertices = vertex_map(depth, intrinsics.scaled(level))
         out.append({"depth_m": depth, "vertex_map": vertices, "normal_map": normal_map(vertices)})
     return out
