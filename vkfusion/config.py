@@ -70,6 +70,38 @@ class HealthThresholds:
     max_condition_number: float = 1e5  # of J^T J; a single plane (3 DoF free) is far above this
     max_translation_step_m: float = 0.15  # jump between consecutive tracked poses
     max_rotation_step_deg: float = 20.0
+    # a frame re-acquired or relocalised after lost ones needs this share of the inlier ratio of
+    # the last tracked frame: a wide search can settle on the wrong wall of a room with fewer inliers
+    min_reacquire_inlier_share: float = 0.5
+
+
+@dataclass(frozen=True)
+class RelocalisationConfig:
+    """Keyframes for finding the camera again after tracking is lost (vkfusion.relocalisation)."""
+
+    enabled: bool = True  # keep keyframes while tracking holds and try their poses when it is lost
+    keyframe_translation_m: float = 0.15  # a tracked frame this far from every keyframe ...
+    keyframe_rotation_deg: float = 10.0  # ... or turned this far from each near one becomes a keyframe
+    max_keyframes: int = 5000  # at most this many (each holds a fern code and a pose: about 1 kB)
+    code_width_cells: int = 40  # fern image: depth averaged over cells, this many across (640 px: 16 px cells)
+    ferns: int = 500  # ferns per code
+    fern_bits: int = 4  # binary depth tests per fern
+    min_valid_fraction: float = 0.2  # frames with less valid coarse depth are not encoded
+    candidates: int = 3  # keyframes tried per lost frame, nearest code first
+    max_dissimilarity: float = 0.6  # share of differing ferns beyond which a keyframe is not tried
+    seed: int = 0  # of the random ferns
+
+    def __post_init__(self) -> None:
+        def need(ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(f"RelocalisationConfig: {what}")
+
+        need(self.keyframe_translation_m > 0 and self.keyframe_rotation_deg > 0, "keyframe spacing must be positive")
+        need(self.max_keyframes >= 1 and self.candidates >= 1, "max_keyframes and candidates must be >= 1")
+        need(self.code_width_cells >= 1 and self.ferns >= 1, "code_width_cells and ferns must be >= 1")
+        need(1 <= self.fern_bits <= 16, f"fern_bits must be 1..16, got {self.fern_bits}")
+        need(0.0 <= self.min_valid_fraction <= 1.0 and 0.0 <= self.max_dissimilarity <= 1.0,
+             "min_valid_fraction and max_dissimilarity must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -113,6 +145,7 @@ class FusionConfig:
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)
     reacquire_threshold_scale: float = 2.0  # ICP thresholds are widened by this while re-acquiring
+    relocalisation: RelocalisationConfig = field(default_factory=RelocalisationConfig)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731

@@ -17,6 +17,7 @@ from .icp import ICP, IcpResult
 from .surface_measurement import SurfaceMeasurement
 from .tracking_health import assess
 from .maps import make_map
+from .relocalisation import KeyframeDatabase
 from .voxel_grid import pack_colors
 
 
@@ -26,12 +27,14 @@ class TrackingResult:
 
     T_world_cam: (4, 4) float64 camera-to-world pose (world = first camera); the last good pose
         when the frame was lost. tracked: the pose was estimated (not lost). integrated: the frame
-        was fused into the volume (a re-acquired frame only moves the model prediction to its
-        pose; the next frame, tracked against that prediction, is integrated again).
-    state: "initialised" (first frame), "tracked", "reacquired" (tracked after lost frames) or "lost".
+        was fused into the volume (a re-acquired or relocalised frame only moves the model
+        prediction to its pose; the next frame, tracked against that prediction, is integrated).
+    state: "initialised" (first frame), "tracked", "reacquired" (tracked again from the last good
+        pose after lost frames), "relocalised" (found again from a keyframe's pose) or "lost".
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
     condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
-    first frame). stage_ms: GPU milliseconds per stage.
+    first frame); icp_steps: every ICP reduction (vkfusion.icp.IcpStep). stage_ms: GPU
+    milliseconds per stage.
     """
 
     frame_index: int
@@ -47,6 +50,7 @@ class TrackingResult:
     condition_number: float = float("nan")
     update_norm: float = float("nan")
     icp_iterations: int = 0
+    icp_steps: tuple = ()
     stage_ms: dict[str, float] = field(default_factory=dict)
 
 
@@ -58,7 +62,9 @@ class KinectFusion:
     (`volume`: a SparseTSDFVolume, or with config.map "dense" a TSDFVolume placed in front of the
     first camera as `config` says) is built from `config`. Lost frames are reported, not
     integrated, and re-acquired against the model from the last good pose with widened ICP
-    thresholds.
+    thresholds, else relocalised from the poses of the keyframes (`keyframes`, a
+    vkfusion.relocalisation.KeyframeDatabase kept while tracking holds) whose codes are nearest
+    the frame's.
     """
 
     def __init__(self, intrinsics: Intrinsics, config: FusionConfig = FusionConfig(), device=None) -> None:
@@ -103,6 +109,9 @@ class KinectFusion:
         # surface along each ray lies within the truncation band of that measurement (plus noise):
         # search only there (at level > 0 the measurement is that level of the filtered pyramid).
         self._hint_window_m = 1.5 * c.effective_truncation_m
+        r = c.relocalisation
+        self.keyframes = KeyframeDatabase(intrinsics, r, c.depth_min_m, c.depth_max_m) if r.enabled else None
+        self._candidate_model = _native.RaycastTargets(self.context, pred.width, pred.height) if r.enabled else None
         self.reset()
 
     @property
@@ -112,10 +121,13 @@ class KinectFusion:
     def reset(self) -> None:
         """Forget the trajectory and empty the volume; the next frame starts a new world."""
         self.volume.reset()
+        if self.keyframes is not None:
+            self.keyframes.reset()
         self.trajectory: list[tuple[float, np.ndarray]] = []
         self._T_good: Optional[np.ndarray] = None
         self._velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
         self._since_good = 0
+        self._last_inlier_ratio = 0.0  # of the last tracked frame, for re-acquisitions
         self.color_frames = 0  # integrated frames that carried colour
 
     # -- the four stages --------------------------------------------------------------------
@@ -160,7 +172,10 @@ class KinectFusion:
         s.wait()
         return dict(s.stage_ms)
 
-    def _track(self, wide: bool, T_init: Optional[np.ndarray] = None) -> IcpResult:
+    def _track(self, wide: bool, T_init: Optional[np.ndarray] = None, model=None,
+               T_model: Optional[np.ndarray] = None) -> IcpResult:
+        """ICP of the live maps against the tracking reference (the prediction from the last good
+        pose, or the previous frame's maps), or against `model` (RaycastTargets raycast from T_model)."""
         icp, c = self._icp, self.config
         scale = c.reacquire_threshold_scale if wide else 1.0
         icp.distance_threshold_m = c.icp_distance_threshold_m * scale
@@ -171,18 +186,53 @@ class KinectFusion:
         if T_init is None:
             moving = c.constant_velocity and self._since_good == 1
             T_init = self._T_good @ self._velocity if moving else self._T_good
+        if model is not None:
+            return icp.track(live_v, live_n, model.vertex_w, model.normal_w, T_init, T_model)
         if c.tracking == "model":
             return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, T_init, self._T_good)
         return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, T_init)
 
-    def _reacquire(self) -> IcpResult:
-        """Wide-threshold ICP from the last good pose, refined with the normal thresholds."""
-        wide = self._track(wide=True)
-        if assess(wide, self._T_good, self.config.health, self._since_good) is not None:
-            return wide
-        fine = self._track(wide=False, T_init=wide.T_world_cam)
-        return dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
-                                   iterations=fine.iterations + wide.iterations)
+    def _reacquire(self, T_from: np.ndarray, model=None, frames_since: int = 1) -> tuple[IcpResult, Optional[str]]:
+        """Wide-threshold ICP from T_from, refined with the normal thresholds; with the health
+        verdict (None = passed) against T_from, which also asks for min_reacquire_inlier_share of the
+        last tracked frame's inlier ratio. model: as `_track` (None: the tracking reference)."""
+        health = self.config.health
+        wide = self._track(wide=True, T_init=T_from, model=model, T_model=T_from)
+        reason = assess(wide, T_from, health, frames_since)
+        if reason is not None:
+            return wide, reason
+        fine = self._track(wide=False, T_init=wide.T_world_cam, model=model, T_model=T_from)
+        fine = dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
+                                   iterations=fine.iterations + wide.iterations, steps=wide.steps + fine.steps)
+        reason = assess(fine, T_from, health, frames_since)
+        floor = health.min_reacquire_inlier_share * self._last_inlier_ratio
+        if reason is None and fine.inlier_ratio < floor:
+            reason = (f"re-acquisition inlier ratio {fine.inlier_ratio:.2f} < {health.min_reacquire_inlier_share} x "
+                      f"the last tracked frame's {self._last_inlier_ratio:.2f}")
+        return fine, reason
+
+    def _relocalise(self, frame: Frame) -> tuple[list[IcpResult], float]:
+        """(the passing ICP results from the candidate keyframes' poses, GPU ms spent): each
+        candidate's model is raycast from its pose, then re-acquired against as from a good pose."""
+        found, spent_ms = [], 0.0
+        if self.keyframes is None:
+            return found, spent_ms
+        for T_key, _ in self.keyframes.candidates(frame.depth_m):
+            spent_ms += self._predict(self._candidate_model, T_key)
+            icp, reason = self._reacquire(T_key, self._candidate_model)
+            spent_ms += icp.stage_ms
+            if reason is None:
+                found.append(icp)
+        return found, spent_ms
+
+    def _predict(self, targets, T: np.ndarray) -> float:
+        """Raycasts the model from T into targets (no depth hint); GPU ms."""
+        s, c = self._stream, self.config
+        s.begin()
+        self.volume.record_raycast(s, targets, self._pred_intr, T.astype(np.float32).ravel(), c.depth_min_m, np.inf)
+        s.submit()
+        s.wait()
+        return sum(s.stage_ms.values())
 
     def _integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool = True) -> dict[str, float]:
         """One submission: integrate the frame (when asked) and predict the model from T; a sparse map
@@ -217,6 +267,23 @@ class KinectFusion:
         s.wait()
         return dict(s.stage_ms)
 
+    def _track_or_find(self, frame: Frame, stage_ms: dict[str, float]) -> tuple[IcpResult, Optional[str], str]:
+        """(ICP result, loss reason or None, state): tracking after a good frame; after lost ones,
+        re-acquisition from the last good pose and relocalisation from the keyframes (its ms in
+        stage_ms), of which the passing result with the most inliers wins: a wide search from the
+        last good pose may settle on a wrong wall of a room the camera was carried across."""
+        if self._since_good == 1:
+            icp = self._track(wide=False)
+            return icp, assess(icp, self._T_good, self.config.health), "tracked"
+        icp, reason = self._reacquire(self._T_good, frames_since=self._since_good)
+        found, spent_ms = self._relocalise(frame)
+        if self.keyframes is not None:
+            stage_ms["relocalise"] = spent_ms
+        best = max(found, key=lambda r: r.inliers, default=None)
+        if best is not None and (reason is not None or best.inliers > icp.inliers):
+            return best, None, "relocalised"
+        return (icp, None, "reacquired") if reason is None else (icp, reason, "lost")
+
     def process(self, frame: Frame) -> TrackingResult:
         """Fuse one frame: measure, track (except on the first frame), integrate, predict.
 
@@ -233,29 +300,47 @@ class KinectFusion:
             T = np.eye(4)
             result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")
         else:
-            icp = self._reacquire() if self._since_good > 1 else self._track(wide=False)
+            icp, reason, state = self._track_or_find(frame, stage_ms)
             stage_ms["icp"] = icp.stage_ms
-            reason = assess(icp, self._T_good, self.config.health, self._since_good)
             tracked = reason is None
             T = icp.T_world_cam if tracked else self._T_good.copy()
-            state = ("reacquired" if self._since_good > 1 else "tracked") if tracked else "lost"
+            state = state if tracked else "lost"
             result = TrackingResult(frame.index, frame.timestamp_s, T, tracked, state, reason,
                                     inliers=icp.inliers, inlier_ratio=icp.inlier_ratio,
                                     rms_residual_m=icp.rms_residual_m, condition_number=icp.condition_number,
-                                    update_norm=icp.update_norm, icp_iterations=icp.iterations)
+                                    update_norm=icp.update_norm, icp_iterations=icp.iterations,
+                                    icp_steps=icp.steps)
         if result.tracked:
             consecutive = self._T_good is not None and self._since_good == 1
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
-            result.integrated = result.state != "reacquired"
+            result.integrated = result.state in ("initialised", "tracked")
             stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
             self.color_frames += int(has_color and result.integrated)
+            if result.integrated and self.keyframes is not None and self.keyframes.is_novel(T):
+                self.keyframes.offer(frame.depth_m, T)  # the depth is read (and encoded) only here
             self._T_good = T
             self._since_good = 1
+            if result.state != "initialised":
+                self._last_inlier_ratio = result.inlier_ratio
         else:
             self._since_good += 1
         result.stage_ms = stage_ms
         self.trajectory.append((frame.timestamp_s, result.T_world_cam))
         return result
+
+    def prediction_coverage(self) -> float:
+        """Share of the last frame's valid depth pixels at the prediction level (the filtered pyramid)
+        for which the model prediction (raycast from the pose just processed) found a surface; NaN
+        when the frame had no valid pixel or frame-to-frame tracking keeps no prediction. Reads both
+        back from the GPU: for reports, not for every frame of a run."""
+        if self.config.tracking != "model":
+            return float("nan")
+        level = self._pred_level
+        w, h = self.intrinsics.scaled(level).width, self.intrinsics.scaled(level).height
+        depth_buffer = self._measure.native.raw_depth_m() if level == 0 else self._measure.native.depth(level)
+        live = depth_buffer.download(w * h * 4).view(np.float32) > 0
+        model = self._model.vertex_w.download(w * h * 16).view(np.float32).reshape(-1, 4)[:, 3] > 0
+        return float(np.sum(live & model) / np.sum(live)) if np.any(live) else float("nan")
 
     def extract_mesh(self):
         """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU), with

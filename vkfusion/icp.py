@@ -37,12 +37,23 @@ class NormalEquations:
 
 
 @dataclass(frozen=True)
+class IcpStep:
+    """One ICP reduction: its pyramid level, the inliers and valid live pixels it associated, and
+    their RMS point-to-plane residual in metres (before that iteration's increment)."""
+
+    level: int
+    inliers: int
+    valid_live: int
+    rms_residual_m: float
+
+
+@dataclass(frozen=True)
 class IcpResult:
     """Outcome and health of one `ICP.track` call.
 
     T_world_cam: (4, 4) float64 estimated live camera pose.
-    inliers: associated pixels at level 0 in the last evaluated iteration.
-    inlier_ratio: inliers / valid live pixels at level 0 (0 when there are none).
+    inliers: associated pixels in the last evaluated iteration (the finest level iterated).
+    inlier_ratio: inliers / valid live pixels of that level (0 when there are none).
     rms_residual_m: RMS point-to-plane residual of those inliers (0 when there are none).
     condition_number: 2-norm condition number of J^T J in that iteration (inf when singular).
     update_norm: Euclidean norm of the last increment (wx, wy, wz, tx, ty, tz) in rad and m.
@@ -51,6 +62,7 @@ class IcpResult:
         tracking stopped there and T_world_cam is the estimate before that solve. The health
         fields then come from that (possibly coarser) level.
     stage_ms: GPU milliseconds of the ICP stages (pyramid and reductions) summed over iterations.
+    steps: every reduction in order (IcpStep), for reports.
     """
 
     T_world_cam: np.ndarray
@@ -62,6 +74,7 @@ class IcpResult:
     iterations: int
     degenerate: bool
     stage_ms: float
+    steps: tuple[IcpStep, ...] = ()
 
 
 def unpack_terms(terms: np.ndarray) -> NormalEquations:
@@ -366,10 +379,13 @@ class ICP:
         self._gpu_ms = 0.0
         T, health, count, degenerate = T_init.copy(), _Health(), 0, False
         centre = T_model[:3, 3]
+        steps = []
         for level in reversed(range(self.levels)):
             for _ in range(self.iterations[level]):
                 eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
                 prefix, count = None, count + 1
+                steps.append(IcpStep(level, eq.inliers, eq.valid_live,
+                                     float(np.sqrt(max(eq.sum_r2, 0.0) / eq.inliers)) if eq.inliers else 0.0))
                 x, cond = solve_increment(eq, self.max_condition_number)
                 health = _Health(eq, cond, health.update_norm if x is None else float(np.linalg.norm(x)))
                 if x is None:
@@ -380,9 +396,9 @@ class ICP:
                     break
             if degenerate:
                 break
-        return self._result(T, health, count, degenerate)
+        return self._result(T, health, count, degenerate, tuple(steps))
 
-    def _result(self, T, health: _Health, count: int, degenerate: bool) -> IcpResult:
+    def _result(self, T, health: _Health, count: int, degenerate: bool, steps: tuple = ()) -> IcpResult:
         eq = health.eq
         inliers = eq.inliers if eq else 0
         valid = eq.valid_live if eq else 0
@@ -396,4 +412,5 @@ class ICP:
             iterations=count,
             degenerate=degenerate,
             stage_ms=self._gpu_ms,
+            steps=steps,
         )

@@ -131,7 +131,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
-    stamps, poses, stage_ms, lost_frames = [], [], [], []
+    stamps, poses, stage_ms, lost_frames, relocalised = [], [], [], [], []
     depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics)
     start = time.perf_counter()
     with StopOnSignal() as stop:
@@ -143,6 +143,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
             depth.add(frame)
             if not result.tracked:
                 lost_frames.append({"index": frame.index, "timestamp_s": frame.timestamp_s, "reason": result.reason})
+            if result.state == "relocalised":
+                relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
             if bar:
                 bar.update(result.state, len(lost_frames))
             if stop.requested:
@@ -164,6 +166,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "tracked": len(poses) - len(lost_frames),
         "lost": len(lost_frames),
         "lost_frames": lost_frames,
+        "relocalised_frames": relocalised,
+        "keyframes": None if fusion.keyframes is None else len(fusion.keyframes),
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
         "interrupted": stop.requested is not None,

@@ -62,7 +62,9 @@ def test_verbose_prints_format_intrinsics_depth_scale_and_config(tmp_path, capsy
     assert "vkfusion: depth scale: 5000 raw units per metre" in err
     config = [line for line in err if line.startswith("vkfusion: config: ")]
     assert "vkfusion: config: depth_max_m = 4.0" in config and "vkfusion: config: health.min_inliers = 300" in config
-    assert len(config) == len(FusionConfig().to_dict()) - 1 + len(FusionConfig().to_dict()["health"])
+    fields = FusionConfig().to_dict()  # nested sections (health, relocalisation) print one line per field
+    assert len(config) == sum(len(v) if isinstance(v, dict) else 1 for v in fields.values())
+    assert "vkfusion: config: relocalisation.candidates = 3" in config
 
 
 def test_quiet_run_prints_no_setup(tmp_path, capsys):

@@ -11,22 +11,12 @@ from vkfusion import FusionConfig, KinectFusion
 from vkfusion.eval.metrics import ate
 from vkfusion.synthetic import NoiseModel, SyntheticSequence
 from vkfusion.synthetic.scene import RoomScene
-from vkfusion.synthetic.trajectory import look_at
+from vkfusion.synthetic.trajectory import fast_orbit
 
 pytestmark = pytest.mark.e2e
 
 ROOM_M = (5.0, 5.0, 3.0)
-RADIUS_M, STEP_DEG, EYE_HEIGHT_M = 2.0, 1.0, 1.3  # 2 m x 1 degree = 3.5 cm per frame
 NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
-
-
-def fast_orbit(n_frames: int) -> np.ndarray:
-    """(n, 4, 4) scene-frame poses on a 2 m circle about the room's centre, looking at it."""
-    poses = []
-    for i in range(n_frames):
-        a = -np.pi / 2 + np.deg2rad(STEP_DEG) * i
-        poses.append(look_at([RADIUS_M * np.cos(a), RADIUS_M * np.sin(a), EYE_HEIGHT_M], [0.0, 0.0, 0.5]))
-    return np.stack(poses)
 
 
 @pytest.mark.parametrize("config", [FusionConfig(depth_max_m=5.0),

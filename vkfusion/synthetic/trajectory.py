@@ -76,6 +76,29 @@ def static(n_frames: int, fps: float, rng: np.random.Generator) -> np.ndarray:
     return np.repeat(orbit_pose(0.0, still)[None], n_frames, axis=0)
 
 
+def fast_orbit(n_frames: int, seed: int = 0, radius_m: float = 2.0, step_deg: float = 1.0,
+               eye_height_m: float = 1.3, target_m=(0.0, 0.0, 0.5)) -> np.ndarray:
+    """(n_frames, 4, 4) a fast hand-held circle about target_m (about 1 m/s at 30 fps for the
+    defaults: 2 m x 1 degree = 3.5 cm per frame), looking at it. seed > 0 varies the walk the way
+    hand-held orbits vary: the start angle, the step (0.85-1.0 degrees), the radius (+-10 %), and
+    a slow bob of the eye (+-10 cm) and of the target (+-15 cm)."""
+    rng = np.random.default_rng(seed)
+    start, bob, phase = -np.pi / 2, 0.0, rng.uniform(0.0, 2 * np.pi, 2)
+    if seed > 0:
+        start = rng.uniform(0.0, 2 * np.pi)
+        step_deg = step_deg * rng.uniform(0.85, 1.0)
+        radius_m = radius_m * rng.uniform(0.9, 1.1)
+        bob = 1.0
+    poses = []
+    for i in range(n_frames):
+        a = start + np.deg2rad(step_deg) * i
+        eye = [radius_m * np.cos(a), radius_m * np.sin(a), eye_height_m + bob * 0.1 * np.sin(0.05 * i + phase[0])]
+        target = np.asarray(target_m, np.float64) + bob * 0.15 * np.array([np.sin(0.03 * i + phase[1]),
+                                                                           np.cos(0.04 * i + phase[1]), 0.0])
+        poses.append(look_at(eye, target))
+    return np.stack(poses)
+
+
 TRAJECTORIES = {"orbit": orbit, "static": static}
 
 
