@@ -24,14 +24,11 @@ import numpy as np
 def run_seed(seed: int, args) -> dict:
     from vkfusion import FusionConfig, KinectFusion
     from vkfusion.eval.metrics import ate
-    from vkfusion.synthetic import NoiseModel, SyntheticSequence
-    from vkfusion.synthetic.scene import RoomScene
+    from vkfusion.synthetic.sequence import fast_motion_sequence
     from vkfusion.synthetic.trajectory import fast_orbit
 
     poses = fast_orbit(args.frames, seed=seed, radius_m=args.radius, step_deg=args.step_deg)
-    noise = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
-    seq = SyntheticSequence(n_frames=args.frames, width=args.width, height=args.height, seed=seed,
-                            trajectory=poses, scene=RoomScene(room_size_m=(5.0, 5.0, 3.0)), noise=noise)
+    seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed)
     config = FusionConfig(map=args.map, depth_max_m=5.0, **({"volume_size_m": (5.0, 5.0, 5.0)}
                                                              if args.map == "dense" else {}))
     fusion = KinectFusion(seq.intrinsics, config)

@@ -336,7 +336,8 @@ class KinectFusion:
         if self.config.tracking != "model":
             return float("nan")
         level = self._pred_level
-        w, h = self.intrinsics.scaled(level).width, self.intrinsics.scaled(level).height
+        pred = self.intrinsics.scaled(level)
+        w, h = pred.width, pred.height
         depth_buffer = self._measure.native.raw_depth_m() if level == 0 else self._measure.native.depth(level)
         live = depth_buffer.download(w * h * 4).view(np.float32) > 0
         model = self._model.vertex_w.download(w * h * 16).view(np.float32).reshape(-1, 4)[:, 3] > 0

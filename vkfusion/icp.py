@@ -77,6 +77,11 @@ class IcpResult:
     steps: tuple[IcpStep, ...] = ()
 
 
+def rms_residual_m(eq: NormalEquations) -> float:
+    """RMS point-to-plane residual of a reduction's inliers in metres (0 when there are none)."""
+    return float(np.sqrt(max(eq.sum_r2, 0.0) / eq.inliers)) if eq.inliers else 0.0
+
+
 def unpack_terms(terms: np.ndarray) -> NormalEquations:
     """Normal equations from the 30-float reduction result (layout in shaders/include/icp_terms.glsl)."""
     t = np.asarray(terms, np.float64)
@@ -384,8 +389,7 @@ class ICP:
             for _ in range(self.iterations[level]):
                 eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
                 prefix, count = None, count + 1
-                steps.append(IcpStep(level, eq.inliers, eq.valid_live,
-                                     float(np.sqrt(max(eq.sum_r2, 0.0) / eq.inliers)) if eq.inliers else 0.0))
+                steps.append(IcpStep(level, eq.inliers, eq.valid_live, rms_residual_m(eq)))
                 x, cond = solve_increment(eq, self.max_condition_number)
                 health = _Health(eq, cond, health.update_norm if x is None else float(np.linalg.norm(x)))
                 if x is None:
@@ -398,7 +402,7 @@ class ICP:
                 break
         return self._result(T, health, count, degenerate, tuple(steps))
 
-    def _result(self, T, health: _Health, count: int, degenerate: bool, steps: tuple = ()) -> IcpResult:
+    def _result(self, T, health: _Health, count: int, degenerate: bool, steps: tuple) -> IcpResult:
         eq = health.eq
         inliers = eq.inliers if eq else 0
         valid = eq.valid_live if eq else 0
@@ -406,7 +410,7 @@ class ICP:
             T_world_cam=T,
             inliers=inliers,
             inlier_ratio=inliers / valid if valid else 0.0,
-            rms_residual_m=float(np.sqrt(max(eq.sum_r2, 0.0) / inliers)) if inliers else 0.0,
+            rms_residual_m=rms_residual_m(eq) if eq else 0.0,
             condition_number=health.cond,
             update_norm=health.update_norm,
             iterations=count,

@@ -9,23 +9,17 @@ import pytest
 
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.eval.metrics import ate
-from vkfusion.synthetic import NoiseModel, SyntheticSequence
-from vkfusion.synthetic.scene import RoomScene
+from vkfusion.synthetic.sequence import fast_motion_sequence
 from vkfusion.synthetic.trajectory import fast_orbit
 
 pytestmark = pytest.mark.e2e
-
-ROOM_M = (5.0, 5.0, 3.0)
-NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
-
 
 @pytest.mark.parametrize("config", [FusionConfig(depth_max_m=5.0),
                                     FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0),
                                                  volume_resolution=(256, 256, 256), depth_max_m=5.0)],
                          ids=["sparse", "dense"])
 def test_fast_orbit_tracks_every_frame(config):
-    seq = SyntheticSequence(n_frames=40, width=640, height=480, seed=1, trajectory=fast_orbit(40),
-                            scene=RoomScene(room_size_m=ROOM_M), noise=NOISE)
+    seq = fast_motion_sequence(fast_orbit(40), width=640, height=480, seed=1)
     step = np.linalg.norm(np.diff(seq.poses[:, :3, 3], axis=0), axis=1)
     assert np.all((step > 0.034) & (step < 0.036))  # the motion under test: 3.5 cm per frame
     fusion = KinectFusion(seq.intrinsics, config)

@@ -11,15 +11,13 @@ import pytest
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.config import RelocalisationConfig
 from vkfusion.eval.metrics import ate
-from vkfusion.synthetic import FailureSpec, NoiseModel, SyntheticSequence
-from vkfusion.synthetic.scene import RoomScene
-from vkfusion.synthetic.trajectory import look_at
+from vkfusion.synthetic import FailureSpec
+from vkfusion.synthetic.sequence import fast_motion_sequence
+from vkfusion.synthetic.trajectory import fast_orbit
 from vkfusion.tracking_health import rotation_angle_deg
 
 pytestmark = pytest.mark.e2e
 
-ROOM_M = (5.0, 5.0, 3.0)
-NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
 MAPPED, DARK, BACK_TO, AGAIN = 100, 8, 30, 30  # frames mapped, dark frames, arc frame resumed at, frames after
 CONFIGS = [FusionConfig(depth_max_m=5.0),
            FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0), volume_resolution=(256, 256, 256), depth_max_m=5.0)]
@@ -27,16 +25,12 @@ CONFIGS = [FusionConfig(depth_max_m=5.0),
 
 def arc(indices) -> np.ndarray:
     """Poses at 1 degree per arc frame on a 2 m circle about the room's centre, looking at it."""
-    poses = []
-    for i in indices:
-        a = -np.pi / 2 + np.deg2rad(1.0) * i
-        poses.append(look_at([2.0 * np.cos(a), 2.0 * np.sin(a), 1.3], [0.0, 0.0, 0.5]))
-    return np.stack(poses)
+    indices = list(indices)
+    return fast_orbit(max(indices) + 1)[indices]
 
 
 def _run(poses: np.ndarray, config: FusionConfig, failure=None):
-    seq = SyntheticSequence(n_frames=len(poses), width=320, height=240, seed=5, trajectory=poses,
-                            scene=RoomScene(room_size_m=ROOM_M), noise=NOISE, failure=failure)
+    seq = fast_motion_sequence(poses, width=320, height=240, seed=5, failure=failure)
     fusion = KinectFusion(seq.intrinsics, config)
     results, gt = [], []
     for frame in seq:

@@ -191,3 +191,17 @@ class SyntheticSequence:
         T = inverse(self._poses[0])
         n_cam = T[:3, :3] @ n
         return n_cam, float(d - n_cam @ T[:3, 3])
+
+
+FAST_MOTION_ROOM_M = (5.0, 5.0, 3.0)
+# Kinect-like axial noise, 0.5 % of pixels missing at random, grazing dropout beyond 83 degrees,
+# depth measured to 6 m: the held-out fast hand-held sequences as the tracking issue describes them.
+FAST_MOTION_NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
+
+
+def fast_motion_sequence(poses: np.ndarray, width: int, height: int, seed: int,
+                         failure: Optional[FailureSpec] = None) -> SyntheticSequence:
+    """The 5 x 5 x 3 m room seen along `poses` (e.g. trajectory.fast_orbit) with FAST_MOTION_NOISE."""
+    return SyntheticSequence(n_frames=len(poses), width=width, height=height, seed=seed, trajectory=poses,
+                             scene=RoomScene(room_size_m=FAST_MOTION_ROOM_M), noise=FAST_MOTION_NOISE,
+                             failure=failure)
