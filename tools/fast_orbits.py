@@ -1,7 +1,8 @@
 """Fast hand-held orbits of a synthetic room, several seeds: does tracking hold at about 1 m/s?
 
     OPENBLAS_NUM_THREADS=1 python tools/fast_orbits.py [--seeds 1,2,3] [--frames 300]
-        [--map sparse|dense] [--radius M] [--step-deg D] [--width 640 --height 480]
+        [--path orbit|wall|corridor] [--map sparse|dense] [--radius M] [--step-deg D]
+        [--width 640 --height 480]
 
 Each seed renders `vkfusion.synthetic.trajectory.fast_orbit` (a 2 m circle about a 5 x 5 x 3 m
 room's centre at 0.85-1.0 degrees, 3.0-3.8 cm, per frame; start, radius and a bob of eye and
@@ -10,6 +11,11 @@ seen beyond 83 degrees from their normal mostly dropped and depth measured to 6 
 FusionConfig defaults but depth up to 5 m (--map as `vkfusion run --map`), and prints per seed:
 the step per frame, lost frames, ATE RMSE, the lowest inlier ratio and fps. The issue's bar: no
 lost frame and ATE <= 0.5 cm on every seed.
+
+--path wall walks the same room with furniture against its walls (`scene.wall_room_scene`) at
+1 m/s on a circle 0.8 m from the walls, facing them (`trajectory.wall_walk`; --radius and
+--step-deg do not apply); --path corridor walks down a low-texture 14 m corridor at 1 m/s looking
+about (`scene.corridor_scene`, `trajectory.corridor_walk`).
 """
 from __future__ import annotations
 
@@ -24,11 +30,16 @@ import numpy as np
 def run_seed(seed: int, args) -> dict:
     from vkfusion import FusionConfig, KinectFusion
     from vkfusion.eval.metrics import ate
+    from vkfusion.synthetic import scene, trajectory
     from vkfusion.synthetic.sequence import fast_motion_sequence
-    from vkfusion.synthetic.trajectory import fast_orbit
 
-    poses = fast_orbit(args.frames, seed=seed, radius_m=args.radius, step_deg=args.step_deg)
-    seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed)
+    if args.path == "orbit":
+        poses, room = trajectory.fast_orbit(args.frames, seed=seed, radius_m=args.radius, step_deg=args.step_deg), None
+    elif args.path == "wall":
+        poses, room = trajectory.wall_walk(args.frames, seed=seed), scene.wall_room_scene()
+    else:
+        poses, room = trajectory.corridor_walk(args.frames, seed=seed), scene.corridor_scene()
+    seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed, scene=room)
     config = FusionConfig(map=args.map, depth_max_m=5.0, **({"volume_size_m": (5.0, 5.0, 5.0)}
                                                              if args.map == "dense" else {}))
     fusion = KinectFusion(seq.intrinsics, config)
@@ -53,6 +64,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="1,2,3")
     ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--path", choices=("orbit", "wall", "corridor"), default="orbit")
     ap.add_argument("--map", choices=("sparse", "dense"), default="sparse")
     ap.add_argument("--radius", type=float, default=2.0, help="orbit radius in metres before the seed's +-10 %%")
     ap.add_argument("--step-deg", type=float, default=1.0, help="degrees per frame before the seed's 0.85-1.0 x")

@@ -1,7 +1,14 @@
-"""Fast hand-held motion (issue: tracking that holds): a camera circling a 5 x 5 x 3 m room at
-3.5 cm and 1 degree per frame (about 1 m/s at 30 fps), walls 0.5-4.5 m away, Kinect-like depth
-noise, 0.5 % of pixels missing at random, pixels seen beyond 83 degrees from their normal mostly
-dropped, depth measured to 6 m; FusionConfig defaults except the depth range (5 m), both maps."""
+"""Fast hand-held motion (issue: tracking that holds), FusionConfig defaults except the depth range
+(5 m): Kinect-like depth noise, 0.5 % of pixels missing at random, pixels seen beyond 83 degrees
+from their normal mostly dropped, depth measured to 6 m (synthetic.sequence.FAST_MOTION_NOISE).
+
+- A camera circling a 5 x 5 x 3 m room at 3.5 cm and 1 degree per frame (about 1 m/s at 30 fps),
+  walls 0.5-4.5 m away, on both maps and on the issue's own configuration (a dense 512^3 box over
+  5 m), and at 1.5 degrees (5.2 cm) per frame.
+- A walk at 1 m/s on a circle 0.8 m from the walls of that room, facing them, with furniture
+  along the walls.
+- A walk at 1 m/s down a low-texture corridor: a known limit (see the test).
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -9,25 +16,71 @@ import pytest
 
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.eval.metrics import ate
+from vkfusion.synthetic.scene import corridor_scene, wall_room_scene
 from vkfusion.synthetic.sequence import fast_motion_sequence
-from vkfusion.synthetic.trajectory import fast_orbit
+from vkfusion.synthetic.trajectory import corridor_walk, fast_orbit, wall_walk
 
 pytestmark = pytest.mark.e2e
 
-@pytest.mark.parametrize("config", [FusionConfig(depth_max_m=5.0),
-                                    FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0),
-                                                 volume_resolution=(256, 256, 256), depth_max_m=5.0)],
-                         ids=["sparse", "dense"])
-def test_fast_orbit_tracks_every_frame(config):
-    seq = fast_motion_sequence(fast_orbit(40), width=640, height=480, seed=1)
-    step = np.linalg.norm(np.diff(seq.poses[:, :3, 3], axis=0), axis=1)
-    assert np.all((step > 0.034) & (step < 0.036))  # the motion under test: 3.5 cm per frame
+SPARSE = FusionConfig(depth_max_m=5.0)
+ATE_BAR_M = 0.005  # the issue's bar, 0.5 cm
+
+
+def track(seq, config: FusionConfig) -> tuple[list, float]:
+    """(frame indices lost, ATE RMSE in metres) of a run of `seq` with `config`."""
     fusion = KinectFusion(seq.intrinsics, config)
     results, gt = [], []
     for frame in seq:
         results.append(fusion.process(frame))
         gt.append(frame.T_world_cam_gt)
-    assert [r.frame_index for r in results if not r.tracked] == []
     t = np.arange(len(results), dtype=float)
     rmse = ate((t, np.asarray(gt)), (t, np.asarray([r.T_world_cam for r in results])))["rmse"]
-    assert rmse <= 0.005, rmse  # the issue's bar, 0.5 cm (measured: sparse 0.09 cm, dense 256³ 0.19 cm)
+    return [r.frame_index for r in results if not r.tracked], rmse
+
+
+def steps_m(seq) -> np.ndarray:
+    return np.linalg.norm(np.diff(seq.poses[:, :3, 3], axis=0), axis=1)
+
+
+# The issue's configuration (dense 512^3 over 5 m): on the code the issue was filed against
+# (4055807) 39 of these 40 frames were lost, each with an inlier ratio of 0.13-0.10: the model
+# raycast from the last pose covered 31 % of the next frame's pixels.
+@pytest.mark.parametrize("config", [SPARSE,
+                                    FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0),
+                                                 volume_resolution=(256, 256, 256), depth_max_m=5.0),
+                                    FusionConfig(map="dense", volume_size_m=(5.0, 5.0, 5.0),
+                                                 volume_resolution=(512, 512, 512), depth_max_m=5.0)],
+                         ids=["sparse", "dense", "dense-512-issue"])
+def test_fast_orbit_tracks_every_frame(config):
+    seq = fast_motion_sequence(fast_orbit(40), width=640, height=480, seed=1)
+    step = steps_m(seq)
+    assert np.all((step > 0.034) & (step < 0.036))  # the motion under test: 3.5 cm per frame
+    lost, rmse = track(seq, config)
+    assert lost == []
+    assert rmse <= ATE_BAR_M, rmse  # measured: sparse 0.09 cm, dense 256^3 0.19 cm
+
+
+def test_faster_orbit_tracks_every_frame():
+    seq = fast_motion_sequence(fast_orbit(40, step_deg=1.5), width=640, height=480, seed=1)
+    assert np.all(steps_m(seq) > 0.05)  # 5.2 cm per frame, about 1.6 m/s
+    lost, rmse = track(seq, SPARSE)
+    assert lost == []
+    assert rmse <= ATE_BAR_M, rmse  # measured: 0.09 cm over 60 frames
+
+
+def test_walk_close_to_the_walls_tracks_every_frame():
+    seq = fast_motion_sequence(wall_walk(40, seed=1), width=640, height=480, seed=1, scene=wall_room_scene())
+    depth = seq.frame(20)[0]
+    assert np.median(depth[depth > 0]) < 1.8  # the nearest wall fills the view
+    lost, rmse = track(seq, SPARSE)
+    assert lost == []
+    assert rmse <= ATE_BAR_M, rmse  # measured: 0.35 cm over 100 frames
+
+
+@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP slides (under-estimates "
+                   "the walk by about 2 of 3.4 cm per frame) with no frame lost; README, 'Known limit: corridors'")
+def test_corridor_walk_tracks_along_the_corridor():
+    seq = fast_motion_sequence(corridor_walk(40, seed=1), width=640, height=480, seed=1, scene=corridor_scene())
+    lost, rmse = track(seq, SPARSE)
+    assert lost == []
+    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 68 cm over 100 frames

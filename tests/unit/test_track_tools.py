@@ -38,7 +38,14 @@ def test_level_figures_keep_the_first_and_last_step_of_each_level():
 
 
 def test_fast_orbits_reports_each_seed(capsys):
-    args = SimpleNamespace(frames=6, radius=2.0, step_deg=1.0, width=160, height=120, map="sparse")
+    args = SimpleNamespace(frames=6, radius=2.0, step_deg=1.0, width=160, height=120, map="sparse", path="orbit")
     report = fast_orbits.run_seed(2, args)
     assert report["seed"] == 2 and report["frames"] == 6 and report["lost"] == []
     assert 3.0 <= report["step_cm"][0] <= report["step_cm"][1] <= 4.0 and report["ate_cm"] < 1.0
+
+
+def test_fast_orbits_walks_the_wall_room_and_the_corridor():
+    for path in ("wall", "corridor"):
+        args = SimpleNamespace(frames=3, radius=2.0, step_deg=1.0, width=80, height=60, map="sparse", path=path)
+        report = fast_orbits.run_seed(1, args)
+        assert report["frames"] == 3 and 3.3 <= report["step_cm"][0] <= report["step_cm"][1] <= 4.0, report

@@ -349,11 +349,13 @@ class Room(Primitive):
     """The solid outside an axis-aligned box room seen from inside: floor, ceiling and four walls.
 
     The free space is |p_local| < half_m; the SDF is minus the exact box SDF (exact on both sides).
+    plain_rgb: one albedo for every face (a low-texture room), or None for texture.ROOM_FACES.
     """
 
-    def __init__(self, center_m, half_m):
+    def __init__(self, center_m, half_m, plain_rgb=None):
         super().__init__("room", center_m, None, np.inf)  # axis-aligned: intersect skips rotation
         self.half_m = np.asarray(half_m, dtype=np.float64)
+        self.plain_rgb = None if plain_rgb is None else np.asarray(plain_rgb, dtype=np.uint8).reshape(3)
 
     def local_sdf(self, p):
         return -box_sdf(p, self.half_m)
@@ -381,4 +383,6 @@ class Room(Primitive):
         return 2 * axis + side
 
     def local_color(self, p):
+        if self.plain_rgb is not None:
+            return np.broadcast_to(self.plain_rgb, p.shape[:-1] + (3,)).copy()
         return texture.room_albedo(p + self.half_m, self.face(p))

@@ -42,18 +42,19 @@ class RoomScene:
     """A room of size room_size_m = (x, y, z) metres, floor at z = 0, centred on x = y = 0.
 
     objects: solids inside the room (default `default_objects()`). `primitives[0]` is the room
-    shell; labels returned by `label` and the renderer index `primitives`.
+    shell; labels returned by `label` and the renderer index `primitives`. plain_rgb: one albedo for
+    the shell's faces (see primitives.Room), None for their checker textures.
     """
 
     floor_height_m = 0.0
     up_axis = 2
 
     def __init__(self, objects: Optional[Sequence[Primitive]] = None,
-                 room_size_m: Sequence[float] = ROOM_SIZE_M):
+                 room_size_m: Sequence[float] = ROOM_SIZE_M, plain_rgb=None):
         size = np.asarray(room_size_m, dtype=np.float64)
         self.room_min_m = np.array([-size[0] / 2, -size[1] / 2, 0.0])
         self.room_max_m = self.room_min_m + size
-        room = Room((self.room_min_m + self.room_max_m) / 2, size / 2)
+        room = Room((self.room_min_m + self.room_max_m) / 2, size / 2, plain_rgb)
         self.primitives: list[Primitive] = [room, *(default_objects() if objects is None else objects)]
         self._meshes: dict[float, trimesh.Trimesh] = {}
 
@@ -148,6 +149,52 @@ class RoomScene:
             best[idx[closer]] = t[closer]
             label[idx[closer]] = k
         return best, label
+
+
+CORRIDOR_SIZE_M = (14.0, 2.0, 2.6)
+PLAIN_RGB = ((200, 200, 195), (190, 190, 186))  # off-white paint: a low-texture corridor
+
+
+def corridor_objects(length_m: float = CORRIDOR_SIZE_M[0], width_m: float = CORRIDOR_SIZE_M[1]) -> list[Primitive]:
+    """What a plain corridor has beside its walls: door frames (10 cm pilasters standing 6 cm
+    out of the wall, every 1.6 m, alternating sides), two radiators and a bench, all off-white."""
+    half_y = width_m / 2
+    plain = dict(colors=PLAIN_RGB, cell_m=1.0)
+    out: list[Primitive] = []
+    for k, x in enumerate(np.arange(-length_m / 2 + 0.8, length_m / 2 - 0.5, 1.6)):
+        side = 1.0 if k % 2 == 0 else -1.0
+        out.append(Box("door_frame", [x, side * (half_y - 0.02), 1.05], [0.05, 0.04, 1.05], **plain))
+    out.append(Box("radiator", [-1.2, -(half_y - 0.06), 0.45], [0.45, 0.07, 0.30], **plain))
+    out.append(Box("radiator", [2.8, half_y - 0.06, 0.45], [0.45, 0.07, 0.30], **plain))
+    out.append(Box("bench", [0.6, -(half_y - 0.21), 0.22], [0.70, 0.20, 0.23], rounding_m=0.02, **plain))
+    return out
+
+
+def corridor_scene() -> RoomScene:
+    """A low-texture corridor along x: 14 x 2 x 2.6 m, off-white walls, floor and ceiling, with
+    door frames, radiators and a bench (`corridor_objects`) as its only relief."""
+    return RoomScene(objects=corridor_objects(), room_size_m=CORRIDOR_SIZE_M, plain_rgb=PLAIN_RGB[0])
+
+
+WALL_ROOM_M = (5.0, 5.0, 3.0)
+
+
+def wall_objects(room_size_m: Sequence[float] = WALL_ROOM_M) -> list[Primitive]:
+    """Furniture standing against the walls of a room centred on x = y = 0: a cabinet, a bookcase,
+    a radiator and a low sideboard, one per wall, so a camera close to any wall sees some relief."""
+    hx, hy = room_size_m[0] / 2, room_size_m[1] / 2
+    return [
+        Box("cabinet", [hx - 0.24, 0.6, 0.55], [0.25, 0.45, 0.55], colors=((120, 80, 50), (150, 105, 70))),
+        Box("bookcase", [-0.4, hy - 0.16, 0.90], [0.50, 0.17, 0.90], colors=((90, 60, 40), (200, 180, 140))),
+        Box("radiator", [-hx + 0.06, -0.5, 0.45], [0.07, 0.55, 0.30], colors=((235, 235, 235), (210, 210, 210))),
+        Box("sideboard", [0.7, -hy + 0.21, 0.40], [0.70, 0.22, 0.40], rounding_m=0.03),
+    ]
+
+
+def wall_room_scene() -> RoomScene:
+    """The fast-motion room (5 x 5 x 3 m) with the default objects in the middle and
+    `wall_objects` against the walls."""
+    return RoomScene(objects=default_objects() + wall_objects(), room_size_m=WALL_ROOM_M)
 
 
 def _points(points_m) -> np.ndarray:

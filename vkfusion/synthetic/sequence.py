@@ -200,8 +200,10 @@ FAST_MOTION_NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, d
 
 
 def fast_motion_sequence(poses: np.ndarray, width: int, height: int, seed: int,
-                         failure: Optional[FailureSpec] = None) -> SyntheticSequence:
-    """The 5 x 5 x 3 m room seen along `poses` (e.g. trajectory.fast_orbit) with FAST_MOTION_NOISE."""
+                         failure: Optional[FailureSpec] = None,
+                         scene: Optional[RoomScene] = None) -> SyntheticSequence:
+    """`scene` (default: the 5 x 5 x 3 m room with the default objects) seen along `poses` (e.g.
+    trajectory.fast_orbit) with FAST_MOTION_NOISE."""
+    scene = RoomScene(room_size_m=FAST_MOTION_ROOM_M) if scene is None else scene
     return SyntheticSequence(n_frames=len(poses), width=width, height=height, seed=seed, trajectory=poses,
-                             scene=RoomScene(room_size_m=FAST_MOTION_ROOM_M), noise=FAST_MOTION_NOISE,
-                             failure=failure)
+                             scene=scene, noise=FAST_MOTION_NOISE, failure=failure)

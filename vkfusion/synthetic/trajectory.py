@@ -99,6 +99,48 @@ def fast_orbit(n_frames: int, seed: int = 0, radius_m: float = 2.0, step_deg: fl
     return np.stack(poses)
 
 
+def _look_dir(yaw_rad: float, pitch_rad: float) -> np.ndarray:
+    """Unit world direction with heading yaw_rad (from +x towards +y) and elevation pitch_rad."""
+    return np.array([np.cos(pitch_rad) * np.cos(yaw_rad), np.cos(pitch_rad) * np.sin(yaw_rad), np.sin(pitch_rad)])
+
+
+def corridor_walk(n_frames: int, seed: int = 0, step_m: float = 0.034, start_x_m: float = -6.0,
+                  eye_height_m: float = 1.5, look_around_deg: float = 35.0) -> np.ndarray:
+    """(n_frames, 4, 4) a brisk walk along +x down the middle of a corridor (`scene.corridor_scene`,
+    from 1 m inside its -x end: 300 frames cover 10 m)):
+    step_m per frame (0.034 = 1 m/s at 30 fps), swaying +-25 cm across it and +-3 cm in height,
+    looking ahead with the head turned up to look_around_deg to either side (about 1.4 degrees per
+    frame at most) and 8 degrees down. seed picks the phases of the sway and the head turn."""
+    phase = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, 3)
+    poses = []
+    for i in range(n_frames):
+        eye = np.array([start_x_m + step_m * i, 0.25 * np.sin(0.05 * i + phase[0]),
+                        eye_height_m + 0.03 * np.sin(0.3 * i + phase[1])])
+        yaw = np.deg2rad(look_around_deg) * np.sin(0.04 * i + phase[2])
+        poses.append(look_at(eye, eye + _look_dir(yaw, np.deg2rad(-8.0))))
+    return np.stack(poses)
+
+
+def wall_walk(n_frames: int, seed: int = 0, step_m: float = 0.034, radius_m: float = 1.7,
+              eye_height_m: float = 1.4, outward_deg: float = 40.0) -> np.ndarray:
+    """(n_frames, 4, 4) a brisk walk around a room centred on x = y = 0, on a circle of radius_m
+    (1.7 m: 0.8 m from the walls of a 5 m room at the closest), facing the walls: the view is turned
+    outward_deg from the walking direction and 25 degrees down, so the nearest wall (0.8-2 m away)
+    fills much of it, with the floor and what stands along the wall; step_m per frame (1 m/s at 30 fps: 1.15 degrees of turn per frame). seed > 0 picks the start
+    angle and a +-5 % radius."""
+    rng = np.random.default_rng(seed)
+    start = -np.pi / 2
+    if seed > 0:
+        start, radius_m = rng.uniform(0.0, 2 * np.pi), radius_m * rng.uniform(0.95, 1.05)
+    poses = []
+    for i in range(n_frames):
+        a = start + step_m * i / radius_m
+        eye = np.array([radius_m * np.cos(a), radius_m * np.sin(a), eye_height_m])
+        heading = a + np.pi / 2 - np.deg2rad(outward_deg)  # walking direction (counter-clockwise) turned out
+        poses.append(look_at(eye, eye + _look_dir(heading, np.deg2rad(-25.0))))
+    return np.stack(poses)
+
+
 TRAJECTORIES = {"orbit": orbit, "static": static}
 
 
