@@ -18,9 +18,12 @@ def _triple(name: str, value: Any, kind: type) -> tuple:
 PREDICTION_MIN_WIDTH_PX = 160  # automatic prediction_level: the prediction stays at least this wide
 MAPS = ("sparse", "dense")
 # Sparse map voxel edge; why 1 cm: README, "Default voxel size" (speed and mesh quality measured).
-DEFAULT_VOXEL_SIZE_M = 0.01  # (a dense map given only its resolution or size takes 256 voxels)
-DENSE_DEFAULT_RESOLUTION = 256  # dense map: voxels per axis unless the size and voxel size say otherwise
-DENSE_DEFAULT_SIZE_M = 3.0  # dense map: box edge when neither its voxel size nor its size is given
+DEFAULT_VOXEL_SIZE_M = 0.01  # (a dense map given only its resolution or size takes 384 voxels)
+DENSE_DEFAULT_RESOLUTION = 384  # dense map: voxels per axis unless the size and voxel size say otherwise
+# dense map: box edge when neither its voxel size nor its size is given. It reaches the default
+# depth_max_m (4 m) in front of the first camera: a 3 m box lost 49 of SUN3D fragment 1's 50 frames,
+# whose walls stand 3-4.5 m away. 4 m / 384 = 1.04 cm voxels, near the sparse map's 1 cm.
+DENSE_DEFAULT_SIZE_M = 4.0
 TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
 MIN_TRUNCATION_M = 0.025  # ... and at least this (depth noise of a Kinect-class sensor at 2-3 m)
 DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
@@ -111,7 +114,7 @@ class FusionConfig:
     The world frame is the first camera's frame. map "sparse" (the default) allocates voxel
     blocks wherever depth is observed: the scene has no edge within +-100 m of the first camera.
     map "dense" fuses into a fixed box (volume_* fields, dense only): volume_resolution,
-    volume_size_m and voxel_size_m, any of them given, the others follow (resolution 256, size 3 m
+    volume_size_m and voxel_size_m, any of them given, the others follow (resolution 384, size 4 m
     by default); unless volume_origin_m is given the box is centred on the first camera's optical
     axis with its near face volume_near_m in front of it. Resolved values are stored; `with_`
     re-resolves from the values originally given plus the changes.

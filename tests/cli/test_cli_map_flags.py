@@ -20,13 +20,13 @@ def test_defaults_are_the_sparse_map_at_the_default_voxel_size():
 def test_voxel_size_works_for_both_maps():
     assert _config("--voxel-size", "0.005").voxel_size_m == 0.005
     dense = _config("--map", "dense", "--voxel-size", "0.02")
-    assert dense.volume_resolution == (256,) * 3 and dense.volume_size_m == pytest.approx((5.12,) * 3)
+    assert dense.volume_resolution == (384,) * 3 and dense.volume_size_m == pytest.approx((7.68,) * 3)
 
 
 def test_dense_box_from_any_two_and_negative_origin_without_equals():
     c = _config("--map", "dense", "--volume-size", "4,3,4", "--voxel-size", "0.01", "--volume-origin", "-2,-1.5,0")
     assert c.volume_resolution == (400, 300, 400) and c.volume_origin_m == (-2.0, -1.5, 0.0)
-    assert _config("--map", "dense", "--resolution", "128").voxel_size_m == pytest.approx(3.0 / 128)
+    assert _config("--map", "dense", "--resolution", "128").voxel_size_m == pytest.approx(4.0 / 128)
 
 
 def test_volume_origin_errors_name_the_flag(capsys):

@@ -19,18 +19,18 @@ def test_defaults_are_valid_and_derived_values():
 
 def test_dense_defaults_and_placement():
     c = FusionConfig(map="dense")
-    assert c.volume_resolution == (256, 256, 256) and c.voxel_size_m == pytest.approx(3.0 / 256)
-    assert c.effective_truncation_m == pytest.approx(4 * 3.0 / 256)
-    assert c.origin_m() == (-1.5, -1.5, 0.0)
+    assert c.volume_resolution == (384, 384, 384) and c.voxel_size_m == pytest.approx(4.0 / 384)
+    assert c.effective_truncation_m == pytest.approx(4 * 4.0 / 384)
+    assert c.origin_m() == (-2.0, -2.0, 0.0)
 
 
 def test_dense_box_from_any_of_resolution_size_voxel():
     assert FusionConfig(map="dense", volume_resolution=128, volume_size_m=2.56).voxel_size_m == pytest.approx(0.02)
     c = FusionConfig(map="dense", voxel_size_m=0.01)
-    assert c.volume_resolution == (256,) * 3 and c.volume_size_m == pytest.approx((2.56,) * 3)
+    assert c.volume_resolution == (384,) * 3 and c.volume_size_m == pytest.approx((3.84,) * 3)
     c = FusionConfig(map="dense", volume_size_m=(4.0, 3.0, 4.0), voxel_size_m=0.02)
     assert c.volume_resolution == (200, 150, 200)
-    assert FusionConfig(map="dense", volume_size_m=5.12).voxel_size_m == pytest.approx(0.02)
+    assert FusionConfig(map="dense", volume_size_m=7.68).voxel_size_m == pytest.approx(0.02)
 
 
 def test_with_re_resolves_from_what_was_given():

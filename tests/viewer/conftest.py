@@ -12,7 +12,7 @@ def small_config(map_kind: str = "sparse"):
     from vkfusion.config import FusionConfig
 
     if map_kind == "dense":
-        return FusionConfig(map="dense", volume_resolution=(128, 128, 128))
+        return FusionConfig(map="dense", volume_resolution=(128, 128, 128), volume_size_m=3.0)
     return FusionConfig(voxel_size_m=3.0 / 128)
 
 

@@ -176,10 +176,10 @@ def corridor_scene() -> RoomScene:
     return RoomScene(objects=corridor_objects(), room_size_m=CORRIDOR_SIZE_M, plain_rgb=PLAIN_RGB[0])
 
 
-WALL_ROOM_M = (5.0, 5.0, 3.0)
+FAST_MOTION_ROOM_M = (5.0, 5.0, 3.0)  # the room of the fast-motion sequences (sequence.fast_motion_sequence)
 
 
-def wall_objects(room_size_m: Sequence[float] = WALL_ROOM_M) -> list[Primitive]:
+def wall_objects(room_size_m: Sequence[float] = FAST_MOTION_ROOM_M) -> list[Primitive]:
     """Furniture standing against the walls of a room centred on x = y = 0: a cabinet, a bookcase,
     a radiator and a low sideboard, one per wall, so a camera close to any wall sees some relief."""
     hx, hy = room_size_m[0] / 2, room_size_m[1] / 2
@@ -194,7 +194,7 @@ def wall_objects(room_size_m: Sequence[float] = WALL_ROOM_M) -> list[Primitive]:
 def wall_room_scene() -> RoomScene:
     """The fast-motion room (5 x 5 x 3 m) with the default objects in the middle and
     `wall_objects` against the walls."""
-    return RoomScene(objects=default_objects() + wall_objects(), room_size_m=WALL_ROOM_M)
+    return RoomScene(objects=default_objects() + wall_objects(), room_size_m=FAST_MOTION_ROOM_M)
 
 
 def _points(points_m) -> np.ndarray:

@@ -19,7 +19,7 @@ from ..se3 import check_rigid, inverse
 from . import trajectory
 from .noise import NoiseModel
 from .render import Render, render
-from .scene import RoomScene, default_scene
+from .scene import FAST_MOTION_ROOM_M, RoomScene, default_scene
 
 MIN_CLEARANCE_M = 0.05
 
@@ -193,7 +193,6 @@ class SyntheticSequence:
         return n_cam, float(d - n_cam @ T[:3, 3])
 
 
-FAST_MOTION_ROOM_M = (5.0, 5.0, 3.0)
 # Kinect-like axial noise, 0.5 % of pixels missing at random, grazing dropout beyond 83 degrees,
 # depth measured to 6 m: the held-out fast hand-held sequences as the tracking issue describes them.
 FAST_MOTION_NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, depth_max_m=6.0)
