@@ -106,9 +106,9 @@ def _look_dir(yaw_rad: float, pitch_rad: float) -> np.ndarray:
 
 def corridor_walk(n_frames: int, seed: int = 0, step_m: float = 0.034, start_x_m: float = -6.0,
                   eye_height_m: float = 1.5, look_around_deg: float = 35.0) -> np.ndarray:
-    """(n_frames, 4, 4) a brisk walk along +x down the middle of a corridor (`scene.corridor_scene`,
-    from 1 m inside its -x end: 300 frames cover 10 m)):
-    step_m per frame (0.034 = 1 m/s at 30 fps), swaying +-25 cm across it and +-3 cm in height,
+    """(n_frames, 4, 4) a brisk walk along +x down the middle of a corridor (`scene.corridor_scene`),
+    from 1 m inside its -x end (300 frames cover 10 m): step_m per frame (0.034 = 1 m/s at 30 fps),
+    swaying +-25 cm across it and bobbing +-3 cm in height with the steps,
     looking ahead with the head turned up to look_around_deg to either side (about 1.4 degrees per
     frame at most) and 8 degrees down. seed picks the phases of the sway and the head turn."""
     phase = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, 3)
