@@ -141,7 +141,7 @@ class FusionConfig:
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these
     icp_min_translation_m: float = 1e-4
-    icp_noise_weights: bool = True  # weight correspondences by depth noise (1 / sigma(z)^2); False = the paper
+    icp_noise_weights: bool = True  # weight correspondences by 1 / variance of their residual under depth noise; False = the paper
     icp_downsample_max_spread_m: float = 0.05  # model pyramid: a 2x2 block spread wider than this is invalid
     prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)

@@ -171,9 +171,10 @@ class ICP:
     downsample_max_spread_m: model (and track_arrays live) pyramid rule, see icp_downsample.comp.
     device: index, name, Context or None (vkfusion.engine.default_context).
     use_subgroups: False forces the shared-memory reduction even where subgroups are available.
-    noise_weights: weight each correspondence by (sigma(1 m) / sigma(z))^2 with the axial depth
-        noise sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m of the live point's depth z (far, noisy
-        points count less); False gives the paper's unweighted point-to-plane sums.
+    noise_weights: weight each correspondence by sigma(1 m)^2 / var(r), the variance of its
+        point-to-plane residual under the axial (0.0012 + 0.0019 (z - 0.4)^2 m) and lateral
+        (0.8 px of 585) depth noise of the live point (vkfusion.reference.icp.noise_weight): far
+        points count less, surfaces seen obliquely more; False gives the paper's unweighted sums.
     model_level: pyramid level of the model maps handed to `track` (0 = full resolution). Finer
         live levels associate each pixel with the model pixel it falls in (p >> (model_level - l));
         coarser model levels are downsampled from it. A half-resolution prediction (1) costs a

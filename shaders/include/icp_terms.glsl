@@ -44,6 +44,11 @@ vec3 linear(vec4 rows[3], vec3 v) {
     return vec3(dot(rows[0].xyz, v), dot(rows[1].xyz, v), dot(rows[2].xyz, v));
 }
 
+// R^T v for the rotation R of rows[3].
+vec3 linear_transposed(vec4 rows[3], vec3 v) {
+    return v.x * rows[0].xyz + v.y * rows[1].xyz + v.z * rows[2].xyz;
+}
+
 // Model camera centre in world: -R^T t.
 vec3 model_centre() {
     vec4 r[3] = pc.world_to_model;
@@ -67,18 +72,26 @@ int associate(vec3 v_w) {
     return inside ? m.y * model_size.x + m.x : -1;
 }
 
-// Correspondences are weighted by (sigma(1 m) / sigma(z))^2, z the live point's camera depth and
-// sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m the axial noise of structured-light depth sensors
-// (Nguyen et al. 2012), when ICP_NOISE_WEIGHTS (constant_id 0) is 1; 0 gives the paper's
-// unweighted sums. The residual sum of squares stays unweighted (a health figure in m^2).
+// Correspondences are weighted by sigma(1 m)^2 / var(r), var(r) the variance that the live point's
+// depth noise gives the point-to-plane residual r, when ICP_NOISE_WEIGHTS (constant_id 0) is 1;
+// 0 gives the paper's unweighted sums. Noise of structured-light depth sensors (Nguyen et al.
+// 2012): axial sigma_z(z) = 0.0012 + 0.0019 (z - 0.4)^2 m, which moves the point p along its ray
+// p / z, and lateral sigma_l = SIGMA_LATERAL_RAD z across the optical axis, so
+//   var(r) = sigma_z^2 (n . p / z)^2 + sigma_l^2 (n_x^2 + n_y^2),
+// p and the model normal n in the live camera frame. A surface facing the camera 1 m ahead weighs 1,
+// one farther away less; one seen obliquely more, as the axial noise moves its points along it.
+// The residual sum of squares stays unweighted (a health figure in m^2).
 layout(constant_id = 0) const uint ICP_NOISE_WEIGHTS = 1u;
+const float SIGMA_LATERAL_RAD = 0.8 / 585.0;  // 0.8 px at the Kinect's 585 px focal length
 
-float noise_weight(float z) {
+float noise_weight(vec3 p, vec3 n) {
     if (ICP_NOISE_WEIGHTS == 0u) return 1.0;
-    float zs = max(z - 0.4, 0.0);
-    float sigma = 0.0012 + 0.0019 * zs * zs;
-    float ratio = 0.001884 / sigma;
-    return ratio * ratio;
+    float zs = max(p.z - 0.4, 0.0);
+    float sigma_z = 0.0012 + 0.0019 * zs * zs;
+    float sigma_l = SIGMA_LATERAL_RAD * p.z;
+    float along = dot(n, p) / p.z;
+    float var = sigma_z * sigma_z * along * along + sigma_l * sigma_l * dot(n.xy, n.xy);
+    return 0.001884 * 0.001884 / max(var, 1e-12);
 }
 
 // Running sums of one invocation: J^T J as three 3x3 blocks (rotation/translation), J^T r, counts.
@@ -107,7 +120,7 @@ void add_pixel(inout Sums s, uint i, vec3 centre) {
     vec3 n = ok ? nm.xyz : vec3(0.0);
     vec3 jr = ok ? cross(v_w - centre, n) : vec3(0.0);
     float r = ok ? dot(n, d) : 0.0;
-    float w = noise_weight(vc.z);
+    float w = ok ? noise_weight(vc.xyz, linear_transposed(pc.cam_to_world, n)) : 0.0;
     vec3 wjr = w * jr, wn = w * n;
     s.rr += outerProduct(wjr, jr);
     s.rt += outerProduct(wjr, n);

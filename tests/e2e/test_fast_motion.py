@@ -74,13 +74,13 @@ def test_walk_close_to_the_walls_tracks_every_frame():
     assert np.median(depth[depth > 0]) < 1.8  # the nearest wall fills the view
     lost, rmse = track(seq, SPARSE)
     assert lost == []
-    assert rmse <= ATE_BAR_M, rmse  # measured: 0.35 cm over 100 frames
+    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0.36 cm over 100 frames
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP slides (under-estimates "
-                   "the walk by about 2 of 3.4 cm per frame) with no frame lost; README, 'Known limit: corridors'")
+@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP slides (1.4 cm behind "
+                   "after 40 frames) with no frame lost; README, 'Known limit: corridors'")
 def test_corridor_walk_tracks_along_the_corridor():
     seq = fast_motion_sequence(corridor_walk(40, seed=1), width=640, height=480, seed=1, scene=corridor_scene())
     lost, rmse = track(seq, SPARSE)
     assert lost == []
-    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 68 cm over 100 frames
+    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 1.4 cm over 40 frames, 0.91 cm over 100

@@ -7,7 +7,7 @@ import pytest
 from vkfusion import _native
 from vkfusion.config import FusionConfig
 from vkfusion.engine import Buffer, CommandStream
-from vkfusion.reference.icp import associate, icp_reduce
+from vkfusion.reference.icp import SIGMA_LATERAL_RAD, associate, icp_reduce, noise_weight
 from vkfusion.se3 import exp_so3
 
 SIZES = [(1, 1), (7, 5), (33, 17), (160, 120), (640, 480)]
@@ -170,6 +170,29 @@ def test_noise_weights_change_the_normal_equations():
     weighted = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, noise_weights=True)
     plain = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, noise_weights=False)
     assert _rel(weighted[:21], plain[:21]) > 0.05 and weighted[27] == plain[27]
+
+
+def _sigma_z(z):
+    return 0.0012 + 0.0019 * (z - 0.4) ** 2
+
+
+def test_noise_weight_follows_the_residual_variance():
+    """Reference weights (float64, to 1e-9 relative): facing the camera 1 m ahead 1; facing it 3 m
+    ahead (sigma_z(1) / sigma_z(3))^2; a normal across the optical axis takes only the lateral noise;
+    60 degrees from facing lies between; the residual of a far point on a tilted plane off the axis
+    has its axial share through n . p / z."""
+    p = np.array([[0, 0, 1.0], [0, 0, 3.0], [0, 0, 2.0], [0, 0, 2.0], [0.5, -0.25, 2.0]])
+    tilt = np.deg2rad(60.0)
+    n = np.array([[0, 0, -1.0], [0, 0, -1.0], [1.0, 0, 0], [np.sin(tilt), 0, -np.cos(tilt)],
+                  _unit(np.array([0.3, 0.2, -1.0]))])
+    w = noise_weight(p, n)
+    s1, s2, sl2 = _sigma_z(1.0), _sigma_z(2.0), SIGMA_LATERAL_RAD * 2.0
+    along = n[4] @ p[4] / 2.0
+    expected = [1.0, (s1 / _sigma_z(3.0)) ** 2, (s1 / sl2) ** 2,
+                s1**2 / ((s2 * np.cos(tilt)) ** 2 + (sl2 * np.sin(tilt)) ** 2),
+                s1**2 / ((s2 * along) ** 2 + sl2**2 * (n[4, :2] @ n[4, :2]))]
+    np.testing.assert_allclose(w, expected, rtol=1e-9)
+    assert w[1] < w[0] and w[3] > (s1 / s2) ** 2 and w[2] > w[3]
 
 
 def test_reduce_associates_real_fraction(ctx):

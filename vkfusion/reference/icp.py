@@ -58,10 +58,25 @@ def associate(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_
     return valid_live, ok, v_w, n_w, vm[:, :3], nm[:, :3]
 
 
-def noise_weight(z_m: np.ndarray) -> np.ndarray:
-    """(sigma(1 m) / sigma(z))^2 with sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m (Nguyen et al. 2012)."""
-    zs = np.maximum(np.asarray(z_m, np.float64) - 0.4, 0.0)
-    return (0.001884 / (0.0012 + 0.0019 * zs * zs)) ** 2
+SIGMA_LATERAL_RAD = 0.8 / 585.0  # lateral depth noise: 0.8 px at the Kinect's 585 px focal length
+
+
+def noise_weight(p_cam: np.ndarray, n_cam: np.ndarray) -> np.ndarray:
+    """(N,) float64 weight sigma(1 m)^2 / var(r) of point-to-plane residuals r, for (N, 3) live
+    camera points p (metres, z > 0) and model normals n rotated into the live camera frame.
+
+    var(r) = sigma_z^2 (n . p / z)^2 + sigma_l^2 (n_x^2 + n_y^2): the axial noise
+    sigma_z(z) = 0.0012 + 0.0019 (z - 0.4)^2 m moves p along its ray p / z, the lateral noise
+    sigma_l = SIGMA_LATERAL_RAD z across the optical axis (Nguyen et al. 2012). A surface facing the
+    camera 1 m ahead weighs 1; var(r) is floored at 1e-12 m^2."""
+    p = np.asarray(p_cam, np.float64).reshape(-1, 3)
+    n = np.asarray(n_cam, np.float64).reshape(-1, 3)
+    zs = np.maximum(p[:, 2] - 0.4, 0.0)
+    sigma_z = 0.0012 + 0.0019 * zs * zs
+    sigma_l = SIGMA_LATERAL_RAD * p[:, 2]
+    along = np.sum(n * p, axis=1) / p[:, 2]
+    var = (sigma_z * along) ** 2 + sigma_l**2 * np.sum(n[:, :2] ** 2, axis=1)
+    return 0.001884**2 / np.maximum(var, 1e-12)
 
 
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
@@ -72,17 +87,18 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
 
     live_*: (H, W, 4) camera frame; model_*: world frame, (H, W, 4) or `model_shift` levels
     coarser (see associate); poses (4, 4); intrinsics (fx, fy, cx, cy) of the live level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
-    with c the model camera centre (world); W = noise_weight(live camera z) or 1 without noise_weights.
+    with c the model camera centre (world); W = noise_weight(live camera point, model normal in the
+    live camera frame) or 1 without noise_weights.
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
                                                distance_threshold_m, angle_threshold_deg, model_shift)
     c = np.asarray(T_world_cam_model, np.float64)[:3, 3]
-    z = np.asarray(live_vertex, np.float64).reshape(-1, 4)[:, 2].reshape(ok.shape)[ok]
+    p_cam = np.asarray(live_vertex, np.float64).reshape(-1, 4)[ok, :3]
     v_w, vm, nm = v_w[ok], vm[ok], nm[ok]
     r = np.sum(nm * (v_w - vm), axis=1)
     J = np.concatenate([np.cross(v_w - c, nm), nm], axis=1)
-    w = noise_weight(z) if noise_weights else np.ones(len(r))
+    w = noise_weight(p_cam, nm @ np.asarray(T_world_cam_est, np.float64)[:3, :3]) if noise_weights else np.ones(len(r))
     out = np.zeros(ICP_TERMS)
     out[:21] = (J.T @ (w[:, None] * J))[UPPER]
     out[21:27] = J.T @ (w * r)
