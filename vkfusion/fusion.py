@@ -343,10 +343,11 @@ class KinectFusion:
         model = self._model.vertex_w.download(w * h * 16).view(np.float32).reshape(-1, 4)[:, 3] > 0
         return float(np.sum(live & model) / np.sum(live)) if np.any(live) else float("nan")
 
-    def extract_mesh(self):
+    def extract_mesh(self, min_weight: float = 0.0):
         """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU), with
-        vertex colours only when some integrated frame carried colour (`color_frames` > 0)."""
-        mesh = self.volume.extract_mesh()
+        vertex colours only when some integrated frame carried colour (`color_frames` > 0); cells
+        with a corner of weight <= min_weight (in [0, max_weight)) are left out."""
+        mesh = self.volume.extract_mesh(min_weight)
         if self.color_frames == 0:  # the colour grid was never written: every vertex would be black
             mesh.visual = trimesh.visual.ColorVisuals(mesh)
         return mesh

@@ -5,8 +5,15 @@
 // Rule: a voxel of a marked brick / visible block whose centre (camera point p_c, z > 0) projects
 // to a pixel (nearest) with valid depth and sdf = depth - z >= -truncation is averaged into the
 // running Curless–Levoy mean with tsdf_obs = min(sdf / truncation, 1): in the band
-// |sdf| <= truncation it is the truncated distance, in front of it +1 (free space is carved within
-// the bricks the band touches). Colour is averaged only inside the band.
+// |sdf| <= truncation it is the truncated distance; in front of it +1 (free space is carved within
+// the bricks the band touches), but only into a voxel whose stored TSDF is >= FREE_SPACE_MIN_TSDF
+// (never observed voxels read +1). Colour is averaged only inside the band.
+// Why the gate: a voxel on the surface gets sdf = noise. Its observations beyond -truncation are
+// dropped (occluded); if those beyond +truncation were averaged in as +1, the two tails would not
+// cancel and the zero crossing would move behind the surface by a share of the noise (5-7 mm for
+// walls 3.5-4.5 m from a Kinect-class sensor at 4 cm truncation). Gated, both tails are dropped
+// near the surface, as the band-only rule did, while the voxels in front of the band (stored
+// values near +1) are still carved, which the raycast needs to find the surface.
 // Reference: vkfusion.reference.tsdf.integrate
 #ifndef VKF_TSDF_UPDATE_GLSL
 #define VKF_TSDF_UPDATE_GLSL
@@ -17,6 +24,7 @@ const uint FLAG_COLOR = 2u;       // integrate colour
 // run time costs its code on every voxel whether it is on or not.
 layout(constant_id = 1) const uint INTEGRATE_FLAGS = 0u;
 const float COLOR_WEIGHT_SCALE = 8.0;  // the colour weight is stored in the alpha byte in 1/8 units
+const float FREE_SPACE_MIN_TSDF = 0.5;  // a +1 free-space observation only updates voxels at or above this
 
 float depth_at(ivec2 px);
 
@@ -56,8 +64,9 @@ bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, out Observati
     return o.w_obs > 0.0;
 }
 
-// The packed voxel after averaging in observation o.
+// The packed voxel after averaging in observation o (unchanged where the free-space gate says so).
 uint tsdf_update(uint voxel, Observation o, float truncation_m, float max_weight) {
+    if (!o.band && voxel_tsdf(voxel) < FREE_SPACE_MIN_TSDF) return voxel;
     float w = voxel_weight(voxel, max_weight);
     float tsdf = (w * voxel_tsdf(voxel) + o.w_obs * min(o.sdf / truncation_m, 1.0)) / (w + o.w_obs);
     return pack_voxel(tsdf, min(w + o.w_obs, max_weight), max_weight);

@@ -76,8 +76,9 @@ class TSDFMap(ABC):
         """Map figures for summary.json: map, voxel_size_m, map_memory_bytes and the map's own."""
 
     @abstractmethod
-    def extract_mesh(self):
-        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh."""
+    def extract_mesh(self, min_weight: float = 0.0):
+        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh; cells with
+        a corner of weight <= min_weight (in [0, max_weight), 0 = observed at all) are left out."""
 
     @abstractmethod
     def save(self, path: PathLike) -> None:

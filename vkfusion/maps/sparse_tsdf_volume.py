@@ -203,10 +203,11 @@ class SparseTSDFVolume(TSDFMap):
         vol._native.upload(keys.ravel(), tsdf.ravel(), None if color is None else color.ravel())
         return vol
 
-    def extract_mesh(self):
+    def extract_mesh(self, min_weight: float = 0.0):
         """Triangle mesh of the zero level set (GPU marching cubes over the allocated blocks,
-        welded across block seams) as a trimesh.Trimesh."""
+        welded across block seams) as a trimesh.Trimesh; cells with a corner of weight <=
+        min_weight (in [0, max_weight)) are left out."""
         from ..marching_cubes import extract_sparse_mesh
 
-        return extract_sparse_mesh(self._native.map)
+        return extract_sparse_mesh(self._native.map, min_weight)
 

@@ -180,8 +180,9 @@ class TSDFVolume(TSDFMap):
                 vol.grid.upload_color(f["color_packed"].astype(np.uint32))
         return vol
 
-    def extract_mesh(self):
-        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh."""
+    def extract_mesh(self, min_weight: float = 0.0):
+        """Triangle mesh of the zero level set (GPU marching cubes) as a trimesh.Trimesh; cells with
+        a corner of weight <= min_weight (in [0, max_weight)) are left out."""
         from ..marching_cubes import extract_mesh
 
-        return extract_mesh(self.grid)
+        return extract_mesh(self.grid, min_weight)

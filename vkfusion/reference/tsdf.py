@@ -23,6 +23,8 @@ from ..se3 import inverse
 COLOR_WEIGHT_SCALE = 8.0  # colour weight is stored in the alpha byte in units of 1/8
 AMBIGUOUS_PIXEL = 1e-3  # projections this close to a pixel boundary may round either way on the GPU
 AMBIGUOUS_METRES = 1e-5  # sdf this close to -truncation or +truncation may fall either side
+FREE_SPACE_MIN_TSDF = 0.5  # a +1 free-space observation only updates voxels whose TSDF is at or above this
+AMBIGUOUS_TSDF = 1e-4  # stored TSDF this close to FREE_SPACE_MIN_TSDF may fall either side (snorm16)
 PIXEL_MARGIN = 0.51  # brick marking: pieces are dilated by this many pixels (tsdf_brick_mark.comp)
 VOXEL_MARGIN = 0.01  # ... and their world boxes by this many voxels
 AMBIGUOUS_VOXELS = 0.005  # box faces this close to a brick face may mark it or not on the GPU
@@ -221,7 +223,9 @@ def integrate(
     """One projective integration (unquantised) of a dense volume under the module's rule:
     voxels of the marked bricks (`bricks`, default `mark_bricks` of this volume) with sdf =
     depth(nearest pixel) - z_cam >= -truncation_m are averaged with tsdf_obs =
-    min(sdf / truncation_m, 1). Colour (0..255 floats, weight capped at min(max_weight, 255 / 8))
+    min(sdf / truncation_m, 1), except that a free-space observation (sdf > truncation_m, +1) is
+    left out where the stored TSDF is below FREE_SPACE_MIN_TSDF (see shaders/include/tsdf_update.glsl
+    for why). Colour (0..255 floats, weight capped at min(max_weight, 255 / 8))
     is averaged into the voxels with |sdf| <= truncation_m. `updated` in the result marks the
     voxels the rule changed; `ambiguous` those where float32 rounding (pixel choice, band edge,
     brick marking) may decide differently on the GPU."""
@@ -237,10 +241,11 @@ def integrate(
     observed = inside & (d > 0) & (w_obs > 0)
     band = observed & (np.abs(sdf) <= truncation_m)
     sure, maybe = brick_mask(bricks.sure, tsdf.shape), brick_mask(bricks.maybe, tsdf.shape)
-    front = observed & (sdf > truncation_m)
+    front = observed & (sdf > truncation_m) & (tsdf >= FREE_SPACE_MIN_TSDF)
     update = band | (front & sure)
     ambiguous |= inside & (d > 0) & (np.abs(np.abs(sdf) - truncation_m) < AMBIGUOUS_METRES)
     ambiguous |= front & maybe & ~sure
+    ambiguous |= observed & (sdf > truncation_m) & (np.abs(tsdf - FREE_SPACE_MIN_TSDF) < AMBIGUOUS_TSDF)
     w = weight.astype(np.float64)
     t_obs = np.minimum(sdf / truncation_m, 1.0)
     new_t = np.where(update, (w * tsdf + w_obs * t_obs) / np.where(update, w + w_obs, 1.0), tsdf)
