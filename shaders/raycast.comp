@@ -8,8 +8,8 @@
 // refinement; a - to + crossing ends the ray), normal = normalised central-difference gradient.
 // Depth hint (the surface prediction for tracking): when hint_window_m > 0, binding 8 holds W*H
 // depths (the measured depth of the frame just integrated from this pose) and each pixel searches
-// only camera z within hint_window_m of the nearest valid depth in its 3x3 neighbourhood, and has
-// no surface when that neighbourhood has none (right after integrating that depth the model
+// only camera z within hint_window_m of its own depth (where invalid, of the nearest valid one in
+// its 3x3 neighbourhood: raycast_hint.glsl), and has no surface when that neighbourhood has none (right after integrating that depth the model
 // surface lies within about one truncation of it). hint_window_m = 0: no hint, full rays.
 // Bindings: 0 vertex (vec4[W*H], world, w = 1 hit / all 0 miss), 1 normal (vec4[W*H], world, same
 //   rule), 2 depth_m (float[W*H], camera z, 0 = miss), 3..6 TSDF slabs (read only), 7 brick

@@ -2,8 +2,8 @@
 // each pixel's ray over camera z in its window: [min_depth, max_depth], narrowed to the pixel's
 // tile of the block range image when one is given (block_range.comp: the z range of the
 // allocated blocks seen through the tile) and to hint +- hint_window_m with a depth hint (as
-// raycast.comp: the nearest valid hint in the pixel's 3x3 neighbourhood; no hint there, no
-// surface). Where the block holding the sample's lowest trilinear corner voxel is unallocated the
+// raycast.comp: the pixel's own hint, else the nearest valid one in its 3x3 neighbourhood; no hint
+// there, no surface). Where the block holding the sample's lowest trilinear corner voxel is unallocated the
 // ray jumps to 0.01 voxel past that (half-voxel shifted) block's exit, one hash lookup per block;
 // elsewhere it samples (block_map.glsl neighbours, tsdf_sample.glsl trilinear_observed over the
 // observed corners) with the steps of raycast.comp: max(voxel, 0.8 tsdf truncation) while

@@ -43,7 +43,7 @@ public:
     // Fills targets (sized for the image) with the predicted surface seen by the pinhole camera,
     // hits limited to camera z in [min_depth_m, max_depth_m]. hint_depth_m (optional, W*H floats):
     // the measured depth from this pose; each ray then searches only within hint_window_m of the
-    // nearest hint in its 3x3 neighbourhood (raycast.comp). Images are at most 65535 per side.
+    // pixel's own hint, else the nearest in its 3x3 neighbourhood (raycast_hint.glsl). Images are at most 65535 per side.
     void record_raycast(CommandStream& stream, RaycastTargets& targets, const std::array<float, 4>& intrinsics,
                         const std::array<float, 16>& T_world_cam, float min_depth_m, float max_depth_m,
                         const Buffer* hint_depth_m = nullptr, float hint_window_m = 0.0f) const;

@@ -49,3 +49,26 @@ def test_real_first_frame(ctx, kind, name, cls):
     with cls(dataset(name), max_frames=1) as loader:
         coverage = _coverage(_map(kind), next(iter(loader)), loader.intrinsics)
     assert coverage >= 0.95, coverage
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name,first,last", [("7scenes-redkitchen", 10, 40),
+                                             ("tum-fr3-long-office-household-16", 4, 15)])
+def test_tracking_prediction_mid_sequence(ctx, name, first, last):
+    """The prediction tracking uses (160x120, searched near each pixel's own filtered depth) covers
+    >= 95 % of the valid pixels of that level, mean over frames first..last of a default run
+    (measured 97.6 % kitchen, 97.0 % TUM fr3; 93.0 / 87.6 % when every pixel searched near the
+    nearest depth of its 3x3 neighbourhood, which put the background beside each nearer object
+    out of reach)."""
+    from vkfusion import FusionConfig, KinectFusion
+    from vkfusion.loaders import open as open_data
+
+    coverage = []
+    with open_data(dataset(name), max_frames=last + 1) as loader:
+        fusion = KinectFusion(loader.intrinsics, FusionConfig())
+        for frame in loader:
+            assert fusion.process(frame).tracked
+            if frame.index >= first:
+                coverage.append(fusion.prediction_coverage())
+    assert len(coverage) == last - first + 1
+    assert np.mean(coverage) >= 0.95, coverage

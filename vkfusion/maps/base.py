@@ -184,8 +184,8 @@ class TSDFMap(ABC):
         surface. depth_m: (H, W) float32 camera z in metres, 0 where no surface. Hits are limited to
         camera z in [min_depth_m, max_depth_m]; unobserved voxels are unknown space, not surface.
         depth_hint_m: optional (H, W) float32 depth measured from this pose (0 = none); each ray then
-        searches only camera z within hint_window_m metres of the nearest hint in its 3x3
-        neighbourhood and has no surface where that has none. This is the prediction for tracking
+        searches only camera z within hint_window_m metres of its own hint (where that is 0, of the
+        nearest hint in its 3x3 neighbourhood) and has no surface where that has none. This is the prediction for tracking
         right after integrating that depth: the model surface then lies within about one
         truncation of the measurement.
         """

@@ -163,11 +163,13 @@ def _refine(g, c, d, z, z_prev, f_prev, f, hit):
 
 
 def nearest_hint(hint_depth_m: np.ndarray) -> np.ndarray:
-    """(H, W): smallest valid (> 0) depth in each pixel's 3x3 neighbourhood, 0 where none."""
+    """(H, W): each pixel's own hint depth where valid (> 0), else the smallest valid depth in its
+    3x3 neighbourhood, 0 where none."""
     h = np.where(hint_depth_m > 0, hint_depth_m, np.inf).astype(np.float64)
     padded = np.pad(h, 1, constant_values=np.inf)
     H, W = h.shape
     best = np.min([padded[1 + dy:1 + dy + H, 1 + dx:1 + dx + W] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+    best = np.where(np.isfinite(h), h, best)
     return np.where(np.isfinite(best), best, 0.0)
 
 
@@ -175,8 +177,9 @@ def raycast(g: Grid, intr: Intrinsics, T_world_cam: np.ndarray, min_depth_m: flo
             max_depth_m: float = np.inf, hint_depth_m: Optional[np.ndarray] = None, hint_window_m: float = 0.1):
     """-> vertex (H, W, 3) world, normal (H, W, 3) world (NaN where no surface), depth (H, W)
     camera z in metres (0 where no surface). Hits limited to z in [min_depth_m, max_depth_m].
-    hint_depth_m (H, W): each ray searches only within hint_window_m of the nearest valid hint in
-    its 3x3 neighbourhood, and has no surface where that neighbourhood has none."""
+    hint_depth_m (H, W): each ray searches only within hint_window_m of its own hint, or where that
+    is invalid of the smallest valid hint in its 3x3 neighbourhood (`nearest_hint`), and has no
+    surface where that neighbourhood has none."""
     v, u = np.mgrid[0:intr.height, 0:intr.width].astype(np.float64)
     rays_c = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], -1).reshape(-1, 3)
     T = np.asarray(T_world_cam, np.float64)
