@@ -7,9 +7,16 @@ from their normal mostly dropped, depth measured to 6 m (synthetic.sequence.FAST
   5 m), and at 1.5 degrees (5.2 cm) per frame.
 - A walk at 1 m/s on a circle 0.8 m from the walls of that room, facing them, with furniture
   along the walls.
+- The orbit and the wall walk shaken as a hand shakes a camera (synthetic.trajectory.hand_shake):
+  the constant-velocity prior then misses by >= 1 cm or >= 0.5 degrees on most frames (asserted,
+  so these can never again start ICP from the right answer), tracked with the prior on and off.
 - A walk at 1 m/s down a low-texture corridor: a known limit (see the test).
+
+Each sequence is rendered once per session (`frames_of`).
 """
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 import pytest
@@ -18,19 +25,47 @@ from vkfusion import FusionConfig, KinectFusion
 from vkfusion.eval.metrics import ate
 from vkfusion.synthetic.scene import corridor_scene, wall_room_scene
 from vkfusion.synthetic.sequence import fast_motion_sequence
-from vkfusion.synthetic.trajectory import corridor_walk, fast_orbit, wall_walk
+from vkfusion.synthetic.trajectory import corridor_walk, fast_orbit, hand_shake, prior_miss, wall_walk
 
 pytestmark = pytest.mark.e2e
 
 SPARSE = FusionConfig(depth_max_m=5.0)
+NO_PRIOR = FusionConfig(depth_max_m=5.0, constant_velocity=False)
 ATE_BAR_M = 0.005  # the issue's bar, 0.5 cm
+PRIOR_MISS_M, PRIOR_MISS_DEG = 0.01, 0.5  # a frame the prior misses: by this much or more
+PRIOR_MISS_SHARE = 0.8  # ... on at least this share of the frames (measured 0.97-1.0)
 
 
-def track(seq, config: FusionConfig) -> tuple[list, float]:
-    """(frame indices lost, ATE RMSE in metres) of a run of `seq` with `config`."""
+def sequence(name: str):
+    if name == "orbit":
+        return fast_motion_sequence(fast_orbit(40), width=640, height=480, seed=1)
+    if name == "faster-orbit":
+        return fast_motion_sequence(fast_orbit(40, step_deg=1.5), width=640, height=480, seed=1)
+    if name == "wall-walk":
+        return fast_motion_sequence(wall_walk(40, seed=1), width=640, height=480, seed=1, scene=wall_room_scene())
+    if name == "shaken-orbit":
+        return fast_motion_sequence(hand_shake(fast_orbit(40), seed=1), width=640, height=480, seed=1)
+    if name == "shaken-wall-walk":
+        return fast_motion_sequence(hand_shake(wall_walk(40, seed=1), seed=2), width=640, height=480, seed=1,
+                                    scene=wall_room_scene())
+    if name == "corridor":
+        return fast_motion_sequence(corridor_walk(40, seed=1), width=640, height=480, seed=1, scene=corridor_scene())
+    raise KeyError(name)
+
+
+@lru_cache(maxsize=None)
+def frames_of(name: str) -> tuple:
+    """(sequence, its rendered frames): each test sequence is rendered once per session."""
+    seq = sequence(name)
+    return seq, tuple(seq)
+
+
+def track(name: str, config: FusionConfig) -> tuple[list, float]:
+    """(frame indices lost, ATE RMSE in metres) of a run of sequence `name` with `config`."""
+    seq, frames = frames_of(name)
     fusion = KinectFusion(seq.intrinsics, config)
     results, gt = [], []
-    for frame in seq:
+    for frame in frames:
         results.append(fusion.process(frame))
         gt.append(frame.T_world_cam_gt)
     t = np.arange(len(results), dtype=float)
@@ -52,27 +87,24 @@ def steps_m(seq) -> np.ndarray:
                                                  volume_resolution=(512, 512, 512), depth_max_m=5.0)],
                          ids=["sparse", "dense", "dense-512-issue"])
 def test_fast_orbit_tracks_every_frame(config):
-    seq = fast_motion_sequence(fast_orbit(40), width=640, height=480, seed=1)
-    step = steps_m(seq)
+    step = steps_m(frames_of("orbit")[0])
     assert np.all((step > 0.034) & (step < 0.036))  # the motion under test: 3.5 cm per frame
-    lost, rmse = track(seq, config)
+    lost, rmse = track("orbit", config)
     assert lost == []
     assert rmse <= ATE_BAR_M, rmse  # measured: sparse 0.09 cm, dense 256^3 0.19 cm
 
 
 def test_faster_orbit_tracks_every_frame():
-    seq = fast_motion_sequence(fast_orbit(40, step_deg=1.5), width=640, height=480, seed=1)
-    assert np.all(steps_m(seq) > 0.05)  # 5.2 cm per frame, about 1.6 m/s
-    lost, rmse = track(seq, SPARSE)
+    assert np.all(steps_m(frames_of("faster-orbit")[0]) > 0.05)  # 5.2 cm per frame, about 1.6 m/s
+    lost, rmse = track("faster-orbit", SPARSE)
     assert lost == []
     assert rmse <= ATE_BAR_M, rmse  # measured: 0.09 cm over 60 frames
 
 
 def test_walk_close_to_the_walls_tracks_every_frame():
-    seq = fast_motion_sequence(wall_walk(40, seed=1), width=640, height=480, seed=1, scene=wall_room_scene())
-    depth = seq.frame(20)[0]
+    depth = frames_of("wall-walk")[1][20].depth_m
     assert np.median(depth[depth > 0]) < 1.8  # the nearest wall fills the view
-    lost, rmse = track(seq, SPARSE)
+    lost, rmse = track("wall-walk", SPARSE)
     assert lost == []
     assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0.36 cm over 100 frames
 
@@ -80,7 +112,36 @@ def test_walk_close_to_the_walls_tracks_every_frame():
 @pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP slides (1.4 cm behind "
                    "after 40 frames) with no frame lost; README, 'Known limit: corridors'")
 def test_corridor_walk_tracks_along_the_corridor():
-    seq = fast_motion_sequence(corridor_walk(40, seed=1), width=640, height=480, seed=1, scene=corridor_scene())
-    lost, rmse = track(seq, SPARSE)
+    lost, rmse = track("corridor", SPARSE)
     assert lost == []
     assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 1.4 cm over 40 frames, 0.91 cm over 100
+
+
+SHAKEN_WALL_WALK = pytest.param(
+    "shaken-wall-walk", marks=pytest.mark.xfail(
+        strict=True, reason="known limit: facing a wall 0.8 m away, frame-to-model ICP slides 17 cm over frames "
+        "31-35 with inlier ratios of 0.93-0.95 and no frame reported lost (prior on and off); the tracking-at-"
+        "building-scale issue (degeneracy-aware ICP) takes it"))
+
+
+@pytest.mark.parametrize("config", [SPARSE, NO_PRIOR], ids=["prior", "no-prior"])
+@pytest.mark.parametrize("name", ["shaken-orbit", SHAKEN_WALL_WALK])
+def test_shaken_motion_the_prior_cannot_predict(name, config):
+    seq, _ = frames_of(name)
+    miss_m, miss_deg = prior_miss(seq.poses)
+    missed = (miss_m >= PRIOR_MISS_M) | (miss_deg >= PRIOR_MISS_DEG)
+    assert missed.mean() >= PRIOR_MISS_SHARE, (miss_m, miss_deg)
+    lost, rmse = track(name, config)
+    assert lost == []
+    assert rmse <= ATE_BAR_M, rmse
+
+
+def test_one_icp_iteration_passes_the_plain_orbit_and_fails_the_shaken_one():
+    """The shaken orbit is hard where the plain one is not: with one ICP iteration in all (a change
+    that breaks tracking under motion the prior cannot predict), the plain orbit still passes (its
+    prior is exact: 0.23 cm, none lost) while the shaken one does not (1 lost, 0.83 cm)."""
+    one = FusionConfig(depth_max_m=5.0, icp_iterations=(0, 0, 1))
+    lost, rmse = track("orbit", one)
+    assert lost == [] and rmse <= ATE_BAR_M, (lost, rmse)
+    lost, rmse = track("shaken-orbit", one)
+    assert lost != [] or rmse > ATE_BAR_M, (lost, rmse)

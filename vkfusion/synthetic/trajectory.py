@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..se3 import exp_so3
+from ..se3 import exp_so3, inverse
 
 UP = np.array([0.0, 0.0, 1.0])
 ORBIT_TARGET_M = np.array([0.0, 0.0, 0.30])
@@ -139,6 +139,45 @@ def wall_walk(n_frames: int, seed: int = 0, step_m: float = 0.034, radius_m: flo
         heading = a + np.pi / 2 - np.deg2rad(outward_deg)  # walking direction (counter-clockwise) turned out
         poses.append(look_at(eye, eye + _look_dir(heading, np.deg2rad(-25.0))))
     return np.stack(poses)
+
+
+def hand_shake(poses: np.ndarray, seed: int, fps: float = 30.0, trans_m: float = 0.012, rot_deg: float = 0.8,
+               band_hz=(2.0, 5.0)) -> np.ndarray:
+    """(n, 4, 4) poses shaken the way a hand-held camera shakes: in the camera frame, each axis of
+    the translation and of the rotation vector gets a sum of three sinusoids of frequencies drawn
+    from band_hz, amplitudes 0.5-1 x trans_m (metres) or rot_deg (degrees) and random phases.
+
+    A constant-velocity prior at 30 fps misses by the acceleration times dt^2, so a miss of 1 cm
+    needs about 9 m/s^2 and one of 0.5 degrees about 450 degrees/s^2: the defaults (peaks of
+    +-2-3 cm and +-1.5-2 degrees at 2-5 Hz, 10-18 m/s^2) make it miss by 0.6-1.5 cm and 0.5-1 degree
+    on nearly every frame (`prior_miss`). seed picks the frequencies, amplitudes and phases."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(len(poses)) / fps
+
+    def signal(amplitude: float) -> np.ndarray:
+        f = rng.uniform(band_hz[0], band_hz[1], (3, 3))
+        phase = rng.uniform(0.0, 2 * np.pi, (3, 3))
+        a = amplitude * rng.uniform(0.5, 1.0, (3, 3))
+        return np.sum(a * np.sin(2 * np.pi * f * t[:, None, None] + phase), axis=2)
+
+    dp, dr = signal(trans_m), signal(np.deg2rad(rot_deg))
+    out = np.array(poses, dtype=np.float64, copy=True)
+    for i, T in enumerate(poses):
+        out[i, :3, :3] = T[:3, :3] @ exp_so3(dr[i])
+        out[i, :3, 3] = T[:3, 3] + T[:3, :3] @ dp[i]
+    return out
+
+
+def prior_miss(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far the constant-velocity prior (the last frame-to-frame motion applied again) lands from
+    each pose 2..n-1: ((n - 2,) metres, (n - 2,) degrees)."""
+    miss_m, miss_deg = [], []
+    for k in range(2, len(poses)):
+        predicted = poses[k - 1] @ inverse(poses[k - 2]) @ poses[k - 1]
+        E = inverse(predicted) @ poses[k]
+        miss_m.append(np.linalg.norm(E[:3, 3]))
+        miss_deg.append(np.rad2deg(np.arccos(np.clip((np.trace(E[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))))
+    return np.asarray(miss_m), np.asarray(miss_deg)
 
 
 TRAJECTORIES = {"orbit": orbit, "static": static}
