@@ -8,7 +8,8 @@
 //   voxels when it is created, grown or reset).
 // Push constants: uvec4 (frame, capacity, claims_cap, 0) (16 bytes).
 // Local size: 64; the workgroups loop over the claims with a grid stride.
-// Reference: vkfusion.reference.sparse_tsdf (the allocated set), tests/shaders/test_block_alloc.py
+// Reference: vkfusion.reference.sparse_tsdf.visible_blocks (the allocated set;
+//   tests/shaders/test_block_alloc.py)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -11,7 +11,9 @@
 // Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, near_m, far_m,
 //   0); uvec4 image (W, H, tiles_x, tiles_y) (112 bytes).
 // Local size: 64; the workgroups loop over the allocated slots with a grid stride.
-// Reference: vkfusion.reference.sparse_tsdf.block_range
+// Reference: none of its own (no numpy version of the range image): the range must not change
+//   what the rays find, so tests/shaders/test_sparse_raycast.py checks shaders/sparse_raycast.comp
+//   with it against vkfusion.reference.sparse_tsdf.raycast (full rays).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

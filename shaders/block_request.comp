@@ -13,7 +13,8 @@
 //   stat_out, 0) (128 bytes).
 // Local size: 8 x 8 x 1; probing: one invocation per 2 x 2 pixel block (dispatch ceil(W/2) x
 // ceil(H/2)); claiming: the workgroups loop over the listed pixel blocks.
-// Reference: vkfusion.reference.tsdf.mark_bricks (resolution None: the blocks of the world grid)
+// Reference: vkfusion.reference.sparse_tsdf.visible_blocks (vkfusion.reference.tsdf.mark_bricks
+//   on the unbounded world block grid; tests/shaders/test_block_alloc.py)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

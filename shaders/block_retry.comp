@@ -5,7 +5,8 @@
 // Push constants: uvec4 alloc (frame, table_mask, claims_cap, deferred_cap); uvec4 lists
 //   (stat_in, stat_out, 0, 0) (32 bytes).
 // Local size: 64; the workgroups loop over the deferred_in list with a grid stride.
-// Reference: vkfusion.reference.tsdf.mark_bricks (the allocated set, with block_request)
+// Reference: vkfusion.reference.sparse_tsdf.visible_blocks (the allocated set, with
+//   shaders/block_request.comp; tests/shaders/test_block_alloc.py)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -9,7 +9,8 @@
 //                 float max_distance_m; float min_cos_angle (128 bytes).
 // Specialisation: 0 ICP_NOISE_WEIGHTS, 1 ICP_MODEL_SHIFT (shaders/include/icp_terms.glsl).
 // Local size: 64 x 1 x 1; any number of workgroups (grid-stride loop).
-// Term layout: shaders/include/icp_terms.glsl. Reference: vkfusion.reference.icp.icp_reduce
+// Term layout: shaders/include/icp_terms.glsl.
+// Reference: vkfusion.reference.icp.icp_reduce
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_basic : require

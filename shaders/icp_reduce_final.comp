@@ -3,7 +3,8 @@
 // Bindings: 0 partial (float[groups * 30], read), 1 result (float[30], written; host-readable).
 // Push constants: uint groups (4 bytes).
 // Local size: 32 x 1 x 1; one workgroup.
-// Term layout: shaders/include/icp_terms.glsl. Reference: vkfusion.reference.icp.icp_reduce
+// Term layout: shaders/include/icp_terms.glsl.
+// Reference: vkfusion.reference.icp.icp_reduce
 #version 450
 
 #define ICP_TERMS 30

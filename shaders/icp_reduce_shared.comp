@@ -1,8 +1,9 @@
 // icp_reduce_shared: first pass of the ICP reduction without subgroup arithmetic (fallback for
 // devices that lack it). Each invocation sums its pixels' terms (grid-stride), stores them in
 // shared memory, one barrier, then invocations 0..29 add the 64 rows and write the partial row.
-// Bindings, push constants, specialisation and term layout as icp_reduce.comp
-// (shaders/include/icp_terms.glsl).
+// Bindings: as icp_reduce.comp (declared in shaders/include/icp_terms.glsl).
+// Push constants: as icp_reduce.comp (128 bytes).
+// Specialisation: as icp_reduce.comp. Term layout: shaders/include/icp_terms.glsl.
 // Local size: 64 x 1 x 1; any number of workgroups.
 // Reference: vkfusion.reference.icp.icp_reduce
 #version 450

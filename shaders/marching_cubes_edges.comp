@@ -5,7 +5,8 @@
 //           2 counts (uvec2[words]; .x = vertices written, .y kept).
 // Push constants: marching_cubes.glsl Push (48 bytes).
 // Local size: 256; one invocation per word.
-// Reference: vkfusion.reference.marching_cubes.marching_cubes (_edge_needed)
+// Reference: vkfusion.reference.marching_cubes.marching_cubes (its step
+//   vkfusion.reference.marching_cubes._edge_needed)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -5,7 +5,8 @@
 // Push constants: uint count (4 bytes).
 // Local size: 256; 4 consecutive entries per invocation; subgroup scans plus one serial pass
 // over the subgroup totals (two barriers).
-// Reference: numpy.cumsum (vkfusion.reference.marching_cubes orders its output the same way)
+// Reference: numpy.cumsum (exclusive: minus the entry itself); tested through the mesh order of
+//   vkfusion.reference.marching_cubes.marching_cubes (tests/shaders/test_marching_cubes.py).
 #version 450
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_arithmetic : require

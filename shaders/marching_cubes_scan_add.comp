@@ -3,7 +3,7 @@
 // Bindings: 0 data (uvec2[], read/write), 1 sums (uvec2[ceil(count / 1024)], read).
 // Push constants: uint count (4 bytes).
 // Local size: 256; 4 consecutive entries per invocation (one workgroup per block).
-// Reference: numpy.cumsum (see marching_cubes_scan)
+// Reference: numpy.cumsum, as shaders/marching_cubes_scan.comp.
 #version 450
 
 layout(local_size_x = 256) in;

@@ -7,7 +7,8 @@
 //           7 case table (mc_table_buffer.glsl, read).
 // Push constants: marching_cubes.glsl Push (48 bytes).
 // Local size: 256; one invocation per word, looping over its active cells.
-// Reference: vkfusion.reference.marching_cubes.marching_cubes (_faces)
+// Reference: vkfusion.reference.marching_cubes.marching_cubes (its step
+//   vkfusion.reference.marching_cubes._faces)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

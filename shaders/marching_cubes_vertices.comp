@@ -8,7 +8,8 @@
 //           12 colours (uint[V], written when has_color).
 // Push constants: marching_cubes.glsl Push (48 bytes).
 // Local size: 256; one invocation per word, looping over its kept edges.
-// Reference: vkfusion.reference.marching_cubes.marching_cubes (_vertices)
+// Reference: vkfusion.reference.marching_cubes.marching_cubes (its step
+//   vkfusion.reference.marching_cubes._vertices)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

@@ -13,7 +13,8 @@
 //   light xyz, far_m); uvec4 size_mode (W, H, mode, headlight) (48 bytes). headlight: light from
 //   the eye.
 // Local size: 64 x 1 x 1, one invocation per pixel.
-// Reference: vkfusion.reference.raycast.render
+// Reference: vkfusion.reference.raycast.shade (the image), vkfusion.reference.raycast.window_depth
+//   (the GL depth).
 #version 450
 #extension GL_GOOGLE_include_directive : require
 

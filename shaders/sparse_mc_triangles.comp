@@ -8,7 +8,9 @@
 //   10 triangles (uint[3 F], written), 11 case table (mc_table_buffer.glsl).
 // Push constants: sparse_mc.glsl Push (32 bytes).
 // Local size: 64, one workgroup per block at a time, one invocation per row.
-// Reference: vkfusion.reference.sparse_tsdf.marching_cubes
+// Reference: vkfusion.reference.marching_cubes.marching_cubes over the same voxels as a box
+//   (vkfusion.reference.sparse_tsdf.to_dense); tests/shaders/test_sparse_marching_cubes.py compares
+//   the mesh with that of the dense kernels, which are tested against it.
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_basic : require

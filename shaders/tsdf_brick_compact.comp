@@ -3,7 +3,8 @@
 //   particular order), 2 count (uint[1], number of listed bricks; the caller fills it with 0 first).
 // Push constants: uint brick_count (4 bytes).
 // Local size: 64 x 1 x 1, one invocation per brick; one atomicAdd per marked brick.
-// Reference: vkfusion.reference.tsdf.integrate (the test checks the listed bricks)
+// Reference: vkfusion.reference.tsdf.mark_bricks (every marked brick listed once;
+//   tests/shaders/test_tsdf_integrate.py)
 #version 450
 
 layout(local_size_x = 64) in;

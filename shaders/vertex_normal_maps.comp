@@ -9,7 +9,8 @@
 //                 uint pad[2] (32 bytes).
 // Local size: 16 x 8 x 1; each invocation takes PIXELS_PER_INVOCATION (4) horizontally adjacent
 // pixels (dispatch ceil(width/4) x height; lavapipe pays per workgroup), skipping outside ones.
-// Reference: vkfusion.reference.surface_measurement.vertex_map / normal_map
+// Reference: vkfusion.reference.surface_measurement.vertex_map,
+//   vkfusion.reference.surface_measurement.normal_map
 #version 450
 #extension GL_GOOGLE_include_directive : require
 
