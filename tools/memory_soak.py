@@ -123,7 +123,7 @@ def main() -> int:
         ap.error("--voxel and --data use the sparse map")
 
     from vkfusion.config import FusionConfig
-    from vkfusion.demo import room_volume_in_first_camera
+    from vkfusion.eval.scene_volume import room_volume_in_first_camera
     from vkfusion.frame import Frame
     from vkfusion.fusion import KinectFusion
     from vkfusion.loaders import SyntheticLoader, open as open_data

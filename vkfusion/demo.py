@@ -7,20 +7,9 @@ from typing import Optional
 import numpy as np
 
 from .config import FusionConfig
+# tests/e2e still import this from here; it lives in vkfusion.eval.scene_volume (drop this line once they do)
+from .eval.scene_volume import room_volume_in_first_camera  # noqa: F401
 from .se3 import inverse
-
-
-def room_volume_in_first_camera(sequence, resolution: int = 256, margin_m: float = 0.1) -> FusionConfig:
-    """A dense-map FusionConfig whose cubic box covers the synthetic room, in the first camera's frame
-    (sized from the scene's true bounds: for tests of the dense map, not for benchmarks)."""
-    lo, hi = sequence.scene.bounds_m
-    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    in_cam0 = (inverse(sequence.T_scene_cam0) @ corners.T).T[:, :3]
-    box_lo, box_hi = in_cam0.min(axis=0) - margin_m, in_cam0.max(axis=0) + margin_m
-    size = float(np.max(box_hi - box_lo))
-    centre = (box_lo + box_hi) / 2.0
-    return FusionConfig(map="dense", volume_resolution=resolution, volume_size_m=size,
-                        volume_origin_m=tuple(centre - size / 2.0))
 
 
 def render_overview(fusion, sequence, path: Path, width: int = 800, height: int = 600) -> Path:

@@ -95,9 +95,21 @@ def test_fit_volume_cubic_centred():
     assert fit.margin_m == 0.1 and fit.one_slab
     centre = np.array(fit.origin_m) + np.array(fit.size_m) / 2
     assert np.allclose(centre, [0.0, 0.0, 1.5])
-    config = scene_volume.config_for(fit, depth_max_m=3.0)
-    assert config.volume_resolution == fit.resolution and not config.color and config.depth_max_m == 3.0
-    assert config.voxel_size_m == pytest.approx(0.01)
+
+
+def test_room_volume_covers_the_synthetic_room_in_the_first_camera():
+    from vkfusion.se3 import inverse
+    from vkfusion.synthetic.sequence import SyntheticSequence
+
+    seq = SyntheticSequence(n_frames=2, width=8, height=6)
+    config = scene_volume.room_volume_in_first_camera(seq, resolution=64, margin_m=0.1)
+    lo, hi = seq.scene.bounds_m
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    in_cam0 = (inverse(seq.T_scene_cam0) @ corners.T).T[:, :3]
+    box_lo = np.array(config.origin_m())
+    box_hi = box_lo + np.array(config.volume_size_m)
+    assert config.map == "dense" and config.volume_resolution == (64, 64, 64)
+    assert np.all(in_cam0 >= box_lo + 0.1 - 1e-9) and np.all(in_cam0 <= box_hi - 0.1 + 1e-9)
 
 
 def test_fit_volume_trims_margin_to_one_slab():

@@ -7,7 +7,8 @@ is back-projected (a pixel subsample) with its ground-truth pose relative to fra
 The volume has cubic voxels of `voxel_size_m`; when the box needs more than `max_voxels` voxels
 (2^25 = one TSDF slab, the fast path of the raycast and marching-cubes kernels), the margin is
 trimmed towards zero to fit; when even the bare box does not fit, the full margin is kept and
-the volume spans several slabs (at most 512^3 voxels).
+the volume spans several slabs (at most 512^3 voxels). `room_volume_in_first_camera` sizes the box
+of a synthetic scene (vkfusion.synthetic) from its true bounds instead.
 
     python -m vkfusion.eval.scene_volume ../shared/data/7scenes-redkitchen [--voxel 0.01]
 """
@@ -145,37 +146,29 @@ def sampled_frames(loader, every: int = 25) -> Iterator:
     return itertools.islice(iter(loader), 0, None, every)
 
 
-def covering_volume(loader, voxel_size_m: float = 0.01, every: int = 25, margin_m: float = 0.1,
-                    percentiles: Sequence[float] = (1.0, 99.0), depth_max_m: Optional[float] = 3.0,
-                    max_voxels: int = ONE_SLAB_VOXELS) -> VolumeFit:
+def covering_fit(loader, voxel_size_m: float = 0.01, every: int = 25, margin_m: float = 0.1,
+                 percentiles: Sequence[float] = (1.0, 99.0), depth_max_m: Optional[float] = 3.0,
+                 max_voxels: int = ONE_SLAB_VOXELS) -> VolumeFit:
     """The VolumeFit covering `loader`'s scene (ground truth needed) in the first camera's frame."""
     points = first_camera_points(sampled_frames(loader, every), loader.intrinsics, depth_max_m)
     lo, hi = percentile_box(points, percentiles)
     return fit_volume(lo, hi, voxel_size_m, margin_m, max_voxels)
 
 
-def config_for(fit: VolumeFit, **overrides):
-    """FusionConfig with `fit`'s volume, colour off, defaults otherwise (`overrides` on top)."""
+def room_volume_in_first_camera(sequence, resolution: int = 256, margin_m: float = 0.1):
+    """A dense-map FusionConfig whose cubic box covers a synthetic scene (vkfusion.synthetic), in
+    the first camera's frame, sized from the scene's true bounds (no depth needed)."""
     from vkfusion.config import FusionConfig
+    from vkfusion.se3 import inverse
 
-    return FusionConfig(**config_fields(fit, **overrides))
-
-
-def config_fields(fit: VolumeFit, **overrides) -> dict:
-    """The FusionConfig keyword arguments of `config_for` (plain JSON-able values)."""
-    fields = {"map": "dense", "volume_resolution": list(fit.resolution), "volume_size_m": list(fit.size_m),
-              "volume_origin_m": list(fit.origin_m), "color": False}
-    fields.update(overrides)
-    return fields
-
-
-def covering_config(loader, voxel_size_m: float = 0.01, every: int = 25, margin_m: float = 0.1,
-                    percentiles: Sequence[float] = (1.0, 99.0), depth_max_m: Optional[float] = 3.0,
-                    max_voxels: int = ONE_SLAB_VOXELS, **overrides):
-    """FusionConfig(volume_resolution=, volume_size_m=, volume_origin_m=, color=False, **overrides)
-    whose volume covers `loader`'s scene; see the module docstring for how the box is found."""
-    fit = covering_volume(loader, voxel_size_m, every, margin_m, percentiles, depth_max_m, max_voxels)
-    return config_for(fit, **overrides)
+    lo, hi = sequence.scene.bounds_m
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    in_cam0 = (inverse(sequence.T_scene_cam0) @ corners.T).T[:, :3]
+    box_lo, box_hi = in_cam0.min(axis=0) - margin_m, in_cam0.max(axis=0) + margin_m
+    size = float(np.max(box_hi - box_lo))
+    centre = (box_lo + box_hi) / 2.0
+    return FusionConfig(map="dense", volume_resolution=resolution, volume_size_m=size,
+                        volume_origin_m=tuple(centre - size / 2.0))
 
 
 def main() -> None:
@@ -189,7 +182,7 @@ def main() -> None:
     from vkfusion import loaders
 
     loader = loaders.open(args.sequence)
-    fit = covering_volume(loader, args.voxel, args.every, args.margin, depth_max_m=args.depth_max)
+    fit = covering_fit(loader, args.voxel, args.every, args.margin, depth_max_m=args.depth_max)
     print(f"box {np.round(fit.box_lo_m, 3)} .. {np.round(fit.box_hi_m, 3)} m (first camera)")
     print(fit.describe())
     print(f"origin {np.round(fit.origin_m, 4)}")
