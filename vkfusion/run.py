@@ -19,7 +19,7 @@ from .io.files import atomic_output, output_folder
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
-from .run_checks import DepthStats, run_warnings
+from .checks import DepthStats, run_warnings
 
 log = logging.getLogger("vkfusion.run")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)

@@ -11,7 +11,7 @@ from data_paths import dataset
 from fake_data import seven_scenes_folder, tum_folder
 
 from vkfusion.cli import main
-from vkfusion.run_checks import loss_kind, lost_frames_warning
+from vkfusion.checks import loss_kind, lost_frames_warning
 
 K_SMALL = "30,30,15.5,11.5"
 
