@@ -27,6 +27,7 @@ DENSE_DEFAULT_SIZE_M = 4.0
 TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
 MIN_TRUNCATION_M = 0.025  # ... and at least this (depth noise of a Kinect-class sensor at 2-3 m)
 DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
+DEFAULT_INITIAL_BLOCKS = 8192  # sparse map: pool capacity (blocks) at construction and after reset; it grows
 DENSE_ONLY = ("volume_resolution", "volume_size_m", "volume_origin_m", "volume_near_m")
 
 

@@ -36,7 +36,7 @@ void register_marching_cubes(py::module_& m) {
                 }
                 return to_dict(std::move(mesh));
             },
-            py::arg("grid"), py::arg("min_weight") = 0.0f)
+            py::arg("grid"), py::arg("min_weight"))
         .def_property_readonly("stage_ms", &MarchingCubes::stage_ms)
         .def_static("min_weight_raw", &MarchingCubes::min_weight_raw, py::arg("min_weight"), py::arg("max_weight"));
     py::class_<SparseMarchingCubes, std::shared_ptr<SparseMarchingCubes>>(m, "SparseMarchingCubes")
@@ -51,7 +51,7 @@ void register_marching_cubes(py::module_& m) {
                 }
                 return to_dict(std::move(mesh));
             },
-            py::arg("map"), py::arg("min_weight") = 0.0f)
+            py::arg("map"), py::arg("min_weight"))
         .def_property_readonly("stage_ms", &SparseMarchingCubes::stage_ms);
 }
 

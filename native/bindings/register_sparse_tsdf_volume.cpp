@@ -72,7 +72,7 @@ void register_sparse_tsdf_volume(py::module_& m) {
                uint32_t w, uint32_t h, const std::array<float, 4>& intr, const std::array<float, 16>& T,
                Weighting weighting) { v.record_integrate(s, *depth, color.get(), w, h, intr, T, weighting); },
             py::arg("stream"), py::arg("depth_m"), py::arg("color"), py::arg("width"), py::arg("height"),
-            py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("weighting") = Weighting::Constant)
+            py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("weighting"))
         .def("finish_integration", &SparseTsdfVolume::finish_integration, py::call_guard<py::gil_scoped_release>())
         .def(
             "record_raycast",
@@ -82,8 +82,8 @@ void register_sparse_tsdf_volume(py::module_& m) {
                 v.record_raycast(s, t, intr, T, min_depth_m, max_depth_m, hint.get(), hint_window_m);
             },
             py::arg("stream"), py::arg("targets"), py::arg("intrinsics"), py::arg("T_world_cam"),
-            py::arg("min_depth_m") = 0.0f, py::arg("max_depth_m") = std::numeric_limits<float>::infinity(),
-            py::arg("hint_depth_m") = nullptr, py::arg("hint_window_m") = 0.0f)
+            py::arg("min_depth_m"), py::arg("max_depth_m"), py::arg("hint_depth_m").none(true),
+            py::arg("hint_window_m"))
         .def("record_render", &SparseTsdfVolume::record_render, py::arg("stream"), py::arg("targets"),
              py::arg("camera"), py::arg("mode"), py::arg("light_dir"), py::arg("headlight"))
         .def(
@@ -97,7 +97,7 @@ void register_sparse_tsdf_volume(py::module_& m) {
                 }
                 return rows(std::move(out), 1);
             },
-            py::arg("origin"), py::arg("box"), py::arg("color") = false)
+            py::arg("origin"), py::arg("box"), py::arg("color"))
         .def("reset", &SparseTsdfVolume::reset, py::call_guard<py::gil_scoped_release>())
         .def(
             "upload",
@@ -105,7 +105,7 @@ void register_sparse_tsdf_volume(py::module_& m) {
                std::optional<Array<uint32_t>> color) {
                 v.upload(to_vector(keys), to_vector(tsdf), color ? to_vector(*color) : std::vector<uint32_t>{});
             },
-            py::arg("keys"), py::arg("tsdf"), py::arg("color") = py::none());
+            py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true));
 }
 
 }  // namespace vkf::bindings

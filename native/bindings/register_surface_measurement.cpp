@@ -50,7 +50,7 @@ void register_surface_measurement(py::module_& m) {
                 s.upload_depth_raw(image_data(s, raw, "depth_raw"), scale, lo, hi);
             },
             py::arg("depth_raw"), py::arg("depth_scale"), py::arg("depth_min_m"), py::arg("depth_max_m"))
-        .def("record", &SM::record, py::arg("stream"), py::arg("intrinsics_level0"), py::arg("map_levels") = ~0u)
+        .def("record", &SM::record, py::arg("stream"), py::arg("intrinsics_level0"), py::arg("map_levels"))
         .def_property_readonly("levels", &SM::levels)
         .def_property_readonly("filter_level", &SM::filter_level)
         .def("level_size", &SM::level_size, py::arg("level"))

@@ -65,7 +65,7 @@ void register_tsdf_volume(py::module_& m) {
                uint32_t w, uint32_t h, const std::array<float, 4>& intr, const std::array<float, 16>& T,
                Weighting weighting) { v.record_integrate(s, *depth, color.get(), w, h, intr, T, weighting); },
             py::arg("stream"), py::arg("depth_m"), py::arg("color"), py::arg("width"), py::arg("height"),
-            py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("weighting") = Weighting::Constant)
+            py::arg("intrinsics"), py::arg("T_world_cam"), py::arg("weighting"))
         .def(
             "record_raycast",
             [](const TsdfVolume& v, CommandStream& s, RaycastTargets& t, const std::array<float, 4>& intr,
@@ -74,8 +74,8 @@ void register_tsdf_volume(py::module_& m) {
                 v.record_raycast(s, t, intr, T, min_depth_m, max_depth_m, hint.get(), hint_window_m);
             },
             py::arg("stream"), py::arg("targets"), py::arg("intrinsics"), py::arg("T_world_cam"),
-            py::arg("min_depth_m") = 0.0f, py::arg("max_depth_m") = std::numeric_limits<float>::infinity(),
-            py::arg("hint_depth_m") = nullptr, py::arg("hint_window_m") = 0.0f)
+            py::arg("min_depth_m"), py::arg("max_depth_m"), py::arg("hint_depth_m").none(true),
+            py::arg("hint_window_m"))
         .def("download_integrated_bricks", &TsdfVolume::download_integrated_bricks,
              py::call_guard<py::gil_scoped_release>())
         .def("record_render", &TsdfVolume::record_render, py::arg("stream"), py::arg("targets"), py::arg("camera"),

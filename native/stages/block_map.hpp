@@ -20,13 +20,15 @@ namespace vkf {
 class Buffer;
 class Context;
 
+// No defaults of its own: the caller sets every field (vkfusion.maps.SparseTSDFVolume, from
+// vkfusion/config.py); BlockMap rejects a voxel size, truncation, max weight or initial_blocks left 0.
 struct SparseDesc {
-    float voxel_size_m = 0.01f;
-    float truncation_m = 0.04f;
-    float max_weight = 128.0f;
+    float voxel_size_m = 0.0f;
+    float truncation_m = 0.0f;
+    float max_weight = 0.0f;
     bool color = false;
-    uint32_t max_blocks = 0;          // the most blocks the pool may hold; 0 = as many as 4 pages hold
-    uint32_t initial_blocks = 8192;  // pool capacity at construction and after reset
+    uint32_t max_blocks = 0;      // the most blocks the pool may hold; 0 = as many as 4 pages hold
+    uint32_t initial_blocks = 0;  // pool capacity at construction and after reset (>= 1)
 };
 
 // Counters of the last finished integration submission (shaders/include/block_stats.glsl).

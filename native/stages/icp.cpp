@@ -65,6 +65,10 @@ uint32_t reduce_groups(uint64_t pixels) {
 }
 
 IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) {
+    if (!(params.distance_threshold_m > 0.0f) || !std::isfinite(params.distance_threshold_m))
+        throw std::invalid_argument("Icp: distance_threshold_m must be finite and > 0");
+    if (!(params.angle_threshold_deg > 0.0f && params.angle_threshold_deg <= 180.0f))
+        throw std::invalid_argument("Icp: angle_threshold_deg must be in (0, 180]");
     IcpPush push{};
     rows_3x4(params.T_world_cam_est, push.cam_to_world);
     rows_3x4(rigid_inverse(params.T_world_cam_model), push.world_to_model);

@@ -31,13 +31,15 @@ constexpr uint32_t kIcpPixelsPerGroup = 1024;  // fewer groups for small levels:
 // [2, kIcpGroups] (on lavapipe a workgroup's fixed cost dominates the coarse levels).
 uint32_t reduce_groups(uint64_t pixels);
 
-// What the host supplies for one reduction. Poses are row-major 4x4 rigid transforms.
+// What the host supplies for one reduction. Poses are row-major 4x4 rigid transforms. No defaults
+// of its own: the thresholds come from the caller (vkfusion.icp.ICP, from FusionConfig);
+// make_icp_push rejects thresholds left 0.
 struct IcpParams {
     std::array<double, 16> T_world_cam_est{};    // current estimate of the live camera pose
     std::array<double, 16> T_world_cam_model{};  // pose the model maps were rendered from
     std::array<float, 4> intrinsics{};           // fx, fy, cx, cy of the level (pixels)
-    float distance_threshold_m = 0.1f;
-    float angle_threshold_deg = 20.0f;
+    float distance_threshold_m = 0.0f;           // > 0
+    float angle_threshold_deg = 0.0f;            // in (0, 180]
 };
 
 // Mirrors the push block of shaders/include/icp_terms.glsl.

@@ -44,13 +44,15 @@ struct RenderTargets {
 enum class RenderMode : uint32_t { Shaded = 0, Normals = 1, Color = 2 };
 
 // A graphics look-at camera: x right, y up (towards `up`), looking from eye_m at target_m.
+// No defaults of its own (vkfusion.maps.base.look_at sets every field); look_at_pinhole rejects
+// fields left 0.
 struct LookAtCamera {
     std::array<float, 3> eye_m{0.0f, 0.0f, 0.0f};
-    std::array<float, 3> target_m{0.0f, 0.0f, 1.0f};
-    std::array<float, 3> up{0.0f, 1.0f, 0.0f};
-    float fov_y_deg = 60.0f;
-    float near_m = 0.1f;
-    float far_m = 10.0f;
+    std::array<float, 3> target_m{0.0f, 0.0f, 0.0f};
+    std::array<float, 3> up{0.0f, 0.0f, 0.0f};
+    float fov_y_deg = 0.0f;
+    float near_m = 0.0f;
+    float far_m = 0.0f;
 };
 
 struct Pinhole {

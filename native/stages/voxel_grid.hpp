@@ -15,12 +15,14 @@ class Buffer;
 class CommandStream;
 class Context;
 
+// No defaults of its own: the caller sets every field (vkfusion.maps.TSDFVolume, from
+// vkfusion/config.py); VoxelGrid rejects a resolution, voxel size, truncation or max weight left 0.
 struct GridDesc {
-    std::array<uint32_t, 3> resolution{256, 256, 256};
-    float voxel_size_m = 0.01f;
+    std::array<uint32_t, 3> resolution{0, 0, 0};
+    float voxel_size_m = 0.0f;
     std::array<float, 3> origin_m{0.0f, 0.0f, 0.0f};  // corner of voxel (0, 0, 0)
-    float truncation_m = 0.04f;
-    float max_weight = 128.0f;
+    float truncation_m = 0.0f;
+    float max_weight = 0.0f;
     bool color = false;
 };
 

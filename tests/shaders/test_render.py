@@ -25,6 +25,7 @@ def _analytic_eye_depth(width, height):
 def test_look_at_pinhole_matches_reference():
     cam = _native.LookAtCamera()
     cam.eye_m, cam.target_m, cam.up, cam.fov_y_deg = (1, 2, 3), (0, 0, 5), (0, 0, 1), 70.0
+    cam.near_m, cam.far_m = 0.1, 10.0
     intr_n, T_n = _native.look_at_pinhole(cam, 31, 17)
     intr, T = ref.look_at_pinhole((1, 2, 3), (0, 0, 5), (0, 0, 1), 70.0, 31, 17)
     np.testing.assert_allclose(intr_n, [intr.fx, intr.fy, intr.cx, intr.cy], rtol=1e-6)

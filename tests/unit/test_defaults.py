@@ -7,9 +7,10 @@ import inspect
 import numpy as np
 import pytest
 
-from vkfusion import _native
-from vkfusion.config import FusionConfig
+from vkfusion import SparseTSDFVolume, TSDFVolume, _native
+from vkfusion.config import DEFAULT_INITIAL_BLOCKS, FusionConfig, default_truncation_m
 from vkfusion.icp import ICP
+from vkfusion.maps import make_map
 from vkfusion.surface_measurement import SurfaceMeasurement
 
 
@@ -44,6 +45,50 @@ def test_bindings_have_no_defaults_of_their_own(ctx):
     for doc in (_native.Icp.record_model_pyramid.__doc__, _native.SurfaceMeasurement.__init__.__doc__,
                 _native.Icp.__init__.__doc__):
         assert " = " not in doc.splitlines()[0], doc
+
+
+def test_map_defaults_are_fusion_config_defaults(ctx):
+    c = FusionConfig()
+    for cls in (SparseTSDFVolume, TSDFVolume):
+        d = _defaults(cls.__init__)
+        assert d["max_weight"] == c.max_weight and d["truncation_m"] is None  # None: default_truncation_m
+    sparse = SparseTSDFVolume(0.01)
+    assert sparse.native.map.capacity == DEFAULT_INITIAL_BLOCKS and sparse.native.desc.initial_blocks == DEFAULT_INITIAL_BLOCKS
+    assert sparse.truncation_m == pytest.approx(default_truncation_m(0.01)) and sparse.max_weight == c.max_weight
+    for config in (c.with_(max_weight=7.0, truncation_m=0.05), c.with_(map="dense", volume_resolution=16)):
+        volume = make_map(config, ctx)
+        assert volume.max_weight == config.max_weight
+        assert volume.truncation_m == pytest.approx(config.effective_truncation_m)
+        assert volume.voxel_size_m == pytest.approx(config.voxel_size_m)
+
+
+def test_native_descriptors_have_no_defaults_of_their_own(ctx):
+    """Every tunable of a native descriptor is 0 until the caller sets it, and 0 is refused: a value
+    the Python side forgot cannot silently fall back to a second copy of a default."""
+    sparse, grid, cam = _native.SparseDesc(), _native.GridDesc(), _native.LookAtCamera()
+    assert (sparse.voxel_size_m, sparse.truncation_m, sparse.max_weight, sparse.initial_blocks) == (0, 0, 0, 0)
+    assert tuple(grid.resolution) == (0, 0, 0) and (grid.voxel_size_m, grid.truncation_m, grid.max_weight) == (0, 0, 0)
+    assert (cam.fov_y_deg, cam.near_m, cam.far_m) == (0, 0, 0) and tuple(cam.target_m) == tuple(cam.up) == (0, 0, 0)
+    with pytest.raises(ValueError, match="voxel_size_m"):
+        _native.SparseTsdfVolume(ctx, sparse)
+    sparse.voxel_size_m, sparse.truncation_m, sparse.max_weight = 0.01, 0.04, 128.0
+    with pytest.raises(ValueError, match="initial_blocks"):
+        _native.SparseTsdfVolume(ctx, sparse)
+    with pytest.raises(ValueError, match="resolution"):
+        _native.TsdfVolume(ctx, grid)
+    with pytest.raises(ValueError, match="fov_y_deg"):
+        _native.look_at_pinhole(cam, 4, 4)
+
+
+def test_stage_bindings_take_every_argument_from_the_caller():
+    """No py::arg defaults on the stage bindings: the Python wrappers pass everything (weighting,
+    depth limits, the hint, min_weight ... from FusionConfig or their own signature)."""
+    methods = [_native.TsdfVolume.record_integrate, _native.TsdfVolume.record_raycast,
+               _native.SparseTsdfVolume.record_integrate, _native.SparseTsdfVolume.record_raycast,
+               _native.SparseTsdfVolume.gather, _native.SparseTsdfVolume.upload, _native.MarchingCubes.extract,
+               _native.SparseMarchingCubes.extract, _native.SurfaceMeasurement.record]
+    for method in methods:
+        assert " = " not in method.__doc__.splitlines()[0], method.__doc__
 
 
 def test_depth_limits_are_min_then_max_in_every_layer(ctx):

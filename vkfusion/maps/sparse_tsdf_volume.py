@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import _native
 from ..checks import check_positive
-from ..config import DEFAULT_MAX_WEIGHT, default_truncation_m
+from ..config import DEFAULT_INITIAL_BLOCKS, DEFAULT_MAX_WEIGHT, default_truncation_m
 from ..voxel_grid import unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap
 
@@ -35,7 +35,7 @@ class SparseTSDFVolume(TSDFMap):
     2.5 cm, as FusionConfig). max_weight: cap of the running weights. color: keep an RGB colour
     per voxel. block_capacity: the most blocks the map may hold (None: as many as the device's
     memory and the 4-page pool allow). initial_blocks: pool capacity at construction and after
-    reset (it grows as needed; None = the native default, 8192). device: Vulkan device index, name
+    reset (it grows as needed; None = vkfusion.config.DEFAULT_INITIAL_BLOCKS). device: Vulkan device index, name
     substring or Context.
     """
 
@@ -55,8 +55,7 @@ class SparseTSDFVolume(TSDFMap):
         for name, value in (("block_capacity", block_capacity), ("initial_blocks", initial_blocks)):
             if value is not None and (int(value) != value or not 1 <= value < 2**32):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
-        if initial_blocks is not None:
-            desc.initial_blocks = int(initial_blocks)
+        desc.initial_blocks = DEFAULT_INITIAL_BLOCKS if initial_blocks is None else int(initial_blocks)
         if block_capacity is not None:
             desc.max_blocks = int(block_capacity)
             desc.initial_blocks = min(desc.initial_blocks, int(block_capacity))
