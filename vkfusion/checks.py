@@ -113,7 +113,7 @@ def map_warnings(mesh, volume, depth: Optional[DepthStats] = None) -> list[str]:
     summary = volume.summary()
     if summary.get("map_full"):
         found.append(f"the map ran out of room (device memory or block capacity {summary['block_capacity']}): "
-                     f"{summary['dropped_blocks']} block allocations were refused and those parts of the scene "
+                     f"{summary['dropped_blocks']} block requests were refused and those parts of the scene "
                      "were not fused; use a larger --voxel-size or a device with more memory")
     if volume.kind == "dense" and depth is not None and depth.first_points_m is not None and len(depth.first_points_m):
         lo, hi = volume.bounds_m()

@@ -24,7 +24,8 @@ void register_block_map(py::module_& m) {
         .def_readwrite("max_weight", &SparseDesc::max_weight)
         .def_readwrite("color", &SparseDesc::color)
         .def_readwrite("max_blocks", &SparseDesc::max_blocks)
-        .def_readwrite("initial_blocks", &SparseDesc::initial_blocks);
+        .def_readwrite("initial_blocks", &SparseDesc::initial_blocks)
+        .def_readwrite("max_deferred", &SparseDesc::max_deferred);
     py::class_<IntegrationStats>(m, "IntegrationStats")
         .def_readonly("allocated", &IntegrationStats::allocated)
         .def_readonly("visible", &IntegrationStats::visible)

@@ -131,7 +131,7 @@ void BlockMap::allocate(uint32_t blocks) {
     if (desc_.color) resize_pages(color_pages_, blocks, VoxelGrid::kEmptyColor, "sparse colour");
     capacity_ = blocks;
     allocated_ = 0;
-    deferred_capacity_ = kInitialDeferred;
+    deferred_capacity_ = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
     table_ = device(context_, uint64_t(kTableEntries) * 4, "block hash table");
     entry_keys_ = device(context_, uint64_t(kTableEntries) * kKeyBytes, "block hash entry keys");
     keys_ = device(context_, uint64_t(blocks) * kKeyBytes, "block keys");
@@ -190,7 +190,8 @@ bool BlockMap::grow(uint32_t blocks) {
 
 bool BlockMap::grow_deferred() {
     uint64_t entries = uint64_t(deferred_capacity_) * 2;
-    if (entries * 16 > context_->limits().maxStorageBufferRange) return false;
+    if (desc_.max_deferred) entries = std::min<uint64_t>(entries, desc_.max_deferred);
+    if (entries <= deferred_capacity_ || entries * 16 > context_->limits().maxStorageBufferRange) return false;
     try {
         std::array<std::shared_ptr<Buffer>, 2> lists;
         for (auto& d : lists) d = device(context_, entries * 16, "deferred block requests");

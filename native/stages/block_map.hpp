@@ -29,6 +29,7 @@ struct SparseDesc {
     bool color = false;
     uint32_t max_blocks = 0;      // the most blocks the pool may hold; 0 = as many as 4 pages hold
     uint32_t initial_blocks = 0;  // pool capacity at construction and after reset (>= 1)
+    uint32_t max_deferred = 0;    // the most requests a deferred list may hold; 0 = as many as a buffer holds
 };
 
 // Counters of the last finished integration submission (shaders/include/block_stats.glsl).
@@ -91,7 +92,7 @@ public:
     // Grows the pool (and the per-slot buffers) to hold at least `blocks` blocks, contents kept.
     // Returns false, changing nothing, when max_capacity() or the device's memory does not allow it.
     bool grow(uint32_t blocks);
-    // Doubles the deferred lists (a list ran full); false when they cannot grow.
+    // Doubles the deferred lists (a list ran full), up to max_deferred; false when they cannot grow.
     bool grow_deferred();
     // Reads the counters of the last finished integration submission (stats_readback).
     IntegrationStats read_stats();

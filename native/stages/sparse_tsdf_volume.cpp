@@ -212,7 +212,7 @@ bool SparseTsdfVolume::finish_integration() {
     stats_ = map_->read_stats();
     frame_new_ += stats_.new_blocks;
     bool retry = stats_.deferred_left > 0;
-    if (stats_.deferred_full > 0) retry = map_->grow_deferred() || retry;
+    if (stats_.deferred_full > 0) retry = map_->grow_deferred() || retry;  // the repeat makes them again
     // New blocks that found no room. pool_full counts distinct blocks; claims_full counts requests, and a
     // block whose claim was given back is requested again by its next pixel: bounded, growth stays near
     // doubling per round (the rounds repeat until everything fits).
@@ -232,6 +232,10 @@ bool SparseTsdfVolume::finish_integration() {
         }
     }
     frame_complete_ = !retry;
+    // Requests a full deferred list dropped (counted on the GPU in STAT_DEFERRED_FULL): when no repeat
+    // makes them again (the lists could not grow, or the pool is full and the frame ends here), they
+    // stay unfused like the blocks the pool refused.
+    if (frame_complete_) dropped_ += stats_.deferred_full;
     if (frame_complete_) {
         if (frame_ > 1) max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);  // not the first view
         grow_ahead();

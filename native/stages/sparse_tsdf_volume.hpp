@@ -14,7 +14,8 @@
 // a list ran full it grows them and returns false, and the caller records the same integration
 // again, which integrates only the blocks still missing (the frame id is kept until an
 // integration completes). When the pool cannot grow (max_blocks, or the device's memory), the
-// blocks that did not fit are counted in dropped_blocks() and the integration completes.
+// blocks that did not fit are counted in dropped_blocks() and the integration completes; so are
+// the requests a deferred list dropped when the lists cannot grow (max_deferred).
 #pragma once
 
 #include <array>
@@ -50,8 +51,10 @@ public:
     bool finish_integration();
     // Counters of the last finished integration submission.
     const IntegrationStats& last_stats() const { return stats_; }
-    // New-block allocations refused because the pool could not grow (counted once per refusal:
-    // a block refused in several frames or allocation rounds counts each time).
+    // Block requests dropped because the map could not grow: new blocks the pool refused, and
+    // requests a deferred list had no room for (block_alloc.glsl) when the lists could not grow.
+    // Counted once per refusal: a block refused in several frames or allocation rounds, or by
+    // several requests, counts each time.
     uint64_t dropped_blocks() const { return dropped_; }
 
     // As TsdfVolume::record_raycast. Without a hint the rays first take the z range of the

@@ -1,7 +1,7 @@
 """Sparse block allocation (shaders/block_request.comp, block_retry.comp, block_publish.comp,
 block_neighbors.comp, block_insert.comp) against the numpy reference: the blocks each depth frame's
 truncation band reaches are allocated exactly once, the hash finds them, the neighbourhood is
-exact, the pool grows, and a full map is reported."""
+exact, the pool grows, and a full map (pool or deferred list) is reported."""
 import numpy as np
 import pytest
 
@@ -96,6 +96,29 @@ def test_a_full_map_is_reported_and_keeps_what_fits(ctx):
     summary = vol.summary()
     assert summary["map_full"] and summary["dropped_blocks"] == vol.dropped_blocks
     assert (vol.weight_region((-1.5, -1.2, 0.2), (300, 240, 260)) > 0).any()  # what fits was fused
+
+
+def test_requests_a_full_deferred_list_drops_are_counted(ctx):
+    """Requests that meet a claim in progress are put off to the next round in a deferred list;
+    when that list is full and cannot grow (max_deferred_requests=1) the requests beyond it are
+    dropped on the GPU (STAT_DEFERRED_FULL). Their blocks stay unfused, so they count in
+    dropped_blocks and map_full like blocks the pool refused; what was allocated is still exact."""
+    intr, depth, T = _frame(64, 48, seed=9)
+    marked = ref.visible_blocks(depth, intr, T, VOXEL, 0.04)
+    roomy = SparseTSDFVolume(VOXEL)
+    roomy.integrate(depth, intr, T)
+    assert roomy.native.last_stats.deferred_full == 0 and roomy.dropped_blocks == 0 and not roomy.map_full
+    vol = SparseTSDFVolume(VOXEL, max_deferred_requests=1)
+    vol.integrate(depth, intr, T)  # completes: the list cannot grow, so nothing would repeat the requests
+    stats = vol.native.last_stats
+    assert stats.deferred_full > 0 and stats.pool_full == 0 and stats.claims_full == 0  # only the list overflowed
+    assert vol.dropped_blocks == stats.deferred_full and vol.map_full
+    assert vol.summary()["dropped_blocks"] == vol.dropped_blocks
+    got = _keys(vol)
+    assert len(got) == vol.allocated_blocks < roomy.allocated_blocks  # some requested blocks were lost
+    assert got <= {tuple(b) for b in marked.maybe}
+    table, keys = np.asarray(vol.native.map.download_table()), vol.block_keys()
+    assert all(ref.find_slot(table, keys, k) == s for s, k in enumerate(keys))
 
 
 def test_far_from_the_first_camera_at_2mm(ctx):

@@ -34,7 +34,7 @@ def test_properties_and_defaults(ctx):
     (dict(voxel_size_m=0.0), "voxel_size_m"), (dict(voxel_size_m=float("inf")), "voxel_size_m"),
     (dict(truncation_m=-1.0), "truncation_m"), (dict(max_weight=float("nan")), "max_weight"),
     (dict(block_capacity=0), "block_capacity"), (dict(block_capacity=2.5), "block_capacity"),
-    (dict(initial_blocks=0), "initial_blocks"),
+    (dict(initial_blocks=0), "initial_blocks"), (dict(max_deferred_requests=0), "max_deferred_requests"),
 ])
 def test_constructor_rejects(ctx, kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -35,15 +35,18 @@ class SparseTSDFVolume(TSDFMap):
     2.5 cm, as FusionConfig). max_weight: cap of the running weights. color: keep an RGB colour
     per voxel. block_capacity: the most blocks the map may hold (None: as many as the device's
     memory and the 4-page pool allow). initial_blocks: pool capacity at construction and after
-    reset (it grows as needed; None = vkfusion.config.DEFAULT_INITIAL_BLOCKS). device: Vulkan device index, name
-    substring or Context.
+    reset (it grows as needed; None = vkfusion.config.DEFAULT_INITIAL_BLOCKS). device: Vulkan
+    device index, name substring or Context. max_deferred_requests: the most block requests an
+    allocation round may put off to the next one (contended hash entries; None: as many as a
+    storage buffer holds); requests beyond it are dropped and counted in `dropped_blocks`.
     """
 
     kind = "sparse"
 
     def __init__(self, voxel_size_m: float, truncation_m: Optional[float] = None,
                  max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
-                 block_capacity: Optional[int] = None, device=None, initial_blocks: Optional[int] = None) -> None:
+                 block_capacity: Optional[int] = None, device=None, initial_blocks: Optional[int] = None,
+                 max_deferred_requests: Optional[int] = None) -> None:
         super().__init__(device)
         desc = _native.SparseDesc()
         self._voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
@@ -52,13 +55,15 @@ class SparseTSDFVolume(TSDFMap):
                              else check_positive("truncation_m", truncation_m))
         desc.max_weight = check_positive("max_weight", max_weight)
         desc.color = bool(color)
-        for name, value in (("block_capacity", block_capacity), ("initial_blocks", initial_blocks)):
+        for name, value in (("block_capacity", block_capacity), ("initial_blocks", initial_blocks),
+                            ("max_deferred_requests", max_deferred_requests)):
             if value is not None and (int(value) != value or not 1 <= value < 2**32):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
         desc.initial_blocks = DEFAULT_INITIAL_BLOCKS if initial_blocks is None else int(initial_blocks)
         if block_capacity is not None:
             desc.max_blocks = int(block_capacity)
             desc.initial_blocks = min(desc.initial_blocks, int(block_capacity))
+        desc.max_deferred = 0 if max_deferred_requests is None else int(max_deferred_requests)  # 0: no limit
         self._native = _native.SparseTsdfVolume(self._ctx, desc)
 
     # -- properties -------------------------------------------------------------------------
@@ -95,13 +100,14 @@ class SparseTSDFVolume(TSDFMap):
 
     @property
     def dropped_blocks(self) -> int:
-        """New-block allocations refused because the map could not grow (a block refused in several
-        frames or allocation rounds counts each time); 0 while everything fits."""
+        """Block requests dropped because the map could not grow: new blocks the pool refused, and
+        requests a full deferred list dropped when the lists could not grow (a block refused in
+        several frames, allocation rounds or requests counts each time); 0 while everything fits."""
         return int(self._native.dropped_blocks)
 
     @property
     def map_full(self) -> bool:
-        """True once an integration could not allocate every block it reached."""
+        """True once an integration could not allocate or list every block it reached."""
         return self.dropped_blocks > 0
 
     @property
