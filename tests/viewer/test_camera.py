@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from vkfusion.camera import Intrinsics
-from vkfusion.viewer.camera import OrbitCamera, look_at_matrix, pinhole_projection, tracked_camera, window_depth
+from vkfusion.viewer.camera import (OrbitCamera, first_view_box, look_at_matrix, pinhole_projection, tracked_camera,
+                                   window_depth)
 
 INTR = Intrinsics(160, 120, 131.25, 131.25, 79.5, 59.5)
 
@@ -58,3 +59,38 @@ def test_look_at_rejects_degenerate_input():
         look_at_matrix((0, 0, 0), (0, 0, 0), (0, 1, 0))
     with pytest.raises(ValueError, match="up x forward"):
         look_at_matrix((0, 0, 0), (0, 1, 0), (0, 1, 0))
+
+
+def test_first_view_box_is_the_first_cameras_frustum_within_the_depth_limits():
+    lo, hi = first_view_box(INTR, 0.2, 4.0)
+    assert lo[2] == pytest.approx(0.2) and hi[2] == pytest.approx(4.0)
+    assert hi[0] == pytest.approx((159.5 - 79.5) * 4.0 / 131.25) and lo[1] == pytest.approx(-60.0 * 4.0 / 131.25)
+    orbit = OrbitCamera()
+    orbit.aim_at(lo, hi)
+    np.testing.assert_allclose(orbit.target_m, (lo + hi) / 2)
+    assert orbit.distance_m == pytest.approx(1.2 * np.max(hi - lo))
+
+
+def test_the_free_camera_aims_at_the_sparse_maps_bounds_once_it_has_some():
+    from types import SimpleNamespace
+
+    from vkfusion.viewer.views import ModelViews, ViewState
+
+    bounds = [None]
+    fusion = SimpleNamespace(volume=SimpleNamespace(bounds_m=lambda: bounds[0]), reset=lambda: None)
+    views = ModelViews(ViewState(160, 120, False), aimed=False)
+    views.render = lambda fusion: {}
+    result = SimpleNamespace(T_world_cam=np.eye(4))
+    frame = SimpleNamespace(T_world_cam_gt=None)
+    views.after_frame(fusion, frame, result)  # an empty map: the orbit stays where it was
+    assert not views.aimed and tuple(views.state.orbit.target_m) == (0.0, 0.0, 1.5)
+    bounds[0] = (np.array([-2.0, -1.0, 1.0]), np.array([2.0, 1.0, 5.0]))
+    views.after_frame(fusion, frame, result)
+    assert views.aimed and tuple(views.state.orbit.target_m) == (0.0, 0.0, 3.0)
+    assert views.state.orbit.distance_m == pytest.approx(4.8)
+    views.state.orbit.scroll(3)
+    views.after_frame(fusion, frame, result)  # aimed once: the user's zoom is kept
+    assert views.state.orbit.distance_m == pytest.approx(4.8 * 0.9 ** 3)
+    bounds[0] = None
+    views.reset(fusion)  # the map is empty again: aim after the next frame that leaves blocks
+    assert not views.aimed

@@ -15,8 +15,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
-
 from ..config import FusionConfig
 from ..loaders.base import DataLoader
 
@@ -25,17 +23,20 @@ def build_viewer(loader: DataLoader, config: FusionConfig, size: tuple = (640, 4
                  save_dir: Path = Path("vkfusion-view"), device=None, follow: bool = True):
     """A ViewerScene fusing `loader` with `config`; size: main panel (width, height) in pixels."""
     from ..fusion import KinectFusion
-    from .camera import OrbitCamera
+    from .camera import OrbitCamera, first_view_box
     from .scene import ViewerScene
     from .views import ModelViews, ViewState
     from .worker import FusionWorker
 
     fusion = KinectFusion(loader.intrinsics, config, device)
-    bounds = fusion.volume.bounds_m()  # the dense box; None for the (empty) sparse map
-    lo, hi = bounds if bounds is not None else (np.array([-1.5, -1.5, 0.0]), np.array([1.5, 1.5, 3.0]))
-    orbit = OrbitCamera(target_m=tuple((lo + hi) / 2), distance_m=1.2 * float(np.max(hi - lo)))
+    # the dense map's box; the sparse map has no block yet: what the first camera can fuse, until
+    # ModelViews aims at the map's real bounds after the first frame
+    bounds = fusion.volume.bounds_m()
+    orbit = OrbitCamera()
+    orbit.aim_at(*(bounds if bounds is not None else first_view_box(loader.intrinsics, config.depth_min_m,
+                                                                    config.depth_max_m)))
     state = ViewState(size[0], size[1], fusion.volume.has_color, mode, follow, orbit)
-    views = ModelViews(state)
+    views = ModelViews(state, aimed=bounds is not None)
     worker = FusionWorker(fusion, iter(loader), views.after_frame)
     return ViewerScene(worker, views, save_dir, config.depth_max_m)
 

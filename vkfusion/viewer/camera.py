@@ -113,6 +113,18 @@ def tracked_camera(intr: Intrinsics, T_world_cam: np.ndarray, width: int, height
                       near_m, far_m)
 
 
+def first_view_box(intr: Intrinsics, depth_min_m: float, depth_max_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """World box (lo, hi) of what the first camera can fuse (the world is its frame): its frustum
+    between the depth limits. The viewer aims at it while the sparse map has no block yet."""
+    corners = []
+    for z in (depth_min_m, depth_max_m):
+        for u in (-0.5, intr.width - 0.5):
+            for v in (-0.5, intr.height - 0.5):
+                corners.append(((u - intr.cx) * z / intr.fx, (v - intr.cy) * z / intr.fy, z))
+    c = np.array(corners)
+    return c.min(axis=0), c.max(axis=0)
+
+
 class OrbitCamera:
     """Free camera orbiting `target_m`: yaw/pitch in degrees about world `up`, distance in metres.
 
@@ -126,6 +138,12 @@ class OrbitCamera:
         self.distance_m, self.yaw_deg, self.pitch_deg, self.fov_y_deg = distance_m, yaw_deg, pitch_deg, fov_y_deg
         helper = np.array([0.0, 0.0, -1.0]) if abs(self.up[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
         self._back = _unit(helper - self.up * (helper @ self.up), "orbit reference")
+
+    def aim_at(self, lo_m, hi_m) -> None:
+        """Orbit the centre of the box lo_m..hi_m from 1.2 times its largest edge."""
+        lo, hi = np.asarray(lo_m, dtype=np.float64), np.asarray(hi_m, dtype=np.float64)
+        self.target_m = (lo + hi) / 2.0
+        self.distance_m = float(np.clip(1.2 * np.max(hi - lo), 0.2, 20.0))
 
     def drag(self, dx_px: float, dy_px: float) -> None:
         self.yaw_deg = (self.yaw_deg - 0.3 * dx_px) % 360.0

@@ -42,6 +42,11 @@ class ViewState:
             self.follow = not self.follow
             return self.follow
 
+    def aim_orbit(self, lo_m, hi_m) -> None:
+        """Point the free camera at the box lo_m..hi_m (OrbitCamera.aim_at)."""
+        with self._lock:
+            self.orbit.aim_at(lo_m, hi_m)
+
     def request(self) -> tuple[str, bool, ViewCamera]:
         """(mode, follow, free camera) as one consistent copy."""
         with self._lock:
@@ -51,8 +56,11 @@ class ViewState:
 class ModelViews:
     """Worker-side: renders the model for the main panel and keeps the trajectories."""
 
-    def __init__(self, state: ViewState) -> None:
+    def __init__(self, state: ViewState, aimed: bool = False) -> None:
+        """aimed: the free camera already looks at the map's bounds (a dense box); otherwise it is
+        aimed at them after the first frame that leaves the map any (the sparse map)."""
         self.state = state
+        self.aimed = aimed
         self.pose: Optional[np.ndarray] = None
         self.reset_paths()
 
@@ -62,7 +70,13 @@ class ModelViews:
         self._gt0: Optional[np.ndarray] = None
 
     def after_frame(self, fusion: KinectFusion, frame: Frame, result: TrackingResult) -> dict:
-        """Worker hook: record the poses, render the main panel."""
+        """Worker hook: record the poses, aim the free camera at the map once it has bounds, render
+        the main panel."""
+        if not self.aimed:
+            bounds = fusion.volume.bounds_m()
+            if bounds is not None:
+                self.state.aim_orbit(*bounds)
+                self.aimed = True
         self.pose = result.T_world_cam
         self.path.append(result.T_world_cam[:3, 3].copy())
         if frame.T_world_cam_gt is not None:
@@ -87,6 +101,7 @@ class ModelViews:
     def reset(self, fusion: KinectFusion) -> dict:
         """Task: empty the volume and forget the trajectory."""
         fusion.reset()
+        self.aimed = fusion.volume.bounds_m() is not None  # the sparse map is empty again: aim after a frame
         self.pose = None
         self.reset_paths()
         return self.render(fusion)
