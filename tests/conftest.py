@@ -2,49 +2,38 @@
 
 Validation is on unless VKFUSION_VALIDATION=0 is set explicitly; every test that touched Vulkan
 fails if the Khronos validation layer reported anything during it. A run that changed the
-checkout (a tracked file, or a new file git does not ignore) fails at the end, naming the files.
+checkout (a tracked file, a new file, or any file written under it, ignored or not: see
+tests/checkout.py) fails at the end, naming the files; tests write to tmp_path.
 """
 from __future__ import annotations
 
-import hashlib
 import os
 import pathlib
-import subprocess
+import time
 
 import pytest
 
 os.environ.setdefault("VKFUSION_VALIDATION", "1")
 
 import data_paths
-from data_paths import REPO_ROOT, set_current_item
+from checkout import checkout_state, files_written_since
+from data_paths import set_current_item
 
 _CHECKOUT = pytest.StashKey[dict]()  # checkout_state() when the run started
+_STARTED_NS = pytest.StashKey[int]()  # time.time_ns() when the run started
 _CHANGED = pytest.StashKey[list]()  # files the run changed
 
 
-def checkout_state() -> dict[str, str]:
-    """`git status --porcelain` entries of the checkout with a hash of each file's content
-    (empty when git or the repository is not available)."""
-    try:
-        out = subprocess.run(["git", "status", "--porcelain", "-z"], cwd=REPO_ROOT, capture_output=True,
-                             check=True).stdout.decode()
-    except (OSError, subprocess.CalledProcessError):
-        return {}
-    state = {}
-    for entry in filter(None, out.split("\0")):
-        path = REPO_ROOT / entry[3:]
-        state[entry] = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
-    return state
-
-
 def pytest_sessionstart(session):
+    session.config.stash[_STARTED_NS] = time.time_ns()
     session.config.stash[_CHECKOUT] = checkout_state()
 
 
 def pytest_sessionfinish(session, exitstatus):
     """Fail the run when the tests changed the checkout."""
     before, after = session.config.stash.get(_CHECKOUT, {}), checkout_state()
-    changed = sorted(k[3:] for k in set(before) | set(after) if before.get(k) != after.get(k))
+    changed = {k[3:] for k in set(before) | set(after) if before.get(k) != after.get(k)}
+    changed = sorted(changed | set(files_written_since(session.config.stash[_STARTED_NS])))
     if changed:
         session.config.stash[_CHANGED] = changed
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
@@ -103,8 +92,10 @@ def _native_if_loaded():
 
 
 @pytest.fixture
-def output_dir(request) -> pathlib.Path:
-    """A per-test folder under test-output/ for artefacts (images, meshes) kept after the run."""
-    path = REPO_ROOT / "test-output" / request.node.name.replace("/", "_").replace("[", "_").replace("]", "")
-    path.mkdir(parents=True, exist_ok=True)
+def output_dir(tmp_path) -> pathlib.Path:
+    """A per-test folder for artefacts (images, meshes) to look at after the run: under pytest's
+    temporary folder (it keeps the last 3 runs' folders, /tmp/pytest-of-$USER/pytest-N/<test>/),
+    never in the checkout."""
+    path = tmp_path / "output"
+    path.mkdir()
     return path

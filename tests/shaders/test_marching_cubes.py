@@ -15,7 +15,7 @@ from vkfusion.marching_cubes import extract_mesh, last_stage_ms
 from vkfusion.reference import marching_cubes as ref
 from vkfusion.voxel_grid import pack_colors, pack_voxels, to_linear, unpack_voxels
 
-from tests.conftest import REPO_ROOT
+from data_paths import REPO_ROOT
 
 VOXEL = 0.01
 ORIGIN = (0.1, -0.2, 0.3)

@@ -1,9 +1,13 @@
-"""The repository's own naming rule (native/stages/README.md) and references to its files hold."""
+"""The repository's own naming rule (native/stages/README.md) and references to its files hold, and
+a test that writes into the checkout is caught."""
 from __future__ import annotations
 
+import os
 import re
 import subprocess
+import time
 
+from checkout import files_written_since
 from data_paths import REPO_ROOT
 
 PATH_REFERENCE = re.compile(r"(?<![\w./-])((?:tools|vkfusion|tests|docs|shaders|native)/[\w./-]+"
@@ -43,3 +47,22 @@ def test_every_loaded_kernel_has_its_shader_and_the_shader_names_itself():
 def test_icp_kernels_are_named_for_their_stage():
     assert sorted(loaded_kernels("icp")) == ["icp_downsample", "icp_reduce", "icp_reduce_final", "icp_reduce_shared",
                                              "icp_transform"]
+
+
+def test_a_file_written_anywhere_in_the_checkout_is_caught(tmp_path):
+    """tests/conftest.py fails a run that wrote under the checkout, also into folders git ignores
+    (the old output_dir wrote to an ignored test-output/ that git status never showed)."""
+    for d in ("test-output", "pkg", ".venv", "build", "tests/__pycache__", "x.egg-info"):
+        (tmp_path / d).mkdir(parents=True)
+    (tmp_path / "pkg" / "old.py").write_text("")
+    long_ago = time.time_ns() - 10**10
+    os.utime(tmp_path / "pkg" / "old.py", ns=(long_ago, long_ago))  # written before the run
+    since = time.time_ns() - 10**8  # file times come from a coarser clock, up to a tick behind time_ns
+    for name in ("test-output/sphere.ply", "pkg/new.py", "top.txt", ".venv/lib.py", "build/x.o",
+                 "tests/__pycache__/t.pyc", "x.egg-info/PKG-INFO"):
+        (tmp_path / name).write_text("x")
+    assert files_written_since(since, tmp_path) == ["pkg/new.py", "test-output/sphere.ply", "top.txt"]
+
+
+def test_output_dir_is_outside_the_checkout(output_dir):
+    assert output_dir.is_dir() and REPO_ROOT not in output_dir.resolve().parents
