@@ -7,8 +7,6 @@ from typing import Optional
 import numpy as np
 
 from .config import FusionConfig
-# tests/e2e still import this from here; it lives in vkfusion.eval.scene_volume (drop this line once they do)
-from .eval.scene_volume import room_volume_in_first_camera  # noqa: F401
 from .se3 import inverse
 
 

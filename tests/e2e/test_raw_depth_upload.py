@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from vkfusion import KinectFusion
-from vkfusion.demo import room_volume_in_first_camera
+from vkfusion.eval.scene_volume import room_volume_in_first_camera
 from vkfusion.frame import Frame
 from vkfusion.loaders import SyntheticLoader
 

@@ -6,7 +6,7 @@ import pytest
 from data_paths import dataset
 
 from vkfusion import FusionConfig, Intrinsics, KinectFusion
-from vkfusion.demo import room_volume_in_first_camera
+from vkfusion.eval.scene_volume import room_volume_in_first_camera
 from vkfusion.eval.metrics import ate
 from vkfusion.loaders import SevenScenesLoader, SyntheticLoader
 from vkfusion.synthetic import FailureSpec
