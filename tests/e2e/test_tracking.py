@@ -76,17 +76,27 @@ def test_tracking_failure_is_reported_and_reacquired():
     assert failure_ate <= 3.0 * clean_ate, (failure_ate, clean_ate)
 
 
+KITCHEN_ATE_BAR_M = 0.025  # what docs/benchmarks.md reports for the kitchen with defaults
+FRAME_TO_FRAME_FRAMES = 300  # the comparison with frame-to-frame tracking runs over this prefix
+
+
 @pytest.mark.realdata
 @pytest.mark.slow
-def test_7scenes_redkitchen_frame_to_model_within_3cm_and_beats_frame_to_frame(output_dir):
-    """All 1000 frames with FusionConfig defaults (the sparse map: nothing fitted to the scene)."""
-    loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
-    config = FusionConfig()
-    model, gt = _run(loader, config)
+def test_7scenes_redkitchen_defaults_within_2_5cm_and_beat_frame_to_frame(output_dir):
+    """All 1000 frames with FusionConfig defaults (the sparse map: nothing fitted to the scene): no
+    frame lost, ATE <= 2.5 cm. The kitchen is a tuning sequence (the ICP noise weights were chosen
+    on it; docs/benchmarks.md says which sequences chose parameters and which check them). The
+    first 300 poses are those of a 300-frame run (tracking is causal), compared with frame-to-frame
+    tracking over the same 300 frames, so the 1000 frames run once."""
+    model, gt = _run(SevenScenesLoader(dataset("7scenes-redkitchen")), FusionConfig())
     assert all(r.tracked for r in model), [r.frame_index for r in model if not r.tracked]  # no frame lost
     model_ate = _ate(model, gt)
-    frame, _ = _run(SevenScenesLoader(dataset("7scenes-redkitchen")), config.with_(tracking="frame"))
-    frame_ate = _ate(frame, gt)
-    (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm\nframe-to-frame {frame_ate * 100:.2f} cm\n")
-    assert model_ate <= 0.030  # ATE RMSE <= 3.0 cm (2.57 cm measured; Open3D's dense SLAM: 3.4-3.5 cm here)
-    assert model_ate < frame_ate
+    n = FRAME_TO_FRAME_FRAMES
+    frame, frame_gt = _run(SevenScenesLoader(dataset("7scenes-redkitchen"), max_frames=n),
+                           FusionConfig(tracking="frame"))
+    model_prefix_ate, frame_ate = _ate(model[:n], gt[:n]), _ate(frame, frame_gt)
+    (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm over 1000 frames, "
+                                        f"{model_prefix_ate * 100:.2f} cm over {n}\n"
+                                        f"frame-to-frame {frame_ate * 100:.2f} cm over {n}\n")
+    assert model_ate <= KITCHEN_ATE_BAR_M, model_ate
+    assert model_prefix_ate < frame_ate, (model_prefix_ate, frame_ate)
