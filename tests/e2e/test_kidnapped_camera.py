@@ -5,6 +5,8 @@ the dark and after the jump are lost until the keyframes find the camera; after 
 as good as those of a run that never jumped. Both maps, FusionConfig defaults but the depth range."""
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import pytest
 
@@ -29,11 +31,26 @@ def arc(indices) -> np.ndarray:
     return fast_orbit(max(indices) + 1)[indices]
 
 
-def _run(poses: np.ndarray, config: FusionConfig, failure=None):
-    seq = fast_motion_sequence(poses, width=320, height=240, seed=5, failure=failure)
+KIDNAPPED_PATH = list(range(MAPPED)) + [MAPPED - 1] * DARK + list(range(BACK_TO, BACK_TO + AGAIN))
+DARK_FRAMES = FailureSpec(start=MAPPED, length=DARK, keep_fraction=0.0, jump_m=0.0, jump_deg=0.0)
+
+
+@lru_cache(maxsize=None)
+def rendered(name: str) -> tuple:
+    """(sequence, frames) rendered once per session: "kidnapped" (the arc, the dark frames, the
+    arc again from BACK_TO) or "baseline" (the arc up to BACK_TO + AGAIN, no jump)."""
+    if name == "kidnapped":
+        seq = fast_motion_sequence(arc(KIDNAPPED_PATH), width=320, height=240, seed=5, failure=DARK_FRAMES)
+    else:
+        seq = fast_motion_sequence(arc(range(BACK_TO + AGAIN)), width=320, height=240, seed=5)
+    return seq, tuple(seq)
+
+
+def _run(name: str, config: FusionConfig, n_frames=None):
+    seq, frames = rendered(name)
     fusion = KinectFusion(seq.intrinsics, config)
     results, gt = [], []
-    for frame in seq:
+    for frame in frames[:n_frames]:
         results.append(fusion.process(frame))
         gt.append(frame.T_world_cam_gt)
     return results, np.asarray(gt), fusion
@@ -47,11 +64,10 @@ def _ate(results, gt, frames) -> float:
 
 @pytest.mark.parametrize("config", CONFIGS, ids=["sparse", "dense"])
 def test_kidnapped_camera_is_relocalised_from_keyframes(config):
-    path = arc(list(range(MAPPED)) + [MAPPED - 1] * DARK + list(range(BACK_TO, BACK_TO + AGAIN)))
+    path = arc(KIDNAPPED_PATH)
     jump = np.linalg.inv(path[MAPPED - 1]) @ path[MAPPED + DARK]
     assert np.linalg.norm(jump[:3, 3]) >= 1.0 and rotation_angle_deg(jump[:3, :3]) >= 45.0  # the issue's jump
-    dark = FailureSpec(start=MAPPED, length=DARK, keep_fraction=0.0, jump_m=0.0, jump_deg=0.0)
-    results, gt, fusion = _run(path, config, dark)
+    results, gt, fusion = _run("kidnapped", config)
     states = [r.state for r in results]
     assert all(s in ("initialised", "tracked") for s in states[:MAPPED]), states[:MAPPED]
     assert len(fusion.keyframes) >= 5
@@ -63,7 +79,7 @@ def test_kidnapped_camera_is_relocalised_from_keyframes(config):
     # ATE of the frames after relocalisation against a run that walked the same arc without a jump
     # (measured: found on frame 108, the first back; sparse 0.097 vs 0.058 cm, dense 0.064 vs 0.047)
     after = list(range(found + 1, len(results)))
-    base_results, base_gt, _ = _run(arc(range(BACK_TO + AGAIN)), config)
+    base_results, base_gt, _ = _run("baseline", config)
     base_frames = [BACK_TO + i - first_back for i in after]
     assert _ate(results, gt, after) <= 2.0 * _ate(base_results, base_gt, base_frames)
 
@@ -72,8 +88,6 @@ def test_without_relocalisation_the_kidnapped_camera_stays_lost():
     """The same jump with relocalisation off: re-acquisition from the last good pose alone does not
     find the camera (which is what the keyframes are for), and says so instead of guessing."""
     config = CONFIGS[0].with_(relocalisation=RelocalisationConfig(enabled=False))
-    path = arc(list(range(MAPPED)) + [MAPPED - 1] * DARK + list(range(BACK_TO, BACK_TO + 10)))
-    dark = FailureSpec(start=MAPPED, length=DARK, keep_fraction=0.0, jump_m=0.0, jump_deg=0.0)
-    results, _, fusion = _run(path, config, dark)
+    results, _, fusion = _run("kidnapped", config, n_frames=MAPPED + DARK + 10)
     assert fusion.keyframes is None
     assert all(not r.tracked for r in results[MAPPED:]), [r.state for r in results[MAPPED:]]

@@ -55,10 +55,12 @@ def test_replica_office_at_1cm_is_within_1_5cm(output_dir, kind):
 
 @pytest.mark.realdata
 @pytest.mark.slow
-def test_7scenes_redkitchen_all_frames_gives_a_clean_mesh(output_dir):
-    loader = SevenScenesLoader(dataset("7scenes-redkitchen"))
-    assert len(loader) == 1000
-    sample = [f for i, f in enumerate(loader) if i % 50 == 0]
+def test_7scenes_redkitchen_whole_sequence_gives_a_clean_mesh(output_dir):
+    """Every 2nd of the 1000 frames (the whole path; the suite runs all 1000 once, in test_tracking)
+    fused with the reference poses into a box around every 50th frame's points."""
+    assert len(SevenScenesLoader(dataset("7scenes-redkitchen"))) == 1000
+    loader = SevenScenesLoader(dataset("7scenes-redkitchen"), stride=2)
+    sample = list(SevenScenesLoader(dataset("7scenes-redkitchen"), stride=50))
     volume = covering_volume(backprojected_points(sample, loader.intrinsics), 0.01, max_weight=64.0)
     assert max(volume.resolution) <= 512
     fuse_with_ground_truth(volume, loader, loader.intrinsics)
