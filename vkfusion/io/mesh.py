@@ -4,20 +4,20 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import trimesh
-
 from .files import atomic_output
 
 _FORMATS = {".ply": "ply", ".obj": "obj", ".glb": "glb"}
 
 
-def save_mesh(mesh: trimesh.Trimesh, path: "str | os.PathLike[str]") -> Path:
+def save_mesh(mesh: "trimesh.Trimesh", path: "str | os.PathLike[str]") -> Path:
     """Write `mesh` to `path`, format chosen by the extension; return the path.
 
     .ply: binary little-endian PLY with vertex normals, and vertex colours when the mesh has them.
     .obj: Wavefront OBJ (with vertex normals).  .glb: binary glTF.
     Any other extension raises ValueError. The file is written under a temporary name and renamed.
     """
+    import trimesh  # here, not at import: the command line starts without it (1-2 s)
+
     path = Path(path)
     file_type = _FORMATS.get(path.suffix.lower())
     if file_type is None:

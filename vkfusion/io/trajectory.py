@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import DataError
 from ..se3 import check_rigid
@@ -44,17 +43,24 @@ def frame_number(timestamp_s) -> np.ndarray:
     return np.rint(np.asarray(timestamp_s, dtype=np.float64) * FRAME_RATE_HZ).astype(np.int64)
 
 
+def _rotation():
+    """scipy's Rotation, imported on first use: importing it costs the command line about 1 s."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
+
+
 def pose_from_tq(t_xyz: Sequence[float], q_xyzw: Sequence[float]) -> np.ndarray:
     """(4, 4) float64 pose from a translation (metres) and a quaternion (x, y, z, w; normalised here)."""
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(np.asarray(q_xyzw, dtype=np.float64)).as_matrix()
+    T[:3, :3] = _rotation().from_quat(np.asarray(q_xyzw, dtype=np.float64)).as_matrix()
     T[:3, 3] = t_xyz
     return T
 
 
 def tq_from_pose(T: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     """Translation (3,) and unit quaternion (x, y, z, w) with w >= 0 of a (4, 4) pose."""
-    q = Rotation.from_matrix(np.asarray(T, dtype=np.float64)[:3, :3]).as_quat()
+    q = _rotation().from_matrix(np.asarray(T, dtype=np.float64)[:3, :3]).as_quat()
     return np.asarray(T, dtype=np.float64)[:3, 3].copy(), (q if q[3] >= 0 else -q)
 
 
@@ -77,6 +83,7 @@ def interpolate_poses(t_src: np.ndarray, poses: np.ndarray, t_query: Sequence[fl
     i0 = np.clip(np.searchsorted(t_src, tq[inside], side="right") - 1, 0, len(t_src) - 2)
     dt = t_src[i0 + 1] - t_src[i0]
     alpha = np.where(dt > 0, (tq[inside] - t_src[i0]) / np.where(dt > 0, dt, 1.0), 0.0)
+    Rotation = _rotation()
     r0 = Rotation.from_matrix(poses[i0, :3, :3])
     rel = r0.inv() * Rotation.from_matrix(poses[i0 + 1, :3, :3])
     rot = (r0 * Rotation.from_rotvec(rel.as_rotvec() * alpha[:, None])).as_matrix()
