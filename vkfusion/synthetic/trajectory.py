@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..se3 import exp_so3, inverse
+from ..tracking_health import rotation_angle_deg
 
 UP = np.array([0.0, 0.0, 1.0])
 ORBIT_TARGET_M = np.array([0.0, 0.0, 0.30])
@@ -176,7 +177,7 @@ def prior_miss(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         predicted = poses[k - 1] @ inverse(poses[k - 2]) @ poses[k - 1]
         E = inverse(predicted) @ poses[k]
         miss_m.append(np.linalg.norm(E[:3, 3]))
-        miss_deg.append(np.rad2deg(np.arccos(np.clip((np.trace(E[:3, :3]) - 1.0) / 2.0, -1.0, 1.0))))
+        miss_deg.append(rotation_angle_deg(E[:3, :3]))
     return np.asarray(miss_m), np.asarray(miss_deg)
 
 
