@@ -28,12 +28,22 @@ TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
 MIN_TRUNCATION_M = 0.025  # ... and at least this (depth noise of a Kinect-class sensor at 2-3 m)
 DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
 DEFAULT_INITIAL_BLOCKS = 8192  # sparse map: pool capacity (blocks) at construction and after reset; it grows
+# Sparse map device memory budget when FusionConfig.map_budget_mb is None: this share of the
+# device's largest device-local memory heap, at most DEFAULT_MAP_BUDGET_CAP_MB.
+DEFAULT_MAP_BUDGET_SHARE = 0.25
+DEFAULT_MAP_BUDGET_CAP_MB = 2048
 DENSE_ONLY = ("volume_resolution", "volume_size_m", "volume_origin_m", "volume_near_m")
 
 
 def default_truncation_m(voxel_size_m: float) -> float:
     """The TSDF truncation used when none is given: TRUNCATION_VOXELS voxels, at least MIN_TRUNCATION_M."""
     return max(TRUNCATION_VOXELS * voxel_size_m, MIN_TRUNCATION_M)
+
+
+def default_map_budget_mb(device_local_heap_bytes: int) -> float:
+    """The sparse map's device memory budget (MiB) when none is given: DEFAULT_MAP_BUDGET_SHARE of
+    the device's largest device-local heap, at most DEFAULT_MAP_BUDGET_CAP_MB."""
+    return min(DEFAULT_MAP_BUDGET_SHARE * device_local_heap_bytes / 2**20, float(DEFAULT_MAP_BUDGET_CAP_MB))
 
 
 def dense_geometry(resolution, size_m, voxel_size_m) -> tuple[tuple, tuple, float]:
@@ -131,6 +141,7 @@ class FusionConfig:
     max_weight: float = DEFAULT_MAX_WEIGHT  # cap of the running TSDF weight (larger = slower adaptation, less noise)
     weighting: str = "constant"  # per-observation weight: "constant" or "cos_depth"
     color: bool = True  # integrate colour when frames carry it
+    map_budget_mb: Optional[float] = None  # sparse map: device memory cap (MiB); None = default_map_budget_mb
     depth_min_m: float = 0.2  # measurements nearer than this are invalid
     depth_max_m: float = 4.0  # measurements farther than this are invalid
     bilateral_radius_px: int = 3  # 7x7 window
@@ -187,6 +198,10 @@ class FusionConfig:
                  f"volume_resolution must be >= 2 per axis, got {self.volume_resolution}")
             need(math.prod(self.volume_resolution) <= 512**3,
                  f"volume_resolution {self.volume_resolution} exceeds 512^3 voxels")
+        need(self.map_budget_mb is None or (self.map == "sparse" and math.isfinite(self.map_budget_mb)
+                                            and self.map_budget_mb > 0),
+             f"map_budget_mb must be None or a positive number of MiB, and applies to map='sparse' only, "
+             f"got {self.map_budget_mb!r} for map={self.map!r}")
         need(self.truncation_m is None or self.truncation_m > 0, f"truncation_m must be positive, got {self.truncation_m}")
         need(self.max_weight > 0, f"max_weight must be positive, got {self.max_weight}")
         need(self.weighting in ("constant", "cos_depth"), f"weighting must be 'constant' or 'cos_depth', got {self.weighting!r}")
