@@ -104,11 +104,11 @@ def lost_frames_warning(lost_frames: list[dict], frames: int) -> Optional[str]:
             "intrinsics (--depth-scale, --intrinsics)")
 
 
-def map_warnings(mesh, volume, depth: Optional[DepthStats] = None) -> list[str]:
-    """Checks of the fused map: an empty mesh; a sparse map that ran out of room; depth of the
-    first frame beyond a dense map's box."""
+def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStats] = None) -> list[str]:
+    """Checks of the fused map: an empty mesh (`mesh_vertices` 0; None: no mesh was written, so
+    not checked); a sparse map that ran out of room; depth of the first frame beyond a dense map's box."""
     found = []
-    if len(mesh.vertices) == 0:
+    if mesh_vertices == 0:
         found.append("the mesh is empty (0 vertices): no surface was fused")
     summary = volume.summary()
     if summary.get("map_full"):
@@ -125,8 +125,9 @@ def map_warnings(mesh, volume, depth: Optional[DepthStats] = None) -> list[str]:
     return found
 
 
-def run_warnings(depth: DepthStats, depth_scale: float, lost_frames: list[dict], frames: int, mesh,
-                 volume) -> list[str]:
-    """Every check's message, most basic cause first (depth, then tracking, then the map)."""
+def run_warnings(depth: DepthStats, depth_scale: float, lost_frames: list[dict], frames: int,
+                 mesh_vertices: Optional[int], volume) -> list[str]:
+    """Every check's message, most basic cause first (depth, then tracking, then the map);
+    `mesh_vertices` None when no mesh was written."""
     found = [depth_range_warning(depth, depth_scale), lost_frames_warning(lost_frames, frames)]
-    return [w for w in found if w is not None] + map_warnings(mesh, volume, depth)
+    return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, depth)

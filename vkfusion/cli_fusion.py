@@ -12,6 +12,13 @@ from .config import (DEFAULT_VOXEL_SIZE_M, DENSE_DEFAULT_RESOLUTION, DENSE_DEFAU
                      TRUNCATION_VOXELS, FusionConfig, dense_geometry)
 
 INTERRUPTED_EXIT = 130  # exit status of a run stopped by SIGINT/SIGTERM (outputs written)
+OUTPUT_FAILED_EXIT = 3  # exit status of a run some of whose outputs could not be written (the others were)
+RUN_EXIT_STATUS = (f"exit status: 0 everything written; {OUTPUT_FAILED_EXIT} fused, but an output could not be "
+                   f"written (a full disk, host memory, a mesh over the device's buffer limit; also when "
+                   f"interrupted): one 'vkfusion: error:' line each naming the file and the cause, also in "
+                   f"summary.json warnings, the other outputs written; {INTERRUPTED_EXIT} stopped by SIGINT/SIGTERM, "
+                   f"what was fused written; 2 bad input, options or output folder, nothing written; 1 a device "
+                   f"(Vulkan) error")
 DEFAULTS = FusionConfig()
 DEVICE_HELP = "Vulkan device index or name substring (default: VKFUSION_DEVICE, else the best device)"
 
@@ -219,12 +226,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"skipped) at {s['fps']:.2f} fps{ate}")
     no_color = s["config"]["color"] and s["color_frames"] == 0
     why = " (no vertex colours: no frame had registered colour)" if no_color else ""
-    print(f"mesh: {result.mesh_path}{why}\ntrajectory: {result.trajectory_path}\nsummary: {result.summary_path}")
+    for label, path, note in (("mesh", result.mesh_path, why), ("trajectory", result.trajectory_path, ""),
+                              ("summary", result.summary_path, "")):
+        print(f"{label}: {path}{note}" if path.exists() else f"{label}: not written")
+    for line in result.failed_outputs:
+        print(f"vkfusion: error: {line}", file=sys.stderr)
+    if result.failed_outputs:
+        return OUTPUT_FAILED_EXIT
     return INTERRUPTED_EXIT if s["interrupted"] else 0
 
 
 def add_run_parser(sub) -> None:
-    p = sub.add_parser("run", help="fuse a sequence; write mesh.ply, trajectory.txt and summary.json")
+    p = sub.add_parser("run", help="fuse a sequence; write mesh.ply, trajectory.txt and summary.json",
+                       epilog=RUN_EXIT_STATUS)
     p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
     p.add_argument("--out", required=True, type=Path, help="output folder (created; required)")
     add_fusion_arguments(p)

@@ -1,6 +1,7 @@
 """Fuse a whole sequence and write its results: the engine behind `vkfusion run` and `demo`."""
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -9,12 +10,12 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
 from .config import FusionConfig
-from .errors import DataError
+from .errors import DataError, error_line
 from .io.files import atomic_output, output_folder
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
@@ -23,6 +24,10 @@ from .checks import DepthStats, run_warnings
 
 log = logging.getLogger("vkfusion.run")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+OUTPUTS = ("trajectory.txt", "summary.json", "mesh.ply")  # in the order written: small ones first
+# Why an output step can fail: the file system (a full disk), host memory, a device limit (the native
+# module's ValueError: a mesh over maxStorageBufferRange; RuntimeError: VulkanError), bad data (DataError).
+OUTPUT_FAULTS = (OSError, MemoryError, ValueError, RuntimeError)
 
 
 @dataclass
@@ -35,6 +40,12 @@ class RunResult:
     summary_path: Path
     summary: dict[str, Any] = field(default_factory=dict)
     fusion: Any = None  # the KinectFusion object when keep_fusion=True
+    outputs: dict[str, str] = field(default_factory=dict)  # file name -> "written" or "failed: <cause>"
+
+    @property
+    def failed_outputs(self) -> list[str]:
+        """One line per file that could not be written: "<file name>: not written: <cause>"."""
+        return failed_lines(self.outputs)
 
 
 class StopOnSignal:
@@ -108,20 +119,68 @@ def write_json(path: Path, data: dict) -> None:
         tmp.write_text(text)
 
 
+def write_mesh(fusion, path: Path) -> int:
+    """Write the fused surface to `path` as binary PLY (atomically); return its vertex count.
+    Streamed in chunks by `fusion.export_mesh` where there is one, else extracted whole and saved."""
+    from .io.mesh import ply_vertex_count, save_mesh
+
+    if hasattr(fusion, "export_mesh"):
+        fusion.export_mesh(path)
+    else:
+        save_mesh(fusion.extract_mesh(), path)
+    return ply_vertex_count(path)
+
+
+def failure_cause(exc: BaseException) -> str:
+    """One line for why an output step failed (an OSError names its path)."""
+    line = error_line(exc)
+    if isinstance(exc, MemoryError):
+        return f"out of host memory: {line}" if line else "out of host memory"
+    return line or type(exc).__name__
+
+
+def guarded(outputs: dict[str, str], path: Path, write: Callable[[Path], Any]) -> Any:
+    """`write(path)`'s result, outputs[path.name] = "written"; when it fails with one of
+    OUTPUT_FAULTS: None, outputs[path.name] = "failed: <cause>" (atomic_output left no file)."""
+    try:
+        result = write(path)
+    except OUTPUT_FAULTS as exc:
+        outputs[path.name] = f"failed: {failure_cause(exc)}"
+        return None
+    outputs[path.name] = "written"
+    return result
+
+
+def failed_lines(outputs: dict[str, str]) -> list[str]:
+    """"<file name>: not written: <cause>" for each failed output."""
+    return [f"{name}: not written: {status.removeprefix('failed: ')}" for name, status in outputs.items()
+            if status.startswith("failed: ")]
+
+
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
                  device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False) -> RunResult:
-    """Fuse every frame of `loader` with `config`; write mesh.ply, trajectory.txt, summary.json.
+    """Fuse every frame of `loader` with `config`; write trajectory.txt, summary.json, mesh.ply.
 
     The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
     tracking was lost keep the last good pose. Ground truth, where the loader has it, is
     evaluated with ATE (SE(3)-aligned) and RPE over 1 s. A SIGINT or SIGTERM during the frames
     stops after the current one; what was fused is written with summary["interrupted"] true.
-    Every file is written under a temporary name and renamed. Checks that name the likely cause
-    of a bad result go to summary["warnings"] and, one line each, to the log (stderr).
+    Checks that name the likely cause of a bad result go to summary["warnings"] and, one line
+    each, to the log (stderr).
+
+    Outputs, small ones first: trajectory.txt; summary.json with what is known before the mesh
+    (its "outputs" say "mesh.ply": "pending"; it stays if the process dies later, or if the
+    final rewrite fails, as that failure's line says); mesh.ply; summary.json again, final.
+    Files of an earlier run in `out_dir` under these names are removed first. Each file is
+    written under a temporary name and renamed. A step that fails with one of OUTPUT_FAULTS
+    (a full disk, host memory, a mesh over the device's buffer limit) leaves no file, not even
+    a temporary one, and the next step still runs: the final summary's "outputs"
+    ({"trajectory.txt" | "mesh.ply": "written" | "failed: <cause>"}) and "warnings"
+    ("<file name>: not written: <cause>") say so, and RunResult.failed_outputs lists every
+    failure, that of the final summary.json included. Nothing is raised for them.
     """
     from . import engine
     from .fusion import KinectFusion
-    from .io.mesh import save_mesh
     from .io.trajectory import write_tum
 
     out = output_folder(out_dir)
@@ -155,11 +214,12 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     if not poses:
         raise ValueError("the sequence yielded no frames")
 
-    mesh_path, traj_path, summary_path = out / "mesh.ply", out / "trajectory.txt", out / "summary.json"
-    mesh = fusion.extract_mesh()
-    save_mesh(mesh, mesh_path)
-    write_tum(traj_path, stamps, np.asarray(poses))
-    warnings = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh, fusion.volume)
+    traj_path, summary_path, mesh_path = (out / name for name in OUTPUTS)
+    for path in (traj_path, summary_path, mesh_path):
+        with contextlib.suppress(OSError):  # an earlier run's; one that cannot go fails its step below
+            path.unlink(missing_ok=True)
+    outputs = dict.fromkeys(OUTPUTS, "pending")
+    guarded(outputs, traj_path, lambda p: write_tum(p, stamps, np.asarray(poses)))
     summary: dict[str, Any] = {
         **describe_data(loader),
         "frames": len(poses),
@@ -171,7 +231,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
         "interrupted": stop.requested is not None,
-        "warnings": warnings,
+        "warnings": [],  # these two: by write_summary
+        "outputs": {},
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
         "wall_s": elapsed,
         "stage_ms": stage_means(stage_ms),
@@ -182,7 +243,19 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "validation_messages": len(engine.validation_messages()) if fusion.context.validation else None,
     }
     summary.update(accuracy(loader.ground_truth(), stamps, poses))
-    for warning in warnings:
+
+    def write_summary(checks: list[str]) -> None:
+        others = {name: status for name, status in outputs.items() if name != summary_path.name}
+        summary.update(warnings=checks + failed_lines(others), outputs=others)
+        guarded(outputs, summary_path, lambda p: write_json(p, summary))
+
+    write_summary(run_warnings(depth, loader.depth_scale, lost_frames, len(poses), None, fusion.volume))
+    first_summary = outputs[summary_path.name]
+    mesh_vertices = guarded(outputs, mesh_path, lambda p: write_mesh(fusion, p))
+    checks = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh_vertices, fusion.volume)
+    for warning in checks:
         log.warning("warning: %s", warning)
-    write_json(summary_path, summary)
-    return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None)
+    write_summary(checks)
+    if first_summary == "written" and outputs[summary_path.name] != "written":
+        outputs[summary_path.name] += f"; the one written before {mesh_path.name} is kept"
+    return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None, outputs)

@@ -32,3 +32,15 @@ def save_mesh(mesh: "trimesh.Trimesh", path: "str | os.PathLike[str]") -> Path:
     with atomic_output(path) as tmp, open(tmp, mode) as f:
         f.write(data)
     return path
+
+
+def ply_vertex_count(path: "str | os.PathLike[str]") -> int:
+    """The vertex count a PLY file's header declares (its `element vertex N` line)."""
+    with open(path, "rb") as f:
+        for line in f:
+            words = line.split()
+            if words[:2] == [b"element", b"vertex"]:
+                return int(words[2])
+            if words == [b"end_header"]:
+                break
+    raise ValueError(f"{path}: no vertex element in the PLY header")
