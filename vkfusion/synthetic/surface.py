@@ -1,4 +1,5 @@
-"""Narrow-band marching cubes of an SDF: the SDF is only sampled in blocks near the surface.
+"""Narrow-band marching cubes of an SDF: the SDF is only sampled in blocks near the surface,
+tile by tile (TILE_BLOCKS x TILE_BLOCKS x SLAB_BLOCKS blocks), so memory stays bounded for a house.
 
 Block culling is exact for SDFs that bound the true distance from below (|sdf(x)| <= distance):
 a block whose centre has |sdf| greater than its half-diagonal contains no surface, so its samples
@@ -13,7 +14,8 @@ import trimesh
 from skimage.measure import marching_cubes
 
 BLOCK_CELLS = 4
-SLAB_BLOCKS = 16
+SLAB_BLOCKS = 16  # blocks per tile along z
+TILE_BLOCKS = 128  # blocks per tile along x and y: bounds the samples held at once (a building at 1 cm)
 _CHUNK = 1 << 15
 # Grid offset (fraction of a cell) that keeps axis-aligned faces off the sample planes.
 _GRID_OFFSET = 0.3137
@@ -45,9 +47,11 @@ def sparse_marching_cubes(sdf: Callable, lo_m: np.ndarray, hi_m: np.ndarray, spa
     near = np.abs(block_sdf) <= (np.sqrt(3.0) / 2.0 * BLOCK_CELLS + 1.0) * h
     maps = [_sample_to_block(n[a], nb[a]) for a in range(3)]
     verts, faces, count = [], [], 0
-    for k0 in range(0, n[2] - 1, SLAB_BLOCKS * BLOCK_CELLS):
-        k1 = min(k0 + SLAB_BLOCKS * BLOCK_CELLS, n[2] - 1)
-        v, f = _slab(sdf, origin, h, n, k0, k1, block_sdf, near, maps)
+    steps = (TILE_BLOCKS * BLOCK_CELLS, TILE_BLOCKS * BLOCK_CELLS, SLAB_BLOCKS * BLOCK_CELLS)
+    starts = [range(0, n[a] - 1, steps[a]) for a in range(3)]
+    for lo in np.stack(np.meshgrid(*starts, indexing="ij"), axis=-1).reshape(-1, 3):
+        hi = np.minimum(lo + steps, n - 1)
+        v, f = _tile(sdf, origin, h, lo, hi, block_sdf, near, maps)
         verts.append(v)
         faces.append(f + count)
         count += len(v)
@@ -61,21 +65,21 @@ def _block_centre_sdf(sdf, origin, h, nb) -> np.ndarray:
     return _eval(sdf, grid.reshape(-1, 3)).reshape(tuple(nb))
 
 
-def _slab(sdf, origin, h, n, k0, k1, block_sdf, near, maps):
-    """Vertices (grid index units, global) and faces of the sample slab z in [k0, k1]."""
-    (ia, ib), (ja, jb), (ka, kb) = maps
-    ks = slice(k0, k1 + 1)
-    sign = np.where(block_sdf[np.ix_(ia, ja, ka[ks])] > 0.0, 1.0, -1.0)
+def _tile(sdf, origin, h, lo, hi, block_sdf, near, maps):
+    """Vertices (grid index units, global) and faces of the samples lo..hi (3,) (inclusive); tiles
+    share their boundary samples, so each cell is in exactly one tile."""
+    (ia, ib), (ja, jb), (ka, kb) = ((a[i:j + 1], b[i:j + 1]) for (a, b), i, j in zip(maps, lo, hi))
+    sign = np.where(block_sdf[np.ix_(ia, ja, ka)] > 0.0, 1.0, -1.0)
     vol = (sign * BLOCK_CELLS * h).astype(np.float32)
     mask = near[ia] | near[ib]
     mask = mask[:, ja] | mask[:, jb]
-    mask = mask[:, :, ka[ks]] | mask[:, :, kb[ks]]
+    mask = mask[:, :, ka] | mask[:, :, kb]
     idx = np.argwhere(mask)
     if len(idx) == 0:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
-    pts = origin + (idx + [0, 0, k0]) * h
+    pts = origin + (idx + lo) * h
     vol[mask] = _eval(sdf, pts)
     if vol.min() >= 0.0 or vol.max() <= 0.0:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
     v, f, _, _ = marching_cubes(vol, 0.0, gradient_direction="descent", allow_degenerate=False)
-    return v.astype(np.float64) + [0.0, 0.0, k0], f.astype(np.int64)
+    return v.astype(np.float64) + lo, f.astype(np.int64)

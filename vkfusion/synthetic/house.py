@@ -1,0 +1,295 @@
+"""The house: a building-size analytic scene (issue #22), four rooms joined by doorways.
+
+Scene axes as in `scene`: z up, floor z = 0, ceiling z = 3; the origin lies on the floor at the
+centre of the 16 x 10 m footprint (outer walls x = +-8, y = +-5). Interior walls are 12 cm thick
+Box solids from floor to ceiling with doorway gaps (0.95 m wide, 2.1 m high, a lintel Box above);
+furniture (boxes, cylinders, spheres) stands along the walls of every room, sunk 1 cm into the
+floor and 2 cm into its wall so that no thin gaps form. The SDF is RoomScene's (exact in free
+space), so `true_mesh` and `render` work as for the room. All lengths are metres.
+
+Layout (free floor between inner wall faces):
+    living  (SW) x -8.00..-1.56, y -5.00..0.44   6.44 x 5.44 m
+    bedroom (NW) x -8.00..-1.56, y  0.56..5.00   6.44 x 4.44 m
+    study   (NE) x -1.44..8.00, y -0.94..5.00   9.44 x 5.94 m
+    kitchen (SE) x -1.44..8.00, y -5.00..-1.06  9.44 x 3.94 m
+Doorways (centre x, y): living-bedroom (-4.5, 0.5), bedroom-study (-1.5, 2.5),
+study-kitchen (4.5, -1.0), kitchen-living (-1.5, -3.0): the rooms form a ring.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from typing import Optional
+
+import numpy as np
+
+from .noise import NoiseModel
+from .primitives import Box, Cylinder, Primitive, Sphere
+from .scene import RoomScene
+from .sequence import FAST_MOTION_NOISE, SyntheticSequence
+from .trajectory import _look_dir, hand_shake, look_at
+
+HOUSE_SIZE_M = (16.0, 10.0, 3.0)
+WALL_HALF_M = 0.06
+DOOR_WIDTH_M = 0.95
+DOOR_HEIGHT_M = 2.1
+_SINK_M = 0.02  # how far furniture and walls reach into the solid they stand against
+
+
+@dataclass(frozen=True)
+class HouseRoom:
+    """A room's free floor rectangle [min_xy_m, max_xy_m] (2,) metres, between inner wall faces."""
+
+    name: str
+    min_xy_m: tuple[float, float]
+    max_xy_m: tuple[float, float]
+
+    @property
+    def centre_xy_m(self) -> np.ndarray:
+        return (np.asarray(self.min_xy_m) + np.asarray(self.max_xy_m)) / 2
+
+    def contains(self, points_m: np.ndarray) -> np.ndarray:
+        """(...,) bool: the points' (..., >= 2) x, y lie in the floor rectangle."""
+        p = np.asarray(points_m, dtype=np.float64)[..., :2]
+        return np.all((p >= self.min_xy_m) & (p <= self.max_xy_m), axis=-1)
+
+
+@dataclass(frozen=True)
+class Doorway:
+    """A gap of width_m x height_m in the interior wall whose normal is axis `normal_axis` (0 = x:
+    the wall is the plane x = centre_xy_m[0]) joining rooms[0] and rooms[1]."""
+
+    rooms: tuple[str, str]
+    centre_xy_m: tuple[float, float]
+    normal_axis: int
+    width_m: float = DOOR_WIDTH_M
+    height_m: float = DOOR_HEIGHT_M
+
+
+ROOMS = (
+    HouseRoom("living", (-8.0, -5.0), (-1.5 - WALL_HALF_M, 0.5 - WALL_HALF_M)),
+    HouseRoom("bedroom", (-8.0, 0.5 + WALL_HALF_M), (-1.5 - WALL_HALF_M, 5.0)),
+    HouseRoom("study", (-1.5 + WALL_HALF_M, -1.0 + WALL_HALF_M), (8.0, 5.0)),
+    HouseRoom("kitchen", (-1.5 + WALL_HALF_M, -5.0), (8.0, -1.0 - WALL_HALF_M)),
+)
+DOORWAYS = (
+    Doorway(("living", "bedroom"), (-4.5, 0.5), 1),
+    Doorway(("bedroom", "study"), (-1.5, 2.5), 0),
+    Doorway(("study", "kitchen"), (4.5, -1.0), 1),
+    Doorway(("kitchen", "living"), (-1.5, -3.0), 0),
+)
+# Interior walls: (normal axis, position of the plane, span along the wall (lo, hi), colours).
+WALLS = (
+    (0, -1.5, (-5.0, 5.0), ((214, 200, 178), (184, 166, 140))),
+    (1, 0.5, (-8.0, -1.5), ((196, 214, 200), (156, 184, 164))),
+    (1, -1.0, (-1.5, 8.0), ((210, 196, 220), (172, 156, 190))),
+)
+
+
+def _box(name, lo, hi, colors, cell_m=0.1, rounding_m=0.0) -> Box:
+    """Box spanning corners lo..hi (3,) metres."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    return Box(name, (lo + hi) / 2, (hi - lo) / 2, rounding_m=rounding_m, cell_m=cell_m, colors=colors)
+
+
+def wall_solids() -> list[Primitive]:
+    """The interior walls as Box pieces between doorways, and a lintel Box above each doorway;
+    they reach 5 cm into the outer walls, floor and ceiling."""
+    out: list[Primitive] = []
+    top = HOUSE_SIZE_M[2] + 0.05
+    for axis, at, (lo, hi), colors in WALLS:
+        gaps = sorted(d.centre_xy_m[1 - axis] for d in DOORWAYS
+                      if d.normal_axis == axis and d.centre_xy_m[axis] == at)
+        edges = [lo - 0.05] + [e for g in gaps for e in (g - DOOR_WIDTH_M / 2, g + DOOR_WIDTH_M / 2)] + [hi + 0.05]
+        for a, b in zip(edges[0::2], edges[1::2]):
+            out.append(_wall_box("wall", axis, at, a, b, -0.05, top, colors))
+        for g in gaps:
+            out.append(_wall_box("lintel", axis, at, g - DOOR_WIDTH_M / 2 - 0.01, g + DOOR_WIDTH_M / 2 + 0.01,
+                                 DOOR_HEIGHT_M, top, colors))
+    return out
+
+
+def _wall_box(name, axis, at, a, b, z0, z1, colors) -> Box:
+    lo, hi = np.array([0.0, 0.0, z0]), np.array([0.0, 0.0, z1])
+    lo[axis], hi[axis] = at - WALL_HALF_M, at + WALL_HALF_M
+    lo[1 - axis], hi[1 - axis] = a, b
+    return _box(name, lo, hi, colors, cell_m=0.5)
+
+
+WOOD = ((120, 80, 50), (160, 115, 75))
+DARK_WOOD = ((80, 55, 35), (120, 85, 55))
+FABRIC_BLUE = ((60, 90, 160), (110, 140, 200))
+FABRIC_RED = ((160, 50, 50), (210, 120, 100))
+WHITE = ((235, 235, 230), (205, 205, 200))
+GREY = ((110, 110, 120), (160, 160, 170))
+GREEN = ((50, 130, 60), (120, 190, 90))
+YELLOW = ((230, 200, 60), (200, 150, 40))
+
+
+def furniture() -> list[Primitive]:
+    """What stands along the walls of each room (living, bedroom, study, kitchen, in that order).
+    Every piece keeps at least 0.8 m from the walk's centre line (`house_walk`)."""
+    s = _SINK_M
+    z0 = -0.01
+    return [
+        # living (x -8..-1.56, y -5..0.44)
+        _box("sofa", (-6.2, -5.0 - s, z0), (-3.9, -4.1, 0.45), FABRIC_BLUE, cell_m=0.15, rounding_m=0.04),
+        _box("bookcase", (-8.0 - s, -3.0, z0), (-7.62, -1.2, 1.9), DARK_WOOD, cell_m=0.2),
+        _box("sideboard", (-7.5, -0.05, z0), (-5.7, 0.44 + s, 0.8), WOOD, cell_m=0.15),
+        Sphere((-6.3, 0.2, 0.8 + 0.15 - 0.01), 0.15, colors=((40, 90, 200), (90, 200, 90))),
+        Cylinder((-7.45, -4.45, 0.29), 0.25, 0.30, colors=((170, 90, 60), (120, 60, 40))),
+        Sphere((-7.45, -4.45, 0.88), 0.32, colors=GREEN),
+        _box("armchair", (-2.8, -5.0 - s, z0), (-1.95, -4.15, 0.75), FABRIC_RED, cell_m=0.12, rounding_m=0.06),
+        _box("cabinet", (-2.1, -1.9, z0), (-1.56 + s, 0.1, 1.0), WHITE, cell_m=0.25),
+        Cylinder((-7.55, -0.6, 0.74), 0.025, 0.75, colors=GREY),
+        Sphere((-7.55, -0.6, 1.62), 0.18, colors=YELLOW),
+        # bedroom (x -8..-1.56, y 0.56..5)
+        _box("bed", (-8.0 - s, 2.4, z0), (-6.0, 4.0, 0.55), ((220, 220, 240), (150, 150, 200)), cell_m=0.2),
+        _box("headboard", (-8.0 - s, 2.3, z0), (-7.88, 4.1, 1.05), DARK_WOOD, cell_m=0.2),
+        _box("pillow", (-7.85, 2.7, 0.5), (-7.45, 3.7, 0.68), WHITE, cell_m=0.1, rounding_m=0.05),
+        _box("bedside_table", (-8.0 - s, 4.2, z0), (-7.5, 4.7, 0.6), WOOD, cell_m=0.1),
+        Sphere((-7.73, 4.45, 0.6 + 0.12 - 0.01), 0.12, colors=YELLOW),
+        _box("wardrobe", (-4.4, 4.36, z0), (-2.6, 5.0 + s, 2.0), WOOD, cell_m=0.3),
+        _box("desk", (-3.4, 0.56 - s, z0), (-2.0, 1.25, 0.76), DARK_WOOD, cell_m=0.15),
+        Cylinder((-2.7, 1.55, 0.24), 0.2, 0.25, colors=FABRIC_RED),
+        Cylinder((-7.55, 1.0, 0.29), 0.22, 0.30, colors=((200, 190, 150), (150, 130, 90))),
+        _box("bookshelf", (-1.94, 3.5, z0), (-1.56 + s, 4.8, 1.8), ((90, 60, 40), (200, 180, 140)), cell_m=0.2),
+        # study (x -1.44..8, y -0.94..5)
+        _box("bookcase", (0.5, 4.56, z0), (3.5, 5.0 + s, 2.0), ((90, 60, 40), (200, 180, 140)), cell_m=0.25),
+        _box("desk", (7.1, 1.7, z0), (8.0 + s, 3.3, 0.76), WOOD, cell_m=0.15),
+        _box("monitor", (7.75, 2.2, 0.75), (7.85, 2.8, 1.15), GREY, cell_m=0.1),
+        Cylinder((7.4, 4.4, 0.39), 0.08, 0.40, colors=DARK_WOOD),
+        Sphere((7.4, 4.4, 0.99), 0.22, colors=((40, 90, 200), (90, 200, 90))),
+        _box("piano", (0.0, -0.94 - s, z0), (2.0, -0.3, 1.05), ((30, 30, 35), (90, 90, 100)), cell_m=0.2),
+        _box("armchair", (-1.44 - s, 0.15, z0), (-0.55, 1.05, 0.8), FABRIC_BLUE, cell_m=0.12, rounding_m=0.06),
+        _box("filing_cabinet", (5.9, -0.94 - s, z0), (7.1, -0.35, 1.2), GREY, cell_m=0.2),
+        Cylinder((7.5, -0.45, 0.34), 0.28, 0.35, colors=((170, 90, 60), (120, 60, 40))),
+        Sphere((7.5, -0.45, 1.0), 0.36, colors=GREEN),
+        # kitchen (x -1.44..8, y -5..-1.06)
+        _box("counter", (0.5, -5.0 - s, z0), (5.5, -4.38, 0.9), ((230, 230, 225), (120, 120, 130)), cell_m=0.3),
+        _box("wall_cupboard", (1.0, -5.0 - s, 1.5), (5.0, -4.62, 2.2), ((200, 80, 60), (230, 210, 190)), cell_m=0.25),
+        _box("fridge", (7.2, -5.0 - s, z0), (8.0 + s, -4.2, 1.8), WHITE, cell_m=0.3),
+        Sphere((2.0, -4.65, 0.9 + 0.12 - 0.01), 0.12, colors=((240, 140, 30), (200, 40, 40))),
+        _box("table", (7.0, -3.4, z0), (8.0 + s, -1.6, 0.75), WOOD, cell_m=0.2),
+        Cylinder((6.55, -2.1, 0.29), 0.18, 0.30, colors=FABRIC_RED),
+        Cylinder((6.55, -2.9, 0.29), 0.18, 0.30, colors=FABRIC_RED),
+        Cylinder((-1.05, -4.6, 0.34), 0.2, 0.35, colors=GREY),
+        _box("cupboard", (0.3, -1.65, z0), (2.1, -1.06 + s, 0.9), ((60, 160, 70), (230, 210, 60)), cell_m=0.15),
+    ]
+
+
+class HouseScene(RoomScene):
+    """RoomScene of the 16 x 10 x 3 m house: shell, `wall_solids()` and `furniture()`.
+
+    rooms: the HouseRoom floor rectangles (ROOMS); doorways: the Doorway gaps (DOORWAYS).
+    """
+
+    def __init__(self):
+        super().__init__(objects=wall_solids() + furniture(), room_size_m=HOUSE_SIZE_M)
+        self.rooms = {r.name: r for r in ROOMS}
+        self.doorways = DOORWAYS
+
+    def room_of(self, points_m: np.ndarray) -> np.ndarray:
+        """(...,) object array: the name of the room whose floor rectangle holds each point, or ''."""
+        p = np.asarray(points_m, dtype=np.float64)
+        out = np.full(p.shape[:-1], "", dtype=object)
+        for room in ROOMS:
+            out[room.contains(p)] = room.name
+        return out
+
+
+@lru_cache(maxsize=1)
+def house_scene() -> HouseScene:
+    """The shared HouseScene (treat as read-only; its true meshes are cached per spacing)."""
+    return HouseScene()
+
+
+def house_true_mesh(spacing_m: float = 0.01):
+    """The house's true surface (trimesh.Trimesh, scene frame, metres): marching cubes of the SDF
+    at spacing_m, cached per spacing (RoomScene.true_mesh). At 1 cm: see docs in tools/make_house.py."""
+    return house_scene().true_mesh(spacing_m)
+
+
+# The walk's centre line, a closed loop (x, y) through living -> bedroom -> study -> kitchen ->
+# living; each doorway is crossed square on (a point 0.9-1 m before it, its centre, one after).
+WALK_XY_M = np.array([
+    (-4.75, -1.4), (-4.5, -0.45), (-4.5, 0.5), (-4.5, 1.45), (-4.3, 2.5), (-3.6, 3.0), (-2.6, 2.6), (-1.5, 2.5),
+    (-0.5, 2.5), (1.5, 2.85), (3.9, 2.6), (5.0, 1.4), (4.5, 0.0), (4.5, -1.0), (4.5, -2.0), (3.3, -3.0),
+    (0.5, -3.0), (-0.5, -3.0), (-1.5, -3.0), (-2.5, -3.0), (-4.0, -3.1), (-4.54, -2.92), (-4.86, -2.46),
+    (-4.9, -1.95),
+])
+# Turns of the head away from the walking direction to look into a room: (waypoint index, degrees
+# to the left, width in metres of walk), a Gaussian bump of the yaw offset centred on the waypoint.
+LOOKS = ((3, 45.0, 0.9), (5, 35.0, 0.9), (9, -50.0, 1.0), (11, 40.0, 0.9), (14, 50.0, 0.9),
+         (16, 40.0, 1.0), (20, 35.0, 0.9))
+EYE_HEIGHT_M = 1.40
+PITCH_DEG = -10.0
+
+
+def _centre_line(n_dense: int = 20000):
+    """Dense samples of the periodic spline through WALK_XY_M: (s (M,) arc length m, xy (M, 2),
+    heading (M,) rad unwrapped, curvature (M,) 1/m, waypoint arc lengths (K,))."""
+    from scipy.interpolate import CubicSpline  # here: vkfusion.synthetic imports without it
+
+    pts = np.vstack([WALK_XY_M, WALK_XY_M[:1]])
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    spline = CubicSpline(knots, pts, bc_type="periodic")
+    u = np.linspace(0.0, knots[-1], n_dense + 1)
+    xy, d1, d2 = spline(u), spline(u, 1), spline(u, 2)
+    speed = np.linalg.norm(d1, axis=1)
+    s = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2 * np.diff(u))])
+    curvature = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
+    heading = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+    return s, xy, heading, curvature, np.interp(knots[:-1], u, s)
+
+
+def _periodic_gap(s: np.ndarray, centre: float, length: float) -> np.ndarray:
+    return (s - centre + length / 2) % length - length / 2
+
+
+def house_walk(n_frames: int = 1800, fps: float = 30.0, seed: int = 0) -> np.ndarray:
+    """(n_frames, 4, 4) float64 camera-to-world poses (scene frame; camera x right, y down, z
+    forward): one hand-held loop through every room of `house_scene()` and back to the start.
+
+    The centre line (WALK_XY_M, 28.9 m) is walked once in n_frames / fps seconds: at the defaults
+    0.48 m/s median, 0.67 m/s on straight stretches, 0.3 m/s through doorways and tight bends, at
+    most 45 degrees/s of turn; the centre keeps 0.46 m from every solid (the doorway jambs). The camera
+    looks along the walk, 10 degrees down (+-4), turning up to 55 degrees aside at LOOKS to look
+    into a room, its eye 1.40 m high (+-8 cm), with a mild `trajectory.hand_shake` (3 mm, 0.2
+    degrees, 0.8-2.5 Hz; seed picks it). Frame n_frames would be frame 0 again before the shake.
+    """
+    if int(n_frames) != n_frames or n_frames < 2:
+        raise ValueError(f"n_frames must be an integer >= 2, got {n_frames!r}")
+    s, xy, heading, curvature, s_knots = _centre_line()
+    length = s[-1]
+    near_door = sum(np.exp(-(np.linalg.norm(xy - d.centre_xy_m, axis=1) / 0.8) ** 2) for d in DOORWAYS)
+    slowness = 1.0 + 0.6 * np.minimum(near_door, 1.0) + 0.4 * np.minimum(curvature, 1.5)
+    clock = np.concatenate([[0.0], np.cumsum((slowness[1:] + slowness[:-1]) / 2 * np.diff(s))])
+    s_frame = np.interp(np.arange(n_frames) / n_frames * clock[-1], clock, s)
+    phase = 2 * np.pi * s_frame / length
+    yaw = np.interp(s_frame, s, heading)
+    for k, degrees, width_m in LOOKS:
+        yaw += np.deg2rad(degrees) * np.exp(-0.5 * (_periodic_gap(s_frame, s_knots[k], length) / width_m) ** 2)
+    pitch = np.deg2rad(PITCH_DEG + 4.0 * np.sin(5 * phase + 0.7))
+    eye = np.column_stack([np.interp(s_frame, s, xy[:, 0]), np.interp(s_frame, s, xy[:, 1]),
+                           EYE_HEIGHT_M + 0.08 * np.sin(3 * phase)])
+    poses = np.stack([look_at(e, e + _look_dir(a, b)) for e, a, b in zip(eye, yaw, pitch)])
+    return hand_shake(poses, seed, fps, trans_m=0.003, rot_deg=0.2, band_hz=(0.8, 2.5))
+
+
+# Kinect-like noise as the fast-motion sequences have it, depth measured to 5 m.
+HOUSE_NOISE = replace(FAST_MOTION_NOISE, depth_max_m=5.0)
+# Exact depth, but still nothing beyond 5 m.
+HOUSE_CLEAN = NoiseModel(axial=False, angle_term=False, lateral=False, quantize=False, grazing_dropout=False,
+                         missing_fraction=0.0, depth_min_m=0.0, depth_max_m=5.0)
+
+
+def house_sequence(width: int = 640, height: int = 480, n_frames: int = 1800, seed: int = 0,
+                   noise: Optional[NoiseModel] = HOUSE_NOISE, fps: float = 30.0) -> SyntheticSequence:
+    """SyntheticSequence of `house_scene()` along `house_walk(n_frames, fps, seed)`, colour frames,
+    depth float32 metres with 0 = invalid. noise: HOUSE_NOISE (Kinect-like, 0.4-5 m) by default;
+    None gives exact depth, still invalid beyond 5 m (HOUSE_CLEAN). Default intrinsics
+    (fx = fy = 525 * width / 640, centred principal point: TUM's default camera at 640x480)."""
+    return SyntheticSequence(n_frames=n_frames, width=width, height=height, seed=seed, fps=fps,
+                             noise=HOUSE_CLEAN if noise is None else noise, scene=house_scene(),
+                             trajectory=house_walk(n_frames, fps, seed))
