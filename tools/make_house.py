@@ -1,0 +1,120 @@
+"""Write the synthetic house walk (`vkfusion.synthetic.house`, issue #22) as a TUM RGB-D folder.
+
+    python tools/make_house.py --out /tmp/house640 [--frames 1800] [--first K] [--width 640 --height 480]
+        [--seed 0] [--jobs 2] [--clean] [--true-mesh [--mesh-spacing 0.01]]
+
+What `vkfusion run DIR` reads as TUM (vkfusion.loaders.tum): rgb/T.png (8-bit RGB), depth/T.png
+(16-bit, 5000 units per metre, 0 = invalid), rgb.txt and depth.txt (`T rgb/T.png` lines),
+groundtruth.txt (`T tx ty tz qx qy qz qw`, camera-to-world in the house's scene frame: z up,
+floor z = 0; `vkfusion eval` aligns SE(3), so that frame scores as is), T = frame / 30 s.
+
+--frames is the whole loop's length (the walk goes round the house once in that many frames);
+--first K writes only its first K frames. Depth is the Kinect-like HOUSE_NOISE (0.4-5 m), or
+exact with --clean (still nothing beyond 5 m).
+
+The TUM loader takes TUM's default camera (fx = fy = 525, cx = 319.5, cy = 239.5, 640x480), which is
+the house camera at 640x480. At other sizes pass `--intrinsics` with what intrinsics.txt holds
+(fx,fy,cx,cy: 525 * width / 640 and the image centre); the tool prints the command.
+
+--true-mesh writes true_mesh.ply, the house's surface in the scene frame (marching cubes at
+--mesh-spacing; 1 cm takes about 2 min and 5 GB, see `house.house_true_mesh`). A run's mesh is in
+its first camera's frame: map it into the scene with groundtruth.txt's first pose.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
+
+DEPTH_SCALE = 5000.0
+_SEQ = None
+_OUT = None
+
+
+def _stamp(index: int, fps: float) -> str:
+    return f"{index / fps:.6f}"
+
+
+def _init(out: str, width: int, height: int, frames: int, seed: int, clean: bool) -> None:
+    global _SEQ, _OUT
+    from vkfusion.synthetic.house import house_sequence
+
+    _SEQ = house_sequence(width, height, frames, seed, noise=None) if clean else house_sequence(width, height, frames, seed)
+    _OUT = Path(out)
+
+
+def _write(index: int) -> int:
+    depth_m, color, _, _ = _SEQ.frame(index)
+    raw = np.round(depth_m.astype(np.float64) * DEPTH_SCALE).clip(0, 65535).astype(np.uint16)
+    name = f"{_stamp(index, _SEQ.fps)}.png"
+    Image.fromarray(raw).save(_OUT / "depth" / name)
+    Image.fromarray(color).save(_OUT / "rgb" / name)
+    return index
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    ap.add_argument("--frames", type=int, default=1800, help="frames of the whole loop (default 1800: 60 s)")
+    ap.add_argument("--first", type=int, default=None, help="write only the first K frames (default all)")
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--seed", type=int, default=0, help="hand shake and noise seed (default 0)")
+    ap.add_argument("--jobs", type=int, default=2, help="rendering processes, at most 2 (default 2)")
+    ap.add_argument("--clean", action="store_true", help="exact depth (no sensor noise), still 0 beyond 5 m")
+    ap.add_argument("--true-mesh", action="store_true", help="also write true_mesh.ply (scene frame)")
+    ap.add_argument("--mesh-spacing", type=float, default=0.01, help="true mesh spacing in metres (default 0.01)")
+    args = ap.parse_args(argv)
+    if not 1 <= args.jobs <= 2:
+        ap.error("--jobs must be 1 or 2")
+    from vkfusion.io.trajectory import write_tum
+    from vkfusion.synthetic.house import house_sequence, house_true_mesh
+
+    start = time.perf_counter()
+    seq = house_sequence(args.width, args.height, args.frames, args.seed)
+    count = args.frames if args.first is None else max(1, min(args.first, args.frames))
+    out = args.out
+    for sub in ("rgb", "depth"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean)
+    with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_init, initargs=init) as pool:
+        for done, _ in enumerate(pool.imap_unordered(_write, range(count), chunksize=4), start=1):
+            if done % 100 == 0 or done == count:
+                rate = done / (time.perf_counter() - start)
+                print(f"\r{done}/{count} frames, {rate:.2f} frames/s", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    stamps = [_stamp(i, seq.fps) for i in range(count)]
+    for sub in ("rgb", "depth"):
+        lines = "".join(f"{t} {sub}/{t}.png\n" for t in stamps)
+        (out / f"{sub}.txt").write_text(f"# {sub} images of the vkfusion synthetic house\n# timestamp filename\n{lines}")
+    write_tum(out / "groundtruth.txt", np.arange(count) / seq.fps, seq.poses[:count])
+    k = seq.intrinsics
+    intrinsics = f"{k.fx:g},{k.fy:g},{k.cx:g},{k.cy:g}"
+    (out / "intrinsics.txt").write_text(f"# fx,fy,cx,cy for {k.width}x{k.height} (vkfusion run --intrinsics)\n"
+                                        f"{intrinsics}\n")
+    render_s = time.perf_counter() - start
+    print(f"wrote {count} frames {k.width}x{k.height} to {out} in {render_s:.0f} s "
+          f"({render_s / count:.2f} s per frame, {args.jobs} processes)")
+    if args.true_mesh:
+        from vkfusion.io.mesh import save_mesh
+
+        t = time.perf_counter()
+        mesh = house_true_mesh(args.mesh_spacing)
+        save_mesh(mesh, out / "true_mesh.ply")
+        print(f"wrote true_mesh.ply ({len(mesh.faces)} faces at {args.mesh_spacing * 1000:g} mm) "
+              f"in {time.perf_counter() - t:.0f} s")
+    default = (k.width, k.height) == (640, 480)
+    print(f"run: vkfusion run {out} --out OUT --depth-max 5" + ("" if default else f" --intrinsics {intrinsics}"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
