@@ -1,7 +1,7 @@
 """Write the synthetic house walk (`vkfusion.synthetic.house`, issue #22) as a TUM RGB-D folder.
 
     python tools/make_house.py --out /tmp/house640 [--frames 1800] [--first K] [--width 640 --height 480]
-        [--seed 0] [--jobs 2] [--clean] [--true-mesh [--mesh-spacing 0.01]]
+        [--seed 0] [--jobs 2] [--clean] [--resume] [--true-mesh [--mesh-spacing 0.01]]
 
 What `vkfusion run DIR` reads as TUM (vkfusion.loaders.tum): rgb/T.png (8-bit RGB), depth/T.png
 (16-bit, 5000 units per metre, 0 = invalid), rgb.txt and depth.txt (`T rgb/T.png` lines),
@@ -10,7 +10,8 @@ floor z = 0; `vkfusion eval` aligns SE(3), so that frame scores as is), T = fram
 
 --frames is the whole loop's length (the walk goes round the house once in that many frames);
 --first K writes only its first K frames. Depth is the Kinect-like HOUSE_NOISE (0.4-5 m), or
-exact with --clean (still nothing beyond 5 m).
+exact with --clean (still nothing beyond 5 m). Each image is written under a temporary name and
+renamed, so --resume (same options again) keeps what an interrupted run wrote and renders the rest.
 
 The TUM loader takes TUM's default camera (fx = fy = 525, cx = 319.5, cy = 239.5, 640x480), which is
 the house camera at 640x480. At other sizes pass `--intrinsics` with what intrinsics.txt holds
@@ -55,8 +56,10 @@ def _write(index: int) -> int:
     depth_m, color, _, _ = _SEQ.frame(index)
     raw = np.round(depth_m.astype(np.float64) * DEPTH_SCALE).clip(0, 65535).astype(np.uint16)
     name = f"{_stamp(index, _SEQ.fps)}.png"
-    Image.fromarray(raw).save(_OUT / "depth" / name)
-    Image.fromarray(color).save(_OUT / "rgb" / name)
+    for sub, image in (("depth", raw), ("rgb", color)):
+        tmp = _OUT / sub / f".{name}.{os.getpid()}.tmp.png"
+        Image.fromarray(image).save(tmp)
+        os.replace(tmp, _OUT / sub / name)
     return index
 
 
@@ -70,6 +73,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hand shake and noise seed (default 0)")
     ap.add_argument("--jobs", type=int, default=2, help="rendering processes, at most 2 (default 2)")
     ap.add_argument("--clean", action="store_true", help="exact depth (no sensor noise), still 0 beyond 5 m")
+    ap.add_argument("--resume", action="store_true", help="keep frames already written (same options)")
     ap.add_argument("--true-mesh", action="store_true", help="also write true_mesh.ply (scene frame)")
     ap.add_argument("--mesh-spacing", type=float, default=0.01, help="true mesh spacing in metres (default 0.01)")
     args = ap.parse_args(argv)
@@ -84,14 +88,16 @@ def main(argv=None) -> int:
     out = args.out
     for sub in ("rgb", "depth"):
         (out / sub).mkdir(parents=True, exist_ok=True)
-    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean)
-    with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_init, initargs=init) as pool:
-        for done, _ in enumerate(pool.imap_unordered(_write, range(count), chunksize=4), start=1):
-            if done % 100 == 0 or done == count:
-                rate = done / (time.perf_counter() - start)
-                print(f"\r{done}/{count} frames, {rate:.2f} frames/s", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
     stamps = [_stamp(i, seq.fps) for i in range(count)]
+    todo = [i for i, t in enumerate(stamps)
+            if not (args.resume and (out / "depth" / f"{t}.png").is_file() and (out / "rgb" / f"{t}.png").is_file())]
+    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean)
+    if todo:
+        with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_init, initargs=init) as pool:
+            for done, _ in enumerate(pool.imap_unordered(_write, todo, chunksize=4), start=1):
+                if done % 100 == 0 or done == len(todo):
+                    rate = done / (time.perf_counter() - start)
+                    print(f"{done}/{len(todo)} frames, {rate:.2f} frames/s", file=sys.stderr, flush=True)
     for sub in ("rgb", "depth"):
         lines = "".join(f"{t} {sub}/{t}.png\n" for t in stamps)
         (out / f"{sub}.txt").write_text(f"# {sub} images of the vkfusion synthetic house\n# timestamp filename\n{lines}")
@@ -101,8 +107,9 @@ def main(argv=None) -> int:
     (out / "intrinsics.txt").write_text(f"# fx,fy,cx,cy for {k.width}x{k.height} (vkfusion run --intrinsics)\n"
                                         f"{intrinsics}\n")
     render_s = time.perf_counter() - start
-    print(f"wrote {count} frames {k.width}x{k.height} to {out} in {render_s:.0f} s "
-          f"({render_s / count:.2f} s per frame, {args.jobs} processes)")
+    print(f"wrote {len(todo)} frames {k.width}x{k.height} to {out} in {render_s:.0f} s "
+          f"({render_s / max(1, len(todo)):.2f} s per frame, {args.jobs} processes)"
+          + (f", kept {count - len(todo)}" if args.resume else ""))
     if args.true_mesh:
         from vkfusion.io.mesh import save_mesh
 
