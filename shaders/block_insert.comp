@@ -1,11 +1,12 @@
-// block_insert: rebuilds the block hash (block_map.glsl) from the keys of slots 0 .. count - 1
-// (after an upload: vkf::SparseTsdfVolume::record_rebuild), and lists every slot as new so that
-// block_neighbors links them all. Keys are distinct, so each slot takes the first empty entry of
-// its probe sequence with atomicCompSwap and nothing waits. The caller fills the table with
-// EMPTY_ENTRY first.
+// block_insert: enters the keys of slots first .. count - 1 into the block hash (block_map.glsl)
+// (after an upload, a compaction or blocks brought back from host memory:
+// vkf::SparseTsdfVolume::rebuild), and lists those slots as new so that block_neighbors links
+// them. Keys are distinct from each other and from those already hashed, so each slot takes the
+// first empty entry of its probe sequence with atomicCompSwap and nothing waits. For a whole
+// rebuild the caller fills the table with EMPTY_ENTRY first and passes first = 0.
 // Bindings: 0 table (uint[]), 1 keys (ivec4[capacity]), 2 stats (uint[16]: STAT_USED slots),
 //   3 new_blocks (uint[capacity]).
-// Push constants: uvec4 (table_mask, 0, 0, 0) (16 bytes).
+// Push constants: uvec4 (table_mask, first, 0, 0) (16 bytes).
 // Local size: 64; the workgroups loop over the slots with a grid stride.
 // Reference: vkfusion.reference.sparse_tsdf.find_slot (tests/shaders/test_block_alloc.py)
 #version 450
@@ -29,12 +30,13 @@ layout(push_constant) uniform Push {
 
 void main() {
     uint mask = pc.params.x;
+    uint first = pc.params.y;
     uint count = stats[STAT_USED];
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
-    for (uint slot = gl_GlobalInvocationID.x; slot < count; slot += stride) {
+    for (uint slot = first + gl_GlobalInvocationID.x; slot < count; slot += stride) {
         uint e = block_hash(block_keys[slot].xyz) & mask;
         for (uint probe = 0u; probe <= mask; ++probe, e = (e + 1u) & mask)
             if (atomicCompSwap(block_table[e], EMPTY_ENTRY, slot) == EMPTY_ENTRY) break;
-        new_blocks[slot] = slot;
+        new_blocks[slot - first] = slot;
     }
 }

@@ -8,8 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from .config import (DEFAULT_VOXEL_SIZE_M, DENSE_DEFAULT_RESOLUTION, DENSE_DEFAULT_SIZE_M, MAPS, MIN_TRUNCATION_M,
-                     TRUNCATION_VOXELS, FusionConfig, dense_geometry)
+from .config import (DEFAULT_MAP_BUDGET_CAP_MB, DEFAULT_MAP_BUDGET_SHARE, DEFAULT_VOXEL_SIZE_M,
+                     DENSE_DEFAULT_RESOLUTION, DENSE_DEFAULT_SIZE_M, MAPS, MIN_TRUNCATION_M, TRUNCATION_VOXELS,
+                     FusionConfig, dense_geometry)
 
 INTERRUPTED_EXIT = 130  # exit status of a run stopped by SIGINT/SIGTERM (outputs written)
 OUTPUT_FAILED_EXIT = 3  # exit status of a run some of whose outputs could not be written (the others were)
@@ -116,6 +117,10 @@ def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--volume-origin", type=_origin, default=None,
                    help="world position (first-camera frame, metres) of the box corner X,Y,Z (default: the box "
                         "centred on the first camera's optical axis, its near face at the camera)")
+    p.add_argument("--map-budget", type=float, default=None, metavar="MB",
+                   help=f"sparse map: the most device memory (MiB) the map may hold; blocks out of view move to "
+                        f"host memory and back (default: {DEFAULT_MAP_BUDGET_SHARE:g} of the device's device-local "
+                        f"memory, at most {DEFAULT_MAP_BUDGET_CAP_MB} MiB)")
     p.add_argument("--truncation", type=float, default=None,
                    help=f"TSDF truncation in metres (default {TRUNCATION_VOXELS:g} voxels, at least "
                         f"{MIN_TRUNCATION_M * 100:g} cm)")
@@ -139,6 +144,13 @@ def map_fields(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"--voxel-size must be a positive number of metres, got {args.voxel_size}")
     given = [flag for name, flag in DENSE_FLAGS if getattr(args, name) is not None]
     fields: dict[str, Any] = {"map": args.map, "voxel_size_m": args.voxel_size}
+    budget = getattr(args, "map_budget", None)
+    if budget is not None:
+        if args.map == "dense":
+            raise ValueError("--map-budget applies to the sparse map only: the dense box holds what its size says")
+        if not (budget > 0 and math.isfinite(budget)):
+            raise ValueError(f"--map-budget must be a positive number of MiB, got {budget}")
+        fields["map_budget_mb"] = budget
     if args.map != "dense":
         if given:
             raise ValueError(f"{', '.join(given)} apply to --map dense only: the sparse map has no box "
@@ -215,10 +227,11 @@ def print_setup(args: argparse.Namespace, loader, config: FusionConfig) -> None:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .run import run_sequence
 
-    config = config_from_args(args)
+    config = config_from_args(args, **saved_map_fields(args))
     with open_loader(args.data, args) as loader:
         print_setup(args, loader, config)
-        result = run_sequence(loader, config, args.out, device=args.device)
+        result = run_sequence(loader, config, args.out, device=args.device, load_map=args.load_map,
+                              save_map=args.save_map)
     s = result.summary
     ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if s.get("ate_rmse_m") is not None else ""
     interrupted = " (interrupted)" if s["interrupted"] else ""
@@ -236,11 +249,39 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return INTERRUPTED_EXIT if s["interrupted"] else 0
 
 
+def saved_map_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """With --load-map: the FusionConfig fields the saved map fixes (voxel size, truncation, weight
+    cap); ValueError when the file is not a saved map or a flag asks for other values."""
+    if args.load_map is None:
+        return {}
+    import numpy as np
+
+    if args.map != "sparse":
+        raise ValueError("--load-map needs the sparse map")
+    try:
+        with np.load(args.load_map) as f:
+            saved = {"voxel_size_m": float(f["voxel_size_m"]), "truncation_m": float(f["truncation_m"]),
+                     "max_weight": float(f["max_weight"])}
+    except (OSError, KeyError, ValueError) as exc:
+        raise ValueError(f"--load-map {args.load_map}: not a saved vkfusion map ({exc})") from None
+    for flag, name in (("voxel_size", "voxel_size_m"), ("truncation", "truncation_m")):
+        given = getattr(args, flag)
+        if given is not None and not math.isclose(given, saved[name], rel_tol=1e-6):
+            raise ValueError(f"--{flag.replace('_', '-')} {given:g} differs from the loaded map's {saved[name]:g}")
+    return saved
+
+
 def add_run_parser(sub) -> None:
     p = sub.add_parser("run", help="fuse a sequence; write mesh.ply, trajectory.txt and summary.json",
                        epilog=RUN_EXIT_STATUS)
     p.add_argument("data", help="data set folder, recording (.bag/.db3), 'synthetic[:k=v,...]' or 'realsense'")
     p.add_argument("--out", required=True, type=Path, help="output folder (created; required)")
+    p.add_argument("--save-map", type=Path, default=None, metavar="FILE",
+                   help="also write the whole map (device and host blocks, colour, configuration, last pose) to "
+                        "FILE (.npz), to go on later with --load-map or to re-mesh")
+    p.add_argument("--load-map", type=Path, default=None, metavar="FILE",
+                   help="start from a map written by --save-map (its voxel size, truncation and weight cap) and "
+                        "track on from its last pose")
     add_fusion_arguments(p)
     p.set_defaults(func=_cmd_run)
 

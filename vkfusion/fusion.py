@@ -228,6 +228,7 @@ class KinectFusion:
     def _predict(self, targets, T: np.ndarray) -> float:
         """Raycasts the model from T into targets (no depth hint); GPU ms."""
         s, c = self._stream, self.config
+        self.volume.prepare_view(self.intrinsics, T, c.depth_max_m)
         s.begin()
         self.volume.record_raycast(s, targets, self._pred_intr, T.astype(np.float32).ravel(), c.depth_min_m, np.inf)
         s.submit()
@@ -314,6 +315,7 @@ class KinectFusion:
             consecutive = self._T_good is not None and self._since_good == 1
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
             result.integrated = result.state in ("initialised", "tracked")
+            stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m))
             stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
             self.color_frames += int(has_color and result.integrated)
             if result.integrated and self.keyframes is not None and self.keyframes.is_novel(T):
@@ -342,6 +344,54 @@ class KinectFusion:
         live = depth_buffer.download(w * h * 4).view(np.float32) > 0
         model = self._model.vertex_w.download(w * h * 16).view(np.float32).reshape(-1, 4)[:, 3] > 0
         return float(np.sum(live & model) / np.sum(live)) if np.any(live) else float("nan")
+
+    def export_mesh(self, path, min_weight: float = 0.0) -> tuple[int, int]:
+        """Write the fused surface to `path` as a binary PLY (`extract_mesh`'s mesh; the sparse map
+        streams it chunk by chunk, so it may be larger than host or device memory holds at once);
+        returns (vertices, triangles). The file appears only when complete."""
+        if hasattr(self.volume, "export_mesh"):
+            return self.volume.export_mesh(path, min_weight, color=self.color_frames > 0)
+        from .io.mesh import save_mesh
+
+        mesh = self.extract_mesh(min_weight)
+        save_mesh(mesh, path)
+        return len(mesh.vertices), len(mesh.faces)
+
+    def save_map(self, path) -> None:
+        """Write the map and what tracking needs to go on from the last frame (its pose and motion)
+        to one .npz file (SparseTSDFVolume.save's format plus fusion_* fields); `load_map` reads it."""
+        if self.volume.kind != "sparse":
+            raise ValueError("save_map needs the sparse map (config.map 'sparse')")
+        T_last = np.eye(4) if self._T_good is None else self._T_good
+        self.volume.save(path, fusion_T_world_cam=T_last, fusion_velocity=self._velocity,
+                         fusion_has_pose=self._T_good is not None, fusion_color_frames=self.color_frames)
+
+    def load_map(self, path) -> None:
+        """Replace the map with one written by `save_map` (its voxel size, truncation and weight cap
+        must match this config's) and go on tracking from its last pose: the next frame is tracked
+        against the map raycast from there."""
+        from .maps import SparseTSDFVolume
+
+        if self.config.map != "sparse":
+            raise ValueError("load_map needs the sparse map (config.map 'sparse')")
+        budget = None if self.volume.device_budget_bytes is None else self.volume.device_budget_bytes
+        vol = SparseTSDFVolume.load(path, device=self.context, device_budget_bytes=budget)
+        c = self.config
+        for name, mine, theirs in (("voxel_size_m", c.voxel_size_m, vol.voxel_size_m),
+                                   ("truncation_m", c.effective_truncation_m, vol.truncation_m),
+                                   ("max_weight", c.max_weight, vol.max_weight)):
+            if not np.isclose(mine, theirs, rtol=1e-6):
+                raise ValueError(f"{path}: the saved map has {name} {theirs:g}, this configuration {mine:g}")
+        with np.load(path) as f:
+            has_pose = bool(f["fusion_has_pose"]) if "fusion_has_pose" in f.files else False
+            T = np.asarray(f["fusion_T_world_cam"], np.float64) if has_pose else None
+            velocity = np.asarray(f["fusion_velocity"], np.float64) if has_pose else np.eye(4)
+            self.color_frames = int(f["fusion_color_frames"]) if "fusion_color_frames" in f.files else 0
+        self.volume = vol
+        self._T_good, self._velocity = T, velocity
+        self._since_good = 1
+        if T is not None and self.config.tracking == "model":
+            self._predict(self._model, T)
 
     def extract_mesh(self, min_weight: float = 0.0):
         """The fused surface as a trimesh.Trimesh in world metres (marching cubes on the GPU), with

@@ -77,6 +77,14 @@ def extract_sparse_mesh(block_map: _native.BlockMap, min_weight: float = 0.0,
                         context: Optional[Context] = None) -> trimesh.Trimesh:
     """Mesh of a sparse map's TSDF zero level (`block_map`: SparseTSDFVolume.native.map), as
     extract_mesh returns it; vertex order: by block slot, then row, then edge."""
+    return _to_trimesh(extract_sparse_arrays(block_map, min_weight, context))
+
+
+def extract_sparse_arrays(block_map: _native.BlockMap, min_weight: float = 0.0,
+                          context: Optional[Context] = None) -> dict:
+    """The arrays of `extract_sparse_mesh`: positions (V, 3) float32 metres, normals (V, 3)
+    float32, triangles (F, 3) uint32, colors (V,) packed RGBA uint32 or None, and block_first
+    (N, 2) uint32: each slot's first vertex and first triangle (absent for an empty map)."""
     if not isinstance(block_map, _native.BlockMap):
         raise ValueError(f"block_map must be a vkfusion._native.BlockMap, got {type(block_map).__name__}")
     ctx = default_context(context)
@@ -84,8 +92,7 @@ def extract_sparse_mesh(block_map: _native.BlockMap, min_weight: float = 0.0,
     if key not in _cache:
         _cache.clear()
         _cache[key] = _native.SparseMarchingCubes(ctx)
-    mc = _cache[key]
-    return _to_trimesh(mc.extract(block_map, _check_min_weight(min_weight, block_map.desc.max_weight)))
+    return _cache[key].extract(block_map, _check_min_weight(min_weight, block_map.desc.max_weight))
 
 
 def last_stage_ms() -> dict[str, float]:

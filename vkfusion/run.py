@@ -158,8 +158,15 @@ def failed_lines(outputs: dict[str, str]) -> list[str]:
 
 
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
-                 device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False) -> RunResult:
+                 device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False,
+                 load_map: Optional[os.PathLike | str] = None,
+                 save_map: Optional[os.PathLike | str] = None) -> RunResult:
     """Fuse every frame of `loader` with `config`; write trajectory.txt, summary.json, mesh.ply.
+
+    load_map: a map file written by KinectFusion.save_map (`--save-map`) to go on from (its map,
+    last pose and motion; config's voxel size, truncation and weight cap must match it).
+    save_map: where to write the whole map at the end (after mesh.ply, a guarded step as the
+    others: its status is summary["outputs"][file name]).
 
     The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
     tracking was lost keep the last good pose. Ground truth, where the loader has it, is
@@ -185,6 +192,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
 
     out = output_folder(out_dir)
     fusion = KinectFusion(loader.intrinsics, config=config, device=device)
+    if load_map is not None:
+        fusion.load_map(load_map)
     try:
         total = len(loader)
     except TypeError:
@@ -252,6 +261,10 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     write_summary(run_warnings(depth, loader.depth_scale, lost_frames, len(poses), None, fusion.volume))
     first_summary = outputs[summary_path.name]
     mesh_vertices = guarded(outputs, mesh_path, lambda p: write_mesh(fusion, p))
+    if save_map is not None:
+        outputs[Path(save_map).name] = "pending"
+        guarded(outputs, Path(save_map), fusion.save_map)
+    summary.update({k: v for k, v in fusion.volume.summary().items() if k.startswith(("map_", "swap"))})
     checks = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh_vertices, fusion.volume)
     for warning in checks:
         log.warning("warning: %s", warning)

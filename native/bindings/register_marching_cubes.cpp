@@ -18,6 +18,7 @@ py::dict to_dict(HostMesh&& m) {
     out["normals"] = rows(std::move(m.normals), 3);
     out["triangles"] = rows(std::move(m.triangles), 3);
     out["colors"] = m.colors.empty() ? py::object(py::none()) : py::object(rows(std::move(m.colors), 1));
+    if (!m.block_first.empty()) out["block_first"] = rows(std::move(m.block_first), 2);
     return out;
 }
 

@@ -25,7 +25,8 @@ void register_block_map(py::module_& m) {
         .def_readwrite("color", &SparseDesc::color)
         .def_readwrite("max_blocks", &SparseDesc::max_blocks)
         .def_readwrite("initial_blocks", &SparseDesc::initial_blocks)
-        .def_readwrite("max_deferred", &SparseDesc::max_deferred);
+        .def_readwrite("max_deferred", &SparseDesc::max_deferred)
+        .def_readwrite("device_budget_bytes", &SparseDesc::device_budget_bytes);
     py::class_<IntegrationStats>(m, "IntegrationStats")
         .def_readonly("allocated", &IntegrationStats::allocated)
         .def_readonly("visible", &IntegrationStats::visible)
@@ -41,6 +42,9 @@ void register_block_map(py::module_& m) {
         .def_property_readonly("max_capacity", &BlockMap::max_capacity)
         .def_property_readonly("allocated", &BlockMap::allocated)
         .def_property_readonly("memory_bytes", &BlockMap::memory_bytes)
+        .def_property_readonly("slot_bytes", &BlockMap::slot_bytes)
+        .def_property_readonly("fixed_bytes", &BlockMap::fixed_bytes)
+        .def("download_last_frame", [](const BlockMap& b) { return rows(b.download_last_frame(), 1); })
         .def_readonly_static("table_entries", &BlockMap::kTableEntries)
         .def("download_keys", [](const BlockMap& b) { return rows(b.download_keys(), 3); })
         .def("download_tsdf", [](const BlockMap& b) { return rows(b.download_tsdf(), BlockMap::kBlockVoxels); })
@@ -105,6 +109,43 @@ void register_sparse_tsdf_volume(py::module_& m) {
             [](SparseTsdfVolume& v, const Array<int32_t>& keys, const Array<uint32_t>& tsdf,
                std::optional<Array<uint32_t>> color) {
                 v.upload(to_vector(keys), to_vector(tsdf), color ? to_vector(*color) : std::vector<uint32_t>{});
+            },
+            py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true))
+        .def_property_readonly("frame", &SparseTsdfVolume::frame)
+        .def_property_readonly("headroom", &SparseTsdfVolume::headroom)
+        .def(
+            "download_blocks",
+            [](SparseTsdfVolume& v, const Array<uint32_t>& slots) {
+                BlockData d;
+                {
+                    std::vector<uint32_t> s = to_vector(slots);
+                    py::gil_scoped_release release;
+                    d = v.map()->download_blocks(s);
+                }
+                bool color = v.desc().color;
+                py::object c = color ? py::object(rows(std::move(d.color), BlockMap::kBlockVoxels)) : py::none();
+                return py::make_tuple(rows(std::move(d.keys), 3), rows(std::move(d.tsdf), BlockMap::kBlockVoxels), c,
+                                      rows(std::move(d.last_frame), 1));
+            },
+            py::arg("slots"))
+        .def(
+            "remove_blocks",
+            [](SparseTsdfVolume& v, const Array<uint32_t>& slots) {
+                std::vector<uint32_t> s = to_vector(slots);
+                py::gil_scoped_release release;
+                v.remove_blocks(s);
+            },
+            py::arg("slots"))
+        .def(
+            "insert_blocks",
+            [](SparseTsdfVolume& v, const Array<int32_t>& keys, const Array<uint32_t>& tsdf,
+               std::optional<Array<uint32_t>> color) {
+                BlockData d;
+                d.keys = to_vector(keys);
+                d.tsdf = to_vector(tsdf);
+                if (color) d.color = to_vector(*color);
+                py::gil_scoped_release release;
+                return v.insert_blocks(d);
             },
             py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true));
 }

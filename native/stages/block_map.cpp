@@ -23,6 +23,8 @@ constexpr uint32_t kStatClaimsFull = 7;
 constexpr uint32_t kStatDeferredFull = 8;
 constexpr uint32_t kInitialDeferred = 65536;
 constexpr uint64_t kKeyBytes = 16;  // ivec4 per slot
+constexpr uint32_t kMinBudgetBlocks = 1024;  // a budget must hold at least this many blocks
+constexpr uint32_t kTransferBlocks = 16384;  // blocks per staging copy (32 MiB of voxels)
 
 void validate(const SparseDesc& d) {
     if (!(d.voxel_size_m > 0.0f) || !std::isfinite(d.voxel_size_m))
@@ -33,6 +35,22 @@ void validate(const SparseDesc& d) {
         throw std::invalid_argument("max_weight must be positive and finite");
     if (d.initial_blocks == 0) throw std::invalid_argument("initial_blocks must be >= 1");
 }
+
+uint32_t page_of(uint32_t slot) { return slot / BlockMap::kPageBlocks; }
+
+// Appends the copy of `count` consecutive units from src_offset to dst_offset, merged into the
+// last region when both ends continue it (few regions: the validation layer checks them pairwise).
+void add_region(std::vector<VkBufferCopy>& regions, uint64_t src_offset, uint64_t dst_offset, uint64_t bytes) {
+    if (!regions.empty()) {
+        VkBufferCopy& last = regions.back();
+        if (last.srcOffset + last.size == src_offset && last.dstOffset + last.size == dst_offset) {
+            last.size += bytes;
+            return;
+        }
+    }
+    regions.push_back({src_offset, dst_offset, bytes});
+}
+uint64_t voxel_offset(uint32_t slot) { return uint64_t(slot % BlockMap::kPageBlocks) * BlockMap::kBlockVoxels * 4; }
 
 std::shared_ptr<Buffer> device(const std::shared_ptr<Context>& c, uint64_t bytes, const std::string& label) {
     return std::make_shared<Buffer>(c, std::max<uint64_t>(bytes, 16), MemoryKind::Device, label);
@@ -69,14 +87,38 @@ uint32_t page_blocks(uint32_t capacity, uint32_t page) {
 BlockMap::BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc)
     : context_(std::move(context)), desc_(desc) {
     validate(desc_);
+    deferred_capacity_ = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
+    const uint32_t least = desc_.max_blocks ? std::min(kMinBudgetBlocks, desc_.max_blocks) : kMinBudgetBlocks;
+    if (desc_.device_budget_bytes && max_capacity() < least) {
+        uint64_t need = fixed_bytes() + uint64_t(kMinBudgetBlocks) * slot_bytes();
+        throw std::invalid_argument("a device budget of " + std::to_string(desc_.device_budget_bytes) +
+                                    " bytes is below the " + std::to_string(need) + " bytes the map needs for " +
+                                    std::to_string(kMinBudgetBlocks) + " blocks");
+    }
     allocate(std::min(desc_.initial_blocks, max_capacity()));
 }
 
 BlockMap::~BlockMap() = default;
 
 uint32_t BlockMap::max_capacity() const {
-    uint32_t pages = kMaxPages * kPageBlocks;
-    return desc_.max_blocks ? std::min(desc_.max_blocks, pages) : pages;
+    uint64_t cap = uint64_t(kMaxPages) * kPageBlocks;
+    if (desc_.max_blocks) cap = std::min<uint64_t>(cap, desc_.max_blocks);
+    if (desc_.device_budget_bytes) {
+        uint64_t fixed = fixed_bytes();
+        cap = std::min<uint64_t>(cap, desc_.device_budget_bytes > fixed ? (desc_.device_budget_bytes - fixed) / slot_bytes() : 0);
+    }
+    return static_cast<uint32_t>(cap);
+}
+
+uint64_t BlockMap::slot_bytes() const {
+    // pool (+ colour), key, neighbourhood, last frame, visible, new, claim
+    return uint64_t(kBlockVoxels) * 4 * (desc_.color ? 2 : 1) + kKeyBytes + kNeighbors * 4 + 3 * 4 + 16;
+}
+
+uint64_t BlockMap::fixed_bytes() const {
+    // hash table and entry keys, the two deferred lists at their first size, stats and readback
+    uint32_t deferred = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
+    return uint64_t(kTableEntries) * (4 + kKeyBytes) + 2 * uint64_t(deferred) * 16 + 2 * kStats * 4;
 }
 
 uint64_t BlockMap::memory_bytes() const {
@@ -151,9 +193,51 @@ void BlockMap::allocate(uint32_t blocks) {
     });
 }
 
+uint64_t BlockMap::growth_bytes(uint32_t blocks) const {
+    uint64_t bytes = uint64_t(blocks) * (slot_bytes() - uint64_t(kBlockVoxels) * 4 * (desc_.color ? 2 : 1));
+    for (uint32_t p = 0; p < kMaxPages; ++p) {
+        uint32_t n = page_blocks(blocks, p);
+        if (n == 0) break;
+        if (p < tsdf_pages_.size() && tsdf_pages_[p]->size() == uint64_t(n) * kBlockVoxels * 4) continue;
+        bytes += uint64_t(n) * kBlockVoxels * 4 * (desc_.color ? 2 : 1);
+    }
+    return bytes;
+}
+
 bool BlockMap::grow(uint32_t blocks) {
     if (blocks <= capacity_) return true;
     if (blocks > max_capacity()) return false;
+    if (desc_.device_budget_bytes && memory_bytes() + growth_bytes(blocks) > desc_.device_budget_bytes)
+        return grow_through_host(blocks);
+    return grow_in_place(blocks);
+}
+
+bool BlockMap::grow_through_host(uint32_t blocks) {
+    // Old and new buffers would not fit the budget together: the blocks wait in host memory while
+    // the pool is re-created.
+    const uint32_t old_capacity = capacity_, n = allocated_;
+    std::vector<uint32_t> slots(n);
+    for (uint32_t i = 0; i < n; ++i) slots[i] = i;
+    BlockData saved = download_blocks(slots);
+    std::vector<uint32_t> neighbors(uint64_t(n) * kNeighbors);
+    if (n) neighbors_->download(neighbors.data(), neighbors.size() * 4);
+    tsdf_pages_.clear();
+    color_pages_.clear();
+    for (auto* b : {&keys_, &neighbors_, &last_frame_, &visible_, &new_blocks_, &claims_}) b->reset();
+    capacity_ = 0;
+    bool grown = grow_in_place(blocks) || grow_in_place(old_capacity);
+    if (!grown) throw std::runtime_error("the sparse map could not re-create its pool of " +
+                                         std::to_string(old_capacity) + " blocks");
+    allocated_ = 0;
+    write_blocks(saved, 0);
+    allocated_ = n;
+    if (n) neighbors_->upload(neighbors.data(), neighbors.size() * 4);
+    std::vector<uint32_t> frames = saved.last_frame;
+    if (n) last_frame_->upload(frames.data(), frames.size() * 4);
+    return capacity_ >= blocks;
+}
+
+bool BlockMap::grow_in_place(uint32_t blocks) {
     try {
         std::vector<std::shared_ptr<Buffer>> tsdf = tsdf_pages_, color = color_pages_;
         resize_pages(tsdf, blocks, VoxelGrid::kEmptyVoxel, "sparse tsdf");
@@ -192,6 +276,7 @@ bool BlockMap::grow_deferred() {
     uint64_t entries = uint64_t(deferred_capacity_) * 2;
     if (desc_.max_deferred) entries = std::min<uint64_t>(entries, desc_.max_deferred);
     if (entries <= deferred_capacity_ || entries * 16 > context_->limits().maxStorageBufferRange) return false;
+    if (desc_.device_budget_bytes && memory_bytes() + 2 * entries * 16 > desc_.device_budget_bytes) return false;
     try {
         std::array<std::shared_ptr<Buffer>, 2> lists;
         for (auto& d : lists) d = device(context_, entries * 16, "deferred block requests");
@@ -219,7 +304,167 @@ IntegrationStats BlockMap::read_stats() {
     return out;
 }
 
-void BlockMap::clear() { allocate(std::min(desc_.initial_blocks, max_capacity())); }
+void BlockMap::clear() {
+    const uint32_t initial = std::min(desc_.initial_blocks, max_capacity());
+    if (capacity_ != initial) {
+        allocate(initial);
+        return;
+    }
+    context_->run_now([&](VkCommandBuffer cmd) {  // same capacity: empty the buffers in place
+        after_earlier_work(cmd);
+        for (const auto& p : tsdf_pages_) vkCmdFillBuffer(cmd, p->handle(), 0, VK_WHOLE_SIZE, VoxelGrid::kEmptyVoxel);
+        for (const auto& p : color_pages_) vkCmdFillBuffer(cmd, p->handle(), 0, VK_WHOLE_SIZE, VoxelGrid::kEmptyColor);
+        vkCmdFillBuffer(cmd, table_->handle(), 0, VK_WHOLE_SIZE, kEmptyEntry);
+        vkCmdFillBuffer(cmd, neighbors_->handle(), 0, VK_WHOLE_SIZE, kNoBlock);
+        for (const auto& b : {keys_, last_frame_, stats_, stats_readback_})
+            vkCmdFillBuffer(cmd, b->handle(), 0, VK_WHOLE_SIZE, 0);
+    });
+    allocated_ = 0;
+}
+
+BlockData BlockMap::download_blocks(const std::vector<uint32_t>& slots) const {
+    for (uint32_t s : slots)
+        if (s >= allocated_) throw std::invalid_argument("slot " + std::to_string(s) + " is not allocated");
+    const uint64_t voxel_bytes = uint64_t(kBlockVoxels) * 4;
+    BlockData out;
+    out.keys.resize(slots.size() * 3);
+    out.tsdf.resize(slots.size() * kBlockVoxels);
+    if (desc_.color) out.color.resize(slots.size() * kBlockVoxels);
+    out.last_frame.resize(slots.size());
+    const uint32_t batch = static_cast<uint32_t>(std::min<size_t>(kTransferBlocks, std::max<size_t>(slots.size(), 1)));
+    Buffer tsdf(context_, batch * voxel_bytes, MemoryKind::Readback, "block download voxels");
+    std::unique_ptr<Buffer> color;
+    if (desc_.color) color = std::make_unique<Buffer>(context_, batch * voxel_bytes, MemoryKind::Readback, "block download colour");
+    Buffer small(context_, uint64_t(batch) * (kKeyBytes + 4), MemoryKind::Readback, "block download keys");
+    std::vector<int32_t> keys(uint64_t(batch) * 4);
+    for (size_t first = 0; first < slots.size(); first += batch) {
+        const size_t n = std::min<size_t>(batch, slots.size() - first);
+        context_->run_now([&](VkCommandBuffer cmd) {
+            after_earlier_work(cmd);
+            std::vector<std::vector<VkBufferCopy>> voxels(kMaxPages);
+            std::vector<VkBufferCopy> key_regions, frame_regions;
+            for (size_t i = 0; i < n; ++i) {
+                uint32_t s = slots[first + i];
+                add_region(voxels[page_of(s)], voxel_offset(s), i * voxel_bytes, voxel_bytes);
+                add_region(key_regions, s * kKeyBytes, i * kKeyBytes, kKeyBytes);
+                add_region(frame_regions, s * 4ull, uint64_t(batch) * kKeyBytes + i * 4, 4);
+            }
+            for (uint32_t p = 0; p < kMaxPages; ++p) {
+                if (voxels[p].empty()) continue;
+                vkCmdCopyBuffer(cmd, tsdf_pages_[p]->handle(), tsdf.handle(), uint32_t(voxels[p].size()), voxels[p].data());
+                if (color)
+                    vkCmdCopyBuffer(cmd, color_pages_[p]->handle(), color->handle(), uint32_t(voxels[p].size()),
+                                    voxels[p].data());
+            }
+            vkCmdCopyBuffer(cmd, keys_->handle(), small.handle(), uint32_t(key_regions.size()), key_regions.data());
+            vkCmdCopyBuffer(cmd, last_frame_->handle(), small.handle(), uint32_t(frame_regions.size()),
+                            frame_regions.data());
+        });
+        tsdf.download(out.tsdf.data() + first * kBlockVoxels, n * voxel_bytes);
+        if (color) color->download(out.color.data() + first * kBlockVoxels, n * voxel_bytes);
+        small.download(keys.data(), n * kKeyBytes);
+        small.download(out.last_frame.data() + first, n * 4, uint64_t(batch) * kKeyBytes);
+        for (size_t i = 0; i < n; ++i)
+            for (int a = 0; a < 3; ++a) out.keys[3 * (first + i) + a] = keys[4 * i + a];
+    }
+    return out;
+}
+
+std::vector<uint32_t> BlockMap::download_last_frame() const {
+    std::vector<uint32_t> out(allocated_);
+    if (allocated_) last_frame_->download(out.data(), out.size() * 4);
+    return out;
+}
+
+void BlockMap::compact(const std::vector<std::pair<uint32_t, uint32_t>>& moves, uint32_t keep) {
+    if (keep > allocated_) throw std::invalid_argument("compact: keep exceeds the allocated blocks");
+    for (const auto& [from, to] : moves)
+        if (from < keep || from >= allocated_ || to >= keep)
+            throw std::invalid_argument("compact: a move must take a slot >= keep into a slot < keep");
+    const uint64_t voxel_bytes = uint64_t(kBlockVoxels) * 4;
+    context_->run_now([&](VkCommandBuffer cmd) {
+        after_earlier_work(cmd);
+        // (source page, destination page) -> regions; the ranges of one copy never overlap
+        std::vector<std::vector<VkBufferCopy>> voxels(kMaxPages * kMaxPages);
+        std::vector<VkBufferCopy> key_regions, frame_regions;
+        for (const auto& [from, to] : moves) {
+            add_region(voxels[page_of(from) * kMaxPages + page_of(to)], voxel_offset(from), voxel_offset(to), voxel_bytes);
+            add_region(key_regions, from * kKeyBytes, to * kKeyBytes, kKeyBytes);
+            add_region(frame_regions, from * 4ull, to * 4ull, 4);
+        }
+        for (uint32_t i = 0; i < voxels.size(); ++i) {
+            if (voxels[i].empty()) continue;
+            uint32_t src = i / kMaxPages, dst = i % kMaxPages, n = uint32_t(voxels[i].size());
+            vkCmdCopyBuffer(cmd, tsdf_pages_[src]->handle(), tsdf_pages_[dst]->handle(), n, voxels[i].data());
+            if (desc_.color)
+                vkCmdCopyBuffer(cmd, color_pages_[src]->handle(), color_pages_[dst]->handle(), n, voxels[i].data());
+        }
+        if (!moves.empty()) {
+            vkCmdCopyBuffer(cmd, keys_->handle(), keys_->handle(), uint32_t(key_regions.size()), key_regions.data());
+            vkCmdCopyBuffer(cmd, last_frame_->handle(), last_frame_->handle(), uint32_t(frame_regions.size()),
+                            frame_regions.data());
+        }
+        VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
+        b.srcAccessMask = VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
+        b.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &b, 0, nullptr,
+                             0, nullptr);
+        for (uint32_t s = keep; s < allocated_;) {  // the vacated slots read as never observed again
+            uint32_t p = page_of(s), end = std::min(allocated_, (p + 1) * kPageBlocks);
+            uint64_t offset = voxel_offset(s), bytes = uint64_t(end - s) * voxel_bytes;
+            vkCmdFillBuffer(cmd, tsdf_pages_[p]->handle(), offset, bytes, VoxelGrid::kEmptyVoxel);
+            if (desc_.color) vkCmdFillBuffer(cmd, color_pages_[p]->handle(), offset, bytes, VoxelGrid::kEmptyColor);
+            s = end;
+        }
+        if (keep < allocated_)
+            vkCmdFillBuffer(cmd, last_frame_->handle(), keep * 4ull, uint64_t(allocated_ - keep) * 4, 0);
+    });
+    allocated_ = keep;
+}
+
+bool BlockMap::write_blocks(const BlockData& blocks, uint32_t frame) {
+    const size_t n = blocks.keys.size() / 3;
+    if (blocks.keys.size() % 3 != 0 || blocks.tsdf.size() != n * kBlockVoxels ||
+        (desc_.color ? blocks.color.size() != blocks.tsdf.size() : !blocks.color.empty()))
+        throw std::invalid_argument("write_blocks: keys, voxels and colours disagree");
+    if (uint64_t(allocated_) + n > max_capacity() || !grow(allocated_ + static_cast<uint32_t>(n))) return false;
+    const uint64_t voxel_bytes = uint64_t(kBlockVoxels) * 4;
+    const uint32_t batch = static_cast<uint32_t>(std::min<size_t>(kTransferBlocks, std::max<size_t>(n, 1)));
+    Buffer tsdf(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload voxels");
+    std::unique_ptr<Buffer> color;
+    if (desc_.color) color = std::make_unique<Buffer>(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload colour");
+    Buffer keys(context_, uint64_t(batch) * kKeyBytes, MemoryKind::Upload, "block upload keys");
+    std::vector<int32_t> padded(uint64_t(batch) * 4, 0);
+    for (size_t first = 0; first < n; first += batch) {
+        const size_t count = std::min<size_t>(batch, n - first);
+        tsdf.upload(blocks.tsdf.data() + first * kBlockVoxels, count * voxel_bytes);
+        if (color) color->upload(blocks.color.data() + first * kBlockVoxels, count * voxel_bytes);
+        for (size_t i = 0; i < count; ++i)
+            for (int a = 0; a < 3; ++a) padded[4 * i + a] = blocks.keys[3 * (first + i) + a];
+        keys.upload(padded.data(), count * kKeyBytes);
+        const uint32_t base = allocated_ + static_cast<uint32_t>(first);
+        context_->run_now([&](VkCommandBuffer cmd) {
+            after_earlier_work(cmd);
+            std::vector<std::vector<VkBufferCopy>> voxels(kMaxPages);
+            for (size_t i = 0; i < count; ++i) {
+                uint32_t s = base + static_cast<uint32_t>(i);
+                add_region(voxels[page_of(s)], i * voxel_bytes, voxel_offset(s), voxel_bytes);
+            }
+            for (uint32_t p = 0; p < kMaxPages; ++p) {
+                if (voxels[p].empty()) continue;
+                vkCmdCopyBuffer(cmd, tsdf.handle(), tsdf_pages_[p]->handle(), uint32_t(voxels[p].size()), voxels[p].data());
+                if (color)
+                    vkCmdCopyBuffer(cmd, color->handle(), color_pages_[p]->handle(), uint32_t(voxels[p].size()),
+                                    voxels[p].data());
+            }
+            VkBufferCopy k{0, base * kKeyBytes, count * kKeyBytes};
+            vkCmdCopyBuffer(cmd, keys.handle(), keys_->handle(), 1, &k);
+            vkCmdFillBuffer(cmd, last_frame_->handle(), base * 4ull, count * 4, frame);
+        });
+    }
+    allocated_ += static_cast<uint32_t>(n);
+    return true;
+}
 
 template <typename T>
 std::vector<T> BlockMap::download_pages(const std::vector<std::shared_ptr<Buffer>>& pages) const {

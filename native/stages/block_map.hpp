@@ -5,14 +5,19 @@
 //
 // The pool grows when it fills (a new, larger last page; the contents are copied), in pages of
 // 65536 blocks (2^25 voxels, 128 MiB of TSDF: the dense slab size, so the pool shares the slab
-// addressing of tsdf_voxel.glsl), up to 4 pages or `max_blocks`. Blocks are never freed; reset()
-// empties the map. The hash table has a fixed 2^19 entries (at most half full), each with the key
-// of the block claiming it during an allocation round (entry_keys).
+// addressing of tsdf_voxel.glsl), up to 4 pages, `max_blocks`, or what `device_budget_bytes`
+// allows: with a budget the map never holds more device memory than it (a growth whose old and
+// new buffers together would not fit goes through host memory). Slots [0, allocated) hold
+// blocks; compact() removes blocks (the caller moves them to host memory) and write_blocks()
+// appends blocks, each followed by the caller's rebuild of the hash and the neighbourhood.
+// The hash table has a fixed 2^19 entries (at most half full), each with the key of the block
+// claiming it during an allocation round (entry_keys).
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 namespace vkf {
@@ -30,6 +35,16 @@ struct SparseDesc {
     uint32_t max_blocks = 0;      // the most blocks the pool may hold; 0 = as many as 4 pages hold
     uint32_t initial_blocks = 0;  // pool capacity at construction and after reset (>= 1)
     uint32_t max_deferred = 0;    // the most requests a deferred list may hold; 0 = as many as a buffer holds
+    uint64_t device_budget_bytes = 0;  // the most device memory the map may hold; 0 = no budget
+};
+
+// Host copies of blocks: keys (3 ints each), packed voxels and colours (512 each; colour empty
+// without colour) and the frame each was last requested in.
+struct BlockData {
+    std::vector<int32_t> keys;
+    std::vector<uint32_t> tsdf;
+    std::vector<uint32_t> color;
+    std::vector<uint32_t> last_frame;
 };
 
 // Counters of the last finished integration submission (shaders/include/block_stats.glsl).
@@ -54,7 +69,8 @@ public:
     static constexpr uint32_t kEmptyEntry = 0xffffffffu;
     static constexpr uint32_t kNoBlock = 0xffffffffu;
 
-    // Throws std::invalid_argument for a non-positive voxel size, truncation or weight.
+    // Throws std::invalid_argument for a non-positive voxel size, truncation or weight, or a
+    // budget below what the map needs for 1024 blocks.
     BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc);
     ~BlockMap();
 
@@ -64,8 +80,11 @@ public:
     // Pool pages in use (1..4): the kernels reading the pool are specialised on it
     // (TSDF_SLAB_COUNT of tsdf_voxel.glsl: one page needs no page selection per voxel).
     uint32_t page_count() const { return static_cast<uint32_t>(tsdf_pages_.size()); }
-    // The most blocks the pool may ever hold (max_blocks, or 4 pages).
+    // The most blocks the pool may ever hold (max_blocks, 4 pages, and the budget).
     uint32_t max_capacity() const;
+    // Device bytes per pool slot (voxels, colour, key, neighbourhood, lists) and of the rest.
+    uint64_t slot_bytes() const;
+    uint64_t fixed_bytes() const;
     // Blocks allocated, as of the last finished integration or upload.
     uint32_t allocated() const { return allocated_; }
     // Bytes of device memory the map holds (pool, colour, hash, neighbourhood, lists).
@@ -98,6 +117,17 @@ public:
     IntegrationStats read_stats();
     // Empties the map (capacity back to initial_blocks); immediate.
     void clear();
+    // Host copies of the blocks in `slots` (each < allocated()); waits once per 16384 blocks.
+    BlockData download_blocks(const std::vector<uint32_t>& slots) const;
+    // Per slot of [0, allocated()): the frame it was last requested in (waits).
+    std::vector<uint32_t> download_last_frame() const;
+    // Moves block `from` into slot `to` for each pair (every `to` < keep <= every `from`), empties
+    // slots [keep, allocated()) and sets allocated() = keep; the hash and the neighbourhood are then
+    // stale until the caller rebuilds them. Immediate.
+    void compact(const std::vector<std::pair<uint32_t, uint32_t>>& moves, uint32_t keep);
+    // Appends blocks at slots [allocated(), allocated() + n) (growing the pool; false, changing
+    // nothing, when they do not fit), their last frame set to `frame`; the caller then links them.
+    bool write_blocks(const BlockData& blocks, uint32_t frame);
 
     // Host access (waits): the block coordinates of slots [0, allocated()) (3 ints each), their
     // packed voxels (512 per block, slot order) and colours; upload replaces the whole map.
@@ -123,6 +153,9 @@ private:
     std::shared_ptr<Buffer> stats_, stats_readback_;
 
     void allocate(uint32_t blocks);
+    bool grow_in_place(uint32_t blocks);
+    bool grow_through_host(uint32_t blocks);
+    uint64_t growth_bytes(uint32_t blocks) const;
     void resize_pages(std::vector<std::shared_ptr<Buffer>>& pages, uint32_t blocks, uint32_t empty, const char* label);
     std::vector<const Buffer*> four(const std::vector<std::shared_ptr<Buffer>>& pages) const;
     template <typename T>

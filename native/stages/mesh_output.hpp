@@ -24,12 +24,15 @@ struct MeshCounts {
 };
 
 // Host copy of a mesh: positions in metres and unit normals (3 floats per vertex), colours packed
-// RGBA8 (empty without colour), triangles (3 vertex indices each).
+// RGBA8 (empty without colour), triangles (3 vertex indices each). The sparse extraction also
+// gives each block slot's first vertex and first triangle (2 per slot; the block's vertices and
+// triangles run to the next slot's).
 struct HostMesh {
     std::vector<float> positions;
     std::vector<float> normals;
     std::vector<uint32_t> colors;
     std::vector<uint32_t> triangles;
+    std::vector<uint32_t> block_first;
 };
 
 // The marching-cubes case table in a device buffer (shaders/include/mc_table_buffer.glsl), filled

@@ -81,7 +81,13 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     stream_->wait();
     stage_ms_ = stream_->stage_ms();
     MeshCounts counts = scan_.totals();
-    if (counts.vertices == 0) return output_.download(counts, d.color);
+    std::vector<uint32_t> block_first(uint64_t(blocks) * 2);
+    scan_.counts().download(block_first.data(), block_first.size() * 4);
+    if (counts.vertices == 0) {
+        HostMesh empty = output_.download(counts, d.color);
+        empty.block_first = std::move(block_first);
+        return empty;
+    }
     output_.reserve(counts);
     std::vector<const Buffer*> vertices{&map.keys(), &map.neighbors()};
     for (const Buffer* b : map.tsdf_bindings()) vertices.push_back(b);
@@ -102,7 +108,9 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     stream_->submit();
     stream_->wait();
     for (const auto& [name, ms] : stream_->stage_ms()) stage_ms_[name] += ms;
-    return output_.download(counts, d.color);
+    HostMesh mesh = output_.download(counts, d.color);
+    mesh.block_first = std::move(block_first);
+    return mesh;
 }
 
 }  // namespace vkf

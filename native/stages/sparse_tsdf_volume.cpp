@@ -386,12 +386,23 @@ void SparseTsdfVolume::upload(const std::vector<int32_t>& keys, const std::vecto
                               const std::vector<uint32_t>& color) {
     reset();
     map_->upload(keys, tsdf, color);
-    uint32_t n = map_->allocated();
+    rebuild(0, false);
+}
+
+void SparseTsdfVolume::rebuild(uint32_t first, bool clear_index) {
+    // Hashes slots [first, allocated) (block_insert) and links them (block_neighbors); with
+    // clear_index the table and the neighbourhood are emptied first (a rebuild of every slot).
+    const uint32_t n = map_->allocated();
     CommandStream stream(context_);
     stream.begin();
-    stream.fill(map_->stats(), n, stat_offset(kStatNew), 4);
+    if (clear_index) {
+        stream.fill(map_->table(), BlockMap::kEmptyEntry);
+        stream.fill(map_->neighbors(), BlockMap::kNoBlock);
+    }
+    stream.fill(map_->stats(), n, 0, 4);  // STAT_USED
+    stream.fill(map_->stats(), n - first, stat_offset(kStatNew), 4);
     stream.barrier();
-    ParamsPush p{{BlockMap::kTableEntries - 1, 0, 0, 0}};
+    ParamsPush p{{BlockMap::kTableEntries - 1, first, 0, 0}};
     stream.dispatch(*insert_, {&map_->table(), &map_->keys(), &map_->stats(), &map_->new_blocks()}, &p, sizeof(p),
                     kLoopGroups);
     stream.barrier();
@@ -399,6 +410,36 @@ void SparseTsdfVolume::upload(const std::vector<int32_t>& keys, const std::vecto
     stream.submit();
     stream.wait();
     stats_.allocated = n;
+}
+
+uint32_t SparseTsdfVolume::headroom() const { return std::max(kMinHeadroom, max_new_per_frame_); }
+
+void SparseTsdfVolume::remove_blocks(const std::vector<uint32_t>& slots) {
+    if (pending_) throw std::logic_error("SparseTsdfVolume::remove_blocks while an integration awaits finish_integration()");
+    const uint32_t n = map_->allocated();
+    std::vector<char> gone(n, 0);
+    for (uint32_t s : slots) {
+        if (s >= n || gone[s]) throw std::invalid_argument("remove_blocks: slots must be distinct allocated slots");
+        gone[s] = 1;
+    }
+    const uint32_t keep = n - static_cast<uint32_t>(slots.size());
+    std::vector<std::pair<uint32_t, uint32_t>> moves;
+    uint32_t from = keep;
+    for (uint32_t hole = 0; hole < keep; ++hole) {
+        if (!gone[hole]) continue;
+        while (gone[from]) ++from;
+        moves.emplace_back(from++, hole);
+    }
+    map_->compact(moves, keep);
+    rebuild(0, true);
+}
+
+bool SparseTsdfVolume::insert_blocks(const BlockData& blocks) {
+    if (pending_) throw std::logic_error("SparseTsdfVolume::insert_blocks while an integration awaits finish_integration()");
+    const uint32_t first = map_->allocated();
+    if (!map_->write_blocks(blocks, frame_)) return false;
+    rebuild(first, false);
+    return true;
 }
 
 }  // namespace vkf

@@ -76,6 +76,20 @@ public:
     void upload(const std::vector<int32_t>& keys, const std::vector<uint32_t>& tsdf,
                 const std::vector<uint32_t>& color);
 
+    // Streaming (vkfusion.maps.SparseTSDFVolume moves blocks between device and host memory
+    // between frames; each call is immediate and throws std::logic_error while an integration
+    // awaits finish_integration()).
+    // Id of the frame integrated last (BlockMap::download_last_frame compares with it).
+    uint32_t frame() const { return frame_; }
+    // Free slots the map keeps ahead of a frame: the most blocks a frame has allocated, >= 1024.
+    uint32_t headroom() const;
+    // Removes the blocks in `slots` (distinct, each < allocated()): the others are moved down to
+    // slots [0, allocated() - n) and the hash and neighbourhood rebuilt.
+    void remove_blocks(const std::vector<uint32_t>& slots);
+    // Adds blocks whose keys the map does not hold (the caller's promise) at the end of the pool,
+    // as seen in the current frame, and links them; false, changing nothing, when they do not fit.
+    bool insert_blocks(const BlockData& blocks);
+
 private:
     std::shared_ptr<Context> context_;
     std::shared_ptr<BlockMap> map_;
@@ -97,6 +111,7 @@ private:
                            const std::array<float, 4>& intrinsics, const std::array<float, 16>& T_world_cam);
     void record_publish(CommandStream& stream);
     void record_neighbors(CommandStream& stream);
+    void rebuild(uint32_t first, bool clear_index);
     const Buffer& range_buffer(uint32_t width, uint32_t height);
     const Buffer& tile_buffer(uint32_t width, uint32_t height);
     void grow_ahead();

@@ -113,6 +113,12 @@ class TSDFMap(ABC):
         be recorded again (the sparse map grew to fit the frame)."""
         return True
 
+    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> dict[str, float]:
+        """Before recording an integration or raycast from T_world_cam up to camera depth
+        max_depth_m: the sparse map brings back the blocks the view can reach from host memory
+        (and makes room); the dense map holds everything already. Returns ms spent per step."""
+        return {}
+
     # -- GPU work ---------------------------------------------------------------------------
     def _run(self, record) -> None:
         self._stream.begin()
@@ -154,12 +160,12 @@ class TSDFMap(ABC):
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         rgba = None if color is None else pack_colors(check_color(color, intrinsics))
+        stage_ms = self.prepare_view(intrinsics, T, float(depth_m.max()))
         depth_buf, color_buf = self._input_buffers(intrinsics.width, intrinsics.height)
         depth_buf.upload(depth_m)
         use_color = rgba is not None and color_buf is not None
         if use_color:
             color_buf.upload(rgba)
-        stage_ms: dict[str, float] = {}
         while True:
             self._run(lambda s: self.record_integrate(
                 s, depth_buf, color_buf if use_color else None, intrinsics.width, intrinsics.height,
@@ -201,6 +207,7 @@ class TSDFMap(ABC):
                 raise ValueError(f"hint_window_m must be a positive number of metres, got {hint_window_m!r}")
             hint, _ = self._input_buffers(intrinsics.width, intrinsics.height)
             hint.upload(intrinsics.check_depth("depth_hint_m", depth_hint_m))
+        self.prepare_view(intrinsics, T, hi)
         t = self._targets(self._raycast_targets, _native.RaycastTargets, intrinsics.width, intrinsics.height)
         self._run(lambda s: self.record_raycast(s, t, intrinsics.as_array(), T.astype(np.float32).ravel(), lo, hi,
                                                 hint, float(hint_window_m)))

@@ -5,9 +5,13 @@ The world is cut into blocks of 8^3 voxels (the world origin is a voxel corner: 
 blocks its truncation band reaches (in a GPU hash from block coordinates to pool slots) and fuses
 them with the dense map's rule; the scene has no edge (block coordinates are 32-bit integers, far
 beyond +-100 m at any voxel size >= 2 mm) and memory follows the observed surface. The pool grows
-when it fills, up to 4 pages of 65536 blocks (4 x 128 MiB of TSDF) or `block_capacity` blocks;
-when it cannot grow (that limit, or the device out of memory) the blocks that do not fit are not
-fused and are counted (`dropped_blocks`, `map_full`), never silently. Native side:
+when it fills, up to 4 pages of 65536 blocks (4 x 128 MiB of TSDF), `block_capacity` blocks or
+what `device_budget_bytes` allows (the map never holds more device memory than that). Blocks out
+of view move to host memory and come back when a view can reach them again (`prepare_view`,
+vkfusion.maps.streaming), so a building fits any budget that holds one view. When a frame's blocks
+cannot fit even so, those that do not fit are not fused and are counted (`dropped_blocks`,
+`map_full`), never silently. Meshes are extracted in chunks of blocks (vkfusion.maps.mesh_chunks),
+device and host blocks alike, and `export_mesh` streams them into a PLY file. Native side:
 native/stages/sparse_tsdf_volume.hpp and block_map.hpp; values and rules as vkfusion.maps.base.
 """
 from __future__ import annotations
@@ -20,12 +24,26 @@ import numpy as np
 from .. import _native
 from ..checks import check_positive
 from ..config import DEFAULT_INITIAL_BLOCKS, DEFAULT_MAX_WEIGHT, default_truncation_m
-from ..voxel_grid import unpack_colors, unpack_voxels
+from ..io.files import atomic_output
+from ..voxel_grid import EMPTY_VOXEL, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap
+from .host_blocks import pack_keys
+from .streaming import BlockStreamer
 
 BLOCK_SIZE = 8  # voxels per block edge
 BLOCK_VOXELS = BLOCK_SIZE**3
 SAVE_FIELDS = {"map", "voxel_size_m", "truncation_m", "max_weight", "color", "block_keys", "tsdf_packed"}
+LOAD_TO_DEVICE = 0.5  # load(): the blocks go to the device when at most this share of its capacity
+
+
+def lookup(table_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """(N,) int64 row of each of the (N, 3) keys in the (M, 3) table_keys, -1 where absent."""
+    packed, table = pack_keys(keys), pack_keys(table_keys)
+    if len(table) == 0:
+        return np.full(len(packed), -1, np.int64)
+    order = np.argsort(table, kind="stable")
+    at = np.minimum(np.searchsorted(table[order], packed), len(table) - 1)
+    return np.where(table[order][at] == packed, order[at], -1)
 
 
 class SparseTSDFVolume(TSDFMap):
@@ -39,6 +57,8 @@ class SparseTSDFVolume(TSDFMap):
     device index, name substring or Context. max_deferred_requests: the most block requests an
     allocation round may put off to the next one (contended hash entries; None: as many as a
     storage buffer holds); requests beyond it are dropped and counted in `dropped_blocks`.
+    device_budget_bytes: the most device memory the map may hold (pool, colour, hash, lists; None:
+    no budget but the 4-page pool and the device); ValueError below what 1024 blocks need.
     """
 
     kind = "sparse"
@@ -46,7 +66,8 @@ class SparseTSDFVolume(TSDFMap):
     def __init__(self, voxel_size_m: float, truncation_m: Optional[float] = None,
                  max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
                  block_capacity: Optional[int] = None, device=None, initial_blocks: Optional[int] = None,
-                 max_deferred_requests: Optional[int] = None) -> None:
+                 max_deferred_requests: Optional[int] = None,
+                 device_budget_bytes: Optional[int] = None) -> None:
         super().__init__(device)
         desc = _native.SparseDesc()
         self._voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
@@ -64,7 +85,13 @@ class SparseTSDFVolume(TSDFMap):
             desc.max_blocks = int(block_capacity)
             desc.initial_blocks = min(desc.initial_blocks, int(block_capacity))
         desc.max_deferred = 0 if max_deferred_requests is None else int(max_deferred_requests)  # 0: no limit
+        if device_budget_bytes is not None and (int(device_budget_bytes) != device_budget_bytes
+                                                or device_budget_bytes < 1):
+            raise ValueError(f"device_budget_bytes must be None or a positive integer, got {device_budget_bytes!r}")
+        desc.device_budget_bytes = 0 if device_budget_bytes is None else int(device_budget_bytes)  # 0: none
         self._native = _native.SparseTsdfVolume(self._ctx, desc)
+        self._streamer = BlockStreamer(self._native, self._voxel_size_m, desc.truncation_m, desc.max_weight, desc.color)
+        self._peak_bytes = self.memory_bytes
 
     # -- properties -------------------------------------------------------------------------
     @property
@@ -99,6 +126,26 @@ class SparseTSDFVolume(TSDFMap):
         return int(self._native.map.memory_bytes)
 
     @property
+    def peak_memory_bytes(self) -> int:
+        """The most device memory the map held, sampled after every integration and swap."""
+        return self._peak_bytes
+
+    @property
+    def device_budget_bytes(self) -> Optional[int]:
+        """The map's device memory budget in bytes (None: none)."""
+        return int(self._native.desc.device_budget_bytes) or None
+
+    @property
+    def host_memory_bytes(self) -> int:
+        """Bytes of host memory holding the blocks moved out of the device."""
+        return self._streamer.host.nbytes
+
+    @property
+    def host_blocks(self) -> int:
+        """Blocks waiting in host memory."""
+        return len(self._streamer.host)
+
+    @property
     def dropped_blocks(self) -> int:
         """Block requests dropped because the map could not grow: new blocks the pool refused, and
         requests a full deferred list dropped when the lists could not grow (a block refused in
@@ -116,13 +163,41 @@ class SparseTSDFVolume(TSDFMap):
         return self._native
 
     def block_keys(self) -> np.ndarray:
-        """(N, 3) int32 block coordinates of the allocated blocks in slot order (block b holds
+        """(N, 3) int32 block coordinates of the blocks on the device in slot order (block b holds
         world voxels 8 b .. 8 b + 7)."""
         return np.asarray(self._native.map.download_keys(), np.int32).reshape(-1, 3)
 
+    def all_block_keys(self) -> np.ndarray:
+        """(N, 3) int32 coordinates of every block, on the device (first, in slot order) or in host
+        memory."""
+        return np.concatenate([self.block_keys(), self._streamer.host.keys()])
+
+    def blocks(self, keys: np.ndarray) -> tuple[np.ndarray, Optional[np.ndarray]]:
+        """(tsdf (N, 512) uint32, color (N, 512) uint32 or None) packed voxels of the blocks with
+        the given (N, 3) coordinates, wherever they are; unallocated blocks read as empty."""
+        keys = np.asarray(keys, np.int32).reshape(-1, 3)
+        tsdf = np.full((len(keys), BLOCK_VOXELS), EMPTY_VOXEL, np.uint32)
+        color = np.zeros((len(keys), BLOCK_VOXELS), np.uint32) if self.has_color else None
+        device = self.block_keys()
+        slot = lookup(device, keys)
+        on_device = slot >= 0
+        if np.any(on_device):
+            _, t, c, _ = self._native.download_blocks(slot[on_device].astype(np.uint32))
+            tsdf[on_device] = t
+            if color is not None:
+                color[on_device] = c
+        held = ~on_device
+        held[held] = self._streamer.host.contains(keys[held])
+        if np.any(held):
+            t, c = self._streamer.host.get(keys[held])
+            tsdf[held] = t
+            if color is not None:
+                color[held] = c
+        return tsdf, color
+
     def bounds_m(self) -> Optional[tuple[np.ndarray, np.ndarray]]:
-        """World box (lo, hi) of the allocated blocks in metres, None while there is none."""
-        keys = self.block_keys()
+        """World box (lo, hi) of every block (device and host) in metres, None while there is none."""
+        keys = self.all_block_keys()
         if len(keys) == 0:
             return None
         side = BLOCK_SIZE * self.voxel_size_m
@@ -130,16 +205,30 @@ class SparseTSDFVolume(TSDFMap):
 
     def summary(self) -> dict[str, Any]:
         out = {"map": self.kind, "voxel_size_m": self.voxel_size_m, "allocated_blocks": self.allocated_blocks,
-               "map_memory_bytes": self.memory_bytes, "block_capacity": self.block_capacity,
-               "map_full": self.map_full, "dropped_blocks": self.dropped_blocks}
+               "map_memory_bytes": self.memory_bytes, "map_device_bytes_peak": self.peak_memory_bytes,
+               "map_budget_bytes": self.device_budget_bytes, "block_capacity": self.block_capacity,
+               "map_full": self.map_full, "dropped_blocks": self.dropped_blocks, **self._streamer.summary()}
         return out
+
+    # -- streaming --------------------------------------------------------------------------
+    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> dict[str, float]:
+        """Before integrating or raycasting from T_world_cam ((4, 4) camera-to-world) with
+        `intrinsics` up to camera depth max_depth_m: brings back the blocks in host memory the view
+        can reach, moving blocks out of view to host memory first when the budget needs room
+        (vkfusion.maps.streaming). Returns the ms spent ({"swap_out": ..., "swap_in": ...}, each
+        only when it ran)."""
+        self._streamer.prepare(intrinsics, np.asarray(T_world_cam, np.float64), float(max_depth_m))
+        self._peak_bytes = max(self._peak_bytes, self.memory_bytes)
+        return dict(self._streamer.last_ms)
 
     # -- the pipeline side ------------------------------------------------------------------
     def record_integrate(self, stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting) -> None:
         self._native.record_integrate(stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting)
 
     def finish_integration(self) -> bool:
-        return bool(self._native.finish_integration())
+        done = bool(self._native.finish_integration())
+        self._peak_bytes = max(self._peak_bytes, self.memory_bytes)
+        return done
 
     def record_raycast(self, stream, targets, intrinsics, T_world_cam, min_depth_m, max_depth_m, hint_depth_m=None,
                        hint_window_m=0.0) -> None:
@@ -151,6 +240,8 @@ class SparseTSDFVolume(TSDFMap):
 
     def record_reset(self, stream) -> None:
         self._native.reset()
+        self._streamer.reset()
+        self._peak_bytes = self.memory_bytes
 
     # -- host access ------------------------------------------------------------------------
     def _gather(self, origin_m, shape, color: bool) -> np.ndarray:
@@ -177,42 +268,100 @@ class SparseTSDFVolume(TSDFMap):
             raise ValueError("this map was created with color=False")
         return unpack_colors(self._gather(origin_m, shape, True))
 
-    def save(self, path: PathLike) -> None:
-        """Write an .npz: metadata, block_keys (N, 3) int32 and the packed voxels (N, 512) uint32
-        (TSDF and, with colour, colour; local voxel index x + 8 (y + 8 z))."""
+    def _all_blocks(self) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+        """(keys, tsdf, color) of every block: the device's in slot order, then the host's."""
         m = self._native.map
+        tsdf = [np.asarray(m.download_tsdf(), np.uint32).reshape(-1, BLOCK_VOXELS)]
+        color = [np.asarray(m.download_color(), np.uint32).reshape(-1, BLOCK_VOXELS)] if self.has_color else None
+        keys, host_tsdf, host_color = self._streamer.host_blocks()
+        tsdf.append(host_tsdf)
+        if color is not None:
+            color.append(host_color)
+        return (np.concatenate([self.block_keys(), keys]), np.concatenate(tsdf),
+                None if color is None else np.concatenate(color))
+
+    def save(self, path: PathLike, **extra: Any) -> None:
+        """Write the whole map (device and host blocks) to one .npz: metadata (map, voxel_size_m,
+        truncation_m, max_weight, color, device_budget_bytes: 0 = none), block_keys (N, 3) int32
+        and the packed voxels tsdf_packed (N, 512) uint32 (and, with colour, color_packed; local
+        voxel index x + 8 (y + 8 z)); `extra` arrays are stored too (KinectFusion's state)."""
+        keys, tsdf, color = self._all_blocks()
         arrays = dict(map=self.kind, voxel_size_m=self.voxel_size_m, truncation_m=self.truncation_m,
-                      max_weight=self.max_weight, color=self.has_color, block_keys=self.block_keys(),
-                      tsdf_packed=np.asarray(m.download_tsdf(), np.uint32))
-        if self.has_color:
-            arrays["color_packed"] = np.asarray(m.download_color(), np.uint32)
-        np.savez_compressed(path, **arrays)
+                      max_weight=self.max_weight, color=self.has_color,
+                      device_budget_bytes=self.device_budget_bytes or 0, block_keys=keys, tsdf_packed=tsdf, **extra)
+        if color is not None:
+            arrays["color_packed"] = color
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: no ".npz" appended
+            np.savez_compressed(f, **arrays)
 
     @classmethod
-    def load(cls, path: PathLike, device=None, block_capacity: Optional[int] = None) -> "SparseTSDFVolume":
-        """Map written by save(); ValueError when the file lacks a field or sizes disagree."""
+    def load(cls, path: PathLike, device=None, block_capacity: Optional[int] = None,
+             device_budget_bytes: Optional[int] = None) -> "SparseTSDFVolume":
+        """Map written by save() (device_budget_bytes None: the file's); the blocks go to the device
+        when they fit well within its budget, else to host memory, from where views bring them back.
+        ValueError when the file lacks a field or sizes disagree."""
         with np.load(path) as f:
             missing = SAVE_FIELDS - set(f.files)
             if missing or str(f["map"]) != "sparse":
                 raise ValueError(f"path {os.fspath(path)!r} is not a saved SparseTSDFVolume "
                                  f"(missing {sorted(missing)})" if missing else
                                  f"path {os.fspath(path)!r} holds a {str(f['map'])!r} map, not a sparse one")
+            if device_budget_bytes is None and "device_budget_bytes" in f.files:
+                device_budget_bytes = int(f["device_budget_bytes"]) or None
+            n = len(f["block_keys"])
             vol = cls(float(f["voxel_size_m"]), float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]),
-                      block_capacity, device, initial_blocks=max(1, len(f["block_keys"])))
+                      block_capacity, device, initial_blocks=max(1, min(n, DEFAULT_INITIAL_BLOCKS)),
+                      device_budget_bytes=device_budget_bytes)
             keys = np.ascontiguousarray(f["block_keys"], np.int32)
             tsdf = np.ascontiguousarray(f["tsdf_packed"], np.uint32)
             color = np.ascontiguousarray(f["color_packed"], np.uint32) if vol.has_color else None
         if keys.ndim != 2 or keys.shape[1] != 3 or tsdf.shape != (len(keys), BLOCK_VOXELS) or \
                 (color is not None and color.shape != tsdf.shape):
             raise ValueError(f"path {os.fspath(path)!r}: block_keys {keys.shape} and voxels {tsdf.shape} disagree")
-        vol._native.upload(keys.ravel(), tsdf.ravel(), None if color is None else color.ravel())
+        if len(keys) <= LOAD_TO_DEVICE * vol.block_capacity:
+            vol._native.upload(keys.ravel(), tsdf.ravel(), None if color is None else color.ravel())
+        else:
+            vol._streamer.host.put(keys, tsdf, color)
         return vol
 
     def extract_mesh(self, min_weight: float = 0.0):
-        """Triangle mesh of the zero level set (GPU marching cubes over the allocated blocks,
-        welded across block seams) as a trimesh.Trimesh; cells with a corner of weight <=
-        min_weight (in [0, max_weight)) are left out."""
-        from ..marching_cubes import extract_sparse_mesh
+        """Triangle mesh of the zero level set (GPU marching cubes over every block, device and
+        host, welded across block seams) as a trimesh.Trimesh; cells with a corner of weight <=
+        min_weight (in [0, max_weight)) are left out. A map with blocks in host memory, or whose
+        mesh exceeds one device buffer, is meshed chunk by chunk (vkfusion.maps.mesh_chunks);
+        `export_mesh` writes meshes of any size without holding them."""
+        import trimesh
 
-        return extract_sparse_mesh(self._native.map, min_weight)
+        from ..marching_cubes import _check_min_weight, extract_sparse_mesh
+        from .mesh_chunks import mesh_pieces
 
+        _check_min_weight(min_weight, self.max_weight)
+        if self.host_blocks == 0:
+            try:
+                return extract_sparse_mesh(self._native.map, min_weight)
+            except ValueError as exc:
+                if "maxStorageBufferRange" not in str(exc):
+                    raise
+        pieces = list(mesh_pieces(self, min_weight))
+        cat = lambda name: np.concatenate([getattr(p, name) for p in pieces])  # noqa: E731
+        if not pieces:
+            return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), process=False)
+        colors = None
+        if self.has_color:
+            colors = cat("colors").view(np.uint8).reshape(-1, 4)[:, :3]
+        return trimesh.Trimesh(vertices=cat("positions").astype(np.float64), faces=cat("triangles"),
+                               vertex_normals=cat("normals").astype(np.float64), vertex_colors=colors, process=False)
+
+    def export_mesh(self, path: PathLike, min_weight: float = 0.0, color: Optional[bool] = None) -> tuple[int, int]:
+        """Write the mesh of `extract_mesh` to `path` as a binary PLY, chunk by chunk (any size: no
+        buffer holds the whole mesh, on the device or the host); color None = the map's. Returns
+        (vertices, triangles). The file appears only when complete."""
+        from ..io.ply_stream import PlyStream
+        from ..marching_cubes import _check_min_weight
+        from .mesh_chunks import mesh_pieces
+
+        _check_min_weight(min_weight, self.max_weight)
+        with PlyStream(path, self.has_color if color is None else color and self.has_color) as ply:
+            for piece in mesh_pieces(self, min_weight):
+                ply.add(piece.positions, piece.normals, piece.colors, piece.triangles)
+        return ply.vertices, ply.faces
