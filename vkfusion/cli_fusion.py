@@ -278,10 +278,10 @@ def add_run_parser(sub) -> None:
     p.add_argument("--out", required=True, type=Path, help="output folder (created; required)")
     p.add_argument("--save-map", type=Path, default=None, metavar="FILE",
                    help="also write the whole map (device and host blocks, colour, configuration, last pose) to "
-                        "FILE (.npz), to go on later with --load-map or to re-mesh")
+                        "FILE (.npz), to go on later with --load-map or to re-mesh (default: not written)")
     p.add_argument("--load-map", type=Path, default=None, metavar="FILE",
                    help="start from a map written by --save-map (its voxel size, truncation and weight cap) and "
-                        "track on from its last pose")
+                        "track on from its last pose (default: start with an empty map)")
     add_fusion_arguments(p)
     p.set_defaults(func=_cmd_run)
 
