@@ -112,9 +112,18 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
         found.append("the mesh is empty (0 vertices): no surface was fused")
     summary = volume.summary()
     if summary.get("map_full"):
-        found.append(f"the map ran out of room (device memory or block capacity {summary['block_capacity']}): "
+        budget = summary.get("map_budget_bytes")
+        within = f", budget {budget / 2**20:.0f} MiB" if budget else ""
+        found.append(f"the map ran out of room (device memory or block capacity {summary['block_capacity']}{within}): "
                      f"{summary['dropped_blocks']} block requests were refused and those parts of the scene "
-                     "were not fused; use a larger --voxel-size or a device with more memory")
+                     "were not fused: one view needed more blocks than the device holds; use a larger "
+                     "--map-budget, a larger --voxel-size or a smaller --depth-max")
+    if summary.get("budget_overflow_views"):
+        found.append(f"{summary['budget_overflow_views']} views reached more stored blocks than the device budget "
+                     "holds; the farthest stayed in host memory for those frames (use a larger --map-budget)")
+    if summary.get("swap_conflicts"):
+        found.append(f"{summary['swap_conflicts']} blocks were fused afresh while their stored copy waited in host "
+                     "memory (merged by weighted average when they left the device)")
     if volume.kind == "dense" and depth is not None and depth.first_points_m is not None and len(depth.first_points_m):
         lo, hi = volume.bounds_m()
         outside = float(np.mean(np.any((depth.first_points_m < lo) | (depth.first_points_m > hi), axis=1)))

@@ -374,8 +374,7 @@ class KinectFusion:
 
         if self.config.map != "sparse":
             raise ValueError("load_map needs the sparse map (config.map 'sparse')")
-        budget = None if self.volume.device_budget_bytes is None else self.volume.device_budget_bytes
-        vol = SparseTSDFVolume.load(path, device=self.context, device_budget_bytes=budget)
+        vol = SparseTSDFVolume.load(path, device=self.context, device_budget_bytes=self.volume.device_budget_bytes)
         c = self.config
         for name, mine, theirs in (("voxel_size_m", c.voxel_size_m, vol.voxel_size_m),
                                    ("truncation_m", c.effective_truncation_m, vol.truncation_m),
