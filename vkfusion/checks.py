@@ -121,6 +121,9 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
     if summary.get("budget_overflow_views"):
         found.append(f"{summary['budget_overflow_views']} views reached more stored blocks than the device budget "
                      "holds; the farthest stayed in host memory for those frames (use a larger --map-budget)")
+    if summary.get("host_memory_full"):
+        found.append("host memory ran out for the blocks leaving the device; they stayed there and later blocks "
+                     "were refused (see dropped_blocks)")
     if summary.get("swap_conflicts"):
         found.append(f"{summary['swap_conflicts']} blocks were fused afresh while their stored copy waited in host "
                      "memory (merged by weighted average when they left the device)")

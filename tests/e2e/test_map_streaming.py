@@ -135,3 +135,18 @@ def test_save_load_and_go_on_gives_the_uninterrupted_map(tmp_path):
 def test_a_budget_too_small_for_1024_blocks_is_refused():
     with pytest.raises(ValueError, match="1024 blocks"):
         SparseTSDFVolume(VOXEL_M, device_budget_bytes=8 * 2**20)
+
+
+def test_when_host_memory_runs_out_the_map_says_so_and_goes_on(monkeypatch):
+    from vkfusion.maps.host_blocks import HostBlocks
+
+    def no_memory(self, keys, tsdf, color):
+        raise MemoryError("host memory capped")
+
+    monkeypatch.setattr(HostBlocks, "put", no_memory)
+    intrinsics, frames = walk()
+    vol = fuse(frames, intrinsics, SparseTSDFVolume(VOXEL_M, color=True, initial_blocks=1024,
+                                                    device_budget_bytes=budget_bytes()))
+    s = vol.summary()
+    assert s["host_memory_full"] > 0 and s["swap_outs"] == 0 and s["dropped_blocks"] > 0 and vol.map_full
+    assert vol.peak_memory_bytes <= budget_bytes()

@@ -9,7 +9,9 @@ rebuilt). When the pool, with those and the headroom a frame needs (the most blo
 allocated, twice), would pass HIGH_WATER of the most blocks the device budget allows, the blocks out
 of view that were seen least recently move to host memory until the pool is down to LOW_WATER.
 Blocks that hold no observation (every weight 0) are not kept: the map reads them as unobserved
-either way. Host memory grows with the observed surface; nothing is dropped while it lasts.
+either way. Host memory grows with the observed surface; nothing is dropped while it lasts (when
+it runs out the blocks stay on the device, `host_memory_full` counts it, and the frames that then
+find the pool full drop blocks, counted as ever).
 Should a frame still allocate a block afresh while its copy waits in host memory (a view beyond
 the margin), the two are merged when the block next leaves (weighted TSDF average) and counted in
 `swap_conflicts`.
@@ -44,11 +46,13 @@ class BlockStreamer:
         self.empty_released = 0  # blocks without an observation released instead of kept
         self.overflow_views = 0  # views whose blocks did not all fit the device budget
         self.conflicts = 0  # blocks allocated afresh while their copy waited in host memory (merged)
+        self.host_full = 0  # evictions refused because host memory ran out
         self.last_ms: dict[str, float] = {}
 
     def reset(self) -> None:
         self.host.clear()
         self.swapped_out = self.swapped_in = self.empty_released = self.overflow_views = self.conflicts = 0
+        self.host_full = 0
         self.last_ms = {}
 
     def prepare(self, intrinsics: Intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> None:
@@ -93,7 +97,11 @@ class BlockStreamer:
             if color is not None:
                 color[held] = merged_color
             observed |= held
-        self.host.put(out_keys[observed], tsdf[observed], None if color is None else color[observed])
+        try:
+            self.host.put(out_keys[observed], tsdf[observed], None if color is None else color[observed])
+        except MemoryError:  # host memory is spent: the blocks stay on the device, new ones are refused
+            self.host_full += 1
+            return
         native.remove_blocks(slots)
         self.swapped_out += int(observed.sum())
         self.empty_released += int(len(slots) - observed.sum())
@@ -121,7 +129,7 @@ class BlockStreamer:
         return {"map_host_bytes": self.host.nbytes, "swapped_out_blocks": len(self.host),
                 "swap_outs": self.swapped_out, "swap_ins": self.swapped_in,
                 "empty_blocks_released": self.empty_released, "budget_overflow_views": self.overflow_views,
-                "swap_conflicts": self.conflicts}
+                "swap_conflicts": self.conflicts, "host_memory_full": self.host_full}
 
     def host_blocks(self) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
         """(keys, tsdf, color) of every block in host memory (copies)."""
