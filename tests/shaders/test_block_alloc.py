@@ -150,3 +150,36 @@ def test_reupload_rebuilds_hash_and_neighbours(ctx, tmp_path):
     table = np.asarray(loaded.native.map.download_table())
     assert all(ref.find_slot(table, keys, k) == s for s, k in enumerate(keys))
     np.testing.assert_array_equal(np.asarray(loaded.native.map.download_neighbors()), ref.neighbors(keys))
+
+
+def _check_index(vol):
+    keys = vol.block_keys()
+    table = np.asarray(vol.native.map.download_table())
+    assert all(ref.find_slot(table, keys, k) == s for s, k in enumerate(keys))
+    np.testing.assert_array_equal(np.asarray(vol.native.map.download_neighbors()), ref.neighbors(keys))
+
+
+@pytest.mark.parametrize("remove", ["one", "odd", "all", "none"])
+def test_removing_and_inserting_blocks_keeps_hash_neighbours_and_voxels(ctx, remove):
+    """remove_blocks (compaction + block_insert from slot 0 + block_neighbors) and insert_blocks
+    (block_insert from the first new slot): the hash and the neighbourhood are the reference's, and
+    the blocks' voxels come back bit for bit."""
+    intr, depth, T = _frame(40, 30, seed=7)
+    vol = SparseTSDFVolume(VOXEL, color=True)
+    vol.integrate(depth, intr, T, color=np.full((30, 40, 3), 90, np.uint8))
+    n = vol.allocated_blocks
+    slots = {"one": [n // 2], "odd": list(range(1, n, 3)), "all": list(range(n)), "none": []}[remove]
+    slots = np.array(slots, np.uint32)
+    keys_all = vol.block_keys()
+    tsdf_all, color_all = vol.blocks(keys_all)
+    keys, tsdf, color, _ = vol.native.download_blocks(slots)
+    np.testing.assert_array_equal(keys, keys_all[slots])
+    vol.native.remove_blocks(slots)
+    assert vol.allocated_blocks == n - len(slots)
+    _check_index(vol)
+    assert vol.native.insert_blocks(keys, tsdf, color)
+    assert vol.allocated_blocks == n
+    _check_index(vol)
+    t, c = vol.blocks(keys_all)
+    np.testing.assert_array_equal(t, tsdf_all)
+    np.testing.assert_array_equal(c, color_all)
