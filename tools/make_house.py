@@ -18,8 +18,9 @@ the house camera at 640x480. At other sizes pass `--intrinsics` with what intrin
 (fx,fy,cx,cy: 525 * width / 640 and the image centre); the tool prints the command.
 
 --true-mesh writes true_mesh.ply, the house's surface in the scene frame (marching cubes at
---mesh-spacing; 1 cm takes about 2 min and 5 GB, see `house.house_true_mesh`). A run's mesh is in
-its first camera's frame: map it into the scene with groundtruth.txt's first pose.
+--mesh-spacing; at 1 cm: 13 M faces, a 327 MB file, 3-4 min of one core and 5 GB; see
+`house.house_true_mesh`). A run's mesh is in its first camera's frame: map it into the scene
+with groundtruth.txt's first pose.
 """
 from __future__ import annotations
 
@@ -107,9 +108,9 @@ def main(argv=None) -> int:
     (out / "intrinsics.txt").write_text(f"# fx,fy,cx,cy for {k.width}x{k.height} (vkfusion run --intrinsics)\n"
                                         f"{intrinsics}\n")
     render_s = time.perf_counter() - start
-    print(f"wrote {len(todo)} frames {k.width}x{k.height} to {out} in {render_s:.0f} s "
-          f"({render_s / max(1, len(todo)):.2f} s per frame, {args.jobs} processes)"
-          + (f", kept {count - len(todo)}" if args.resume else ""))
+    rate = f" ({render_s / len(todo):.2f} s per frame, {args.jobs} processes)" if todo else ""
+    kept = f", kept {count - len(todo)}" if args.resume else ""
+    print(f"wrote {len(todo)} frames {k.width}x{k.height} to {out} in {render_s:.0f} s{rate}{kept}")
     if args.true_mesh:
         from vkfusion.io.mesh import save_mesh
 

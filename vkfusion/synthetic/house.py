@@ -205,8 +205,14 @@ def house_scene() -> HouseScene:
 
 
 def house_true_mesh(spacing_m: float = 0.01):
-    """The house's true surface (trimesh.Trimesh, scene frame, metres): marching cubes of the SDF
-    at spacing_m, cached per spacing (RoomScene.true_mesh). At 1 cm: see docs in tools/make_house.py."""
+    """The house's true surface (trimesh.Trimesh, scene frame, metres, 647 m^2): marching cubes of
+    the SDF at spacing_m, watertight, cached per spacing (a copy each call; RoomScene.true_mesh).
+
+    At 1 cm (13.1 M faces, 6.5 M vertices; 3-4 min of one core, 5.5 GB at the peak) vertices lie
+    on the surface to 16 nm (median) and 26 um (99th percentile), up to 3.7 mm only along creases
+    where solids meet: enough to score a 5.86 mm map (or score with |sdf| of the map's vertices,
+    exact). 2 cm: 3.3 M faces, 31 s, 1.5 GB. 4 mm would be about 82 M faces and more memory than
+    a 24 GB machine has."""
     return house_scene().true_mesh(spacing_m)
 
 
