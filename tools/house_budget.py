@@ -9,8 +9,8 @@ scene frame, which vkfusion.synthetic.house_scene() describes). --budget-mb 0 fu
 budget. Writes DIR/memory.csv (frame, device_bytes, host_bytes, budget_bytes; for
 tools/plot_memory.py), DIR/mesh.ply and DIR/result.json: peak device bytes (sampled after every
 frame), host bytes, blocks swapped out and in, dropped blocks, fps, and the mesh scored against
-the scene: the median |SDF| of mesh vertices (the scene's SDF is the exact distance to its surface
-in free space) and completeness, the share of points sampled on the true surface that the
+the scene: the median |SDF| of (a million of) the mesh's vertices (the scene's SDF is the exact
+distance to its surface in free space) and completeness, the share of points sampled on the true surface that the
 trajectory's frames observed (within the depth range, not occluded) with a mesh vertex within
 --tolerance (default 2 voxels). Ground truth only places the frames and scores; nothing from it
 shapes the map but the poses the fusion is given, as the must-show asks ("fused with its true
@@ -83,9 +83,9 @@ def score(out: Path, result: dict, tolerance_m: float, samples: int = 300_000) -
     scene = house_scene()
     mesh = trimesh.load(out / "mesh.ply", process=False)
     v = np.asarray(mesh.vertices)
-    dist = np.abs(scene.sdf(v))
-    truth = house_true_mesh(0.01)
     rng = np.random.default_rng(0)
+    dist = np.abs(scene.sdf(v[rng.choice(len(v), min(len(v), 1_000_000), replace=False)]))
+    truth = house_true_mesh(0.02)  # its vertices lie on the surface to micrometres: points to sample
     points = np.asarray(truth.vertices)[rng.choice(len(truth.vertices), min(samples, len(truth.vertices)),
                                                    replace=False)]
     seen = observed(points, result["poses"], result["intrinsics"], scene)
