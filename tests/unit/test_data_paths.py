@@ -38,7 +38,7 @@ def test_present_data_is_found(tmp_path, monkeypatch):
 def test_ci_requires_the_data_and_runs_the_readme_test_command():
     ci = (REPO_ROOT / ".ci" / "run").read_text()
     readme = (REPO_ROOT / "README.md").read_text()
-    command = "./tools/setup.sh && VKFUSION_VALIDATION=1 .venv/bin/python -m pytest -q"
+    command = "./tools/setup.sh && VKFUSION_VALIDATION=1 .venv/bin/python -m pytest -q -n 2 --dist loadfile"
     assert f"```sh\n{command}\n```" in readme
     assert ci.rstrip().endswith(command)
     assert "export VKFUSION_REQUIRE_DATA=1\n" in ci
