@@ -4,7 +4,7 @@
 
 Each CSV has a header and the columns frame, device_bytes, host_bytes, and optionally
 budget_bytes. Device memory (top) and host memory (bottom) are drawn in MiB, one colour per file;
-where a file has budget_bytes, its budget is a dashed line on the device panel.
+where a file has budget_bytes (0: none), its budget is a dashed line on the device panel.
 """
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def plot(series: list[tuple[str, dict[str, np.ndarray]]], out: Path) -> None:
         dev.plot(data["frame"], data["device_bytes"] / MIB, color=color, label=label)
         host.plot(data["frame"], data["host_bytes"] / MIB, color=color, label=label)
         budget = data.get("budget_bytes")
-        if budget is not None and np.isfinite(budget).any():
+        if budget is not None and np.any(np.isfinite(budget) & (budget > 0)):  # 0: no budget
             dev.plot(data["frame"], budget / MIB, color=color, linestyle="--", linewidth=1, label=f"{label} budget")
     dev.set_ylabel("device map memory (MiB)")
     host.set_ylabel("host map memory (MiB)")
