@@ -19,7 +19,7 @@ from typing import Iterator, Optional
 import numpy as np
 
 from ..marching_cubes import extract_sparse_arrays
-from .host_blocks import pack_keys
+from .host_blocks import KEY_RANGE, pack_keys
 
 CHUNK_BLOCKS = 16
 NEIGHBOR_OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], np.int32)
@@ -73,8 +73,6 @@ def _halo(owned: np.ndarray, all_packed_sorted: np.ndarray) -> np.ndarray:
 
 def unpack(packed: np.ndarray) -> np.ndarray:
     """Inverse of host_blocks.pack_keys."""
-    from .host_blocks import KEY_RANGE
-
     mask = (1 << 21) - 1
     k = np.stack([(packed >> 42) & mask, (packed >> 21) & mask, packed & mask], axis=1) - KEY_RANGE
     return k.astype(np.int32)
