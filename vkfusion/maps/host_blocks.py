@@ -25,6 +25,21 @@ def pack_keys(keys: np.ndarray) -> np.ndarray:
     return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
 
 
+def find_rows(sorted_packed: np.ndarray, rows: np.ndarray, packed: np.ndarray) -> np.ndarray:
+    """rows[i] for each packed key equal to sorted_packed[i] (ascending), -1 where absent."""
+    if len(sorted_packed) == 0:
+        return np.full(len(packed), -1, np.int64)
+    at = np.minimum(np.searchsorted(sorted_packed, packed), len(sorted_packed) - 1)
+    return np.where(sorted_packed[at] == packed, rows[at], -1)
+
+
+def lookup(table_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """(N,) int64 row of each of the (N, 3) keys in the (M, 3) table_keys, -1 where absent."""
+    table = pack_keys(table_keys)
+    order = np.argsort(table, kind="stable")
+    return find_rows(table[order], order, pack_keys(keys))
+
+
 class HostBlocks:
     """Blocks in host memory (see the module docstring). color: keep colours as well."""
 
@@ -57,11 +72,7 @@ class HostBlocks:
             rows = np.flatnonzero(self._live)
             order = np.argsort(self._packed[rows], kind="stable")
             self._index = (self._packed[rows][order], rows[order])
-        keys, rows = self._index
-        if len(keys) == 0:
-            return np.full(len(packed), -1, np.int64)
-        at = np.minimum(np.searchsorted(keys, packed), len(keys) - 1)
-        return np.where(keys[at] == packed, rows[at], -1)
+        return find_rows(*self._index, packed)
 
     def contains(self, keys: np.ndarray) -> np.ndarray:
         """(N,) bool: which of the (N, 3) block coordinates are held."""

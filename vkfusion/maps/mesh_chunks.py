@@ -19,7 +19,7 @@ from typing import Iterator, Optional
 import numpy as np
 
 from ..marching_cubes import extract_sparse_arrays
-from .host_blocks import KEY_RANGE, pack_keys
+from .host_blocks import KEY_RANGE, find_rows, pack_keys
 
 CHUNK_BLOCKS = 16
 NEIGHBOR_OFFSETS = np.array([d for d in product((-1, 0, 1), repeat=3) if d != (0, 0, 0)], np.int32)
@@ -66,8 +66,7 @@ def _halo(owned: np.ndarray, all_packed_sorted: np.ndarray) -> np.ndarray:
     around = (owned[:, None, :] + NEIGHBOR_OFFSETS[None]).reshape(-1, 3)
     packed = np.unique(pack_keys(around))
     packed = packed[~np.isin(packed, pack_keys(owned))]
-    at = np.minimum(np.searchsorted(all_packed_sorted, packed), len(all_packed_sorted) - 1)
-    exists = all_packed_sorted[at] == packed
+    exists = find_rows(all_packed_sorted, np.arange(len(all_packed_sorted)), packed) >= 0
     return unpack(packed[exists])
 
 
@@ -83,6 +82,7 @@ def mesh_pieces(volume, min_weight: float) -> Iterator[MeshPiece]:
     cells with a corner of weight <= min_weight are left out."""
     from .sparse_tsdf_volume import SparseTSDFVolume
 
+    device_keys = volume.block_keys()  # read once: the map does not change while it is meshed
     keys = volume.all_block_keys()
     if len(keys) == 0:
         return
@@ -93,7 +93,7 @@ def mesh_pieces(volume, min_weight: float) -> Iterator[MeshPiece]:
     next_vertex = 0
     for chunk, owned in _chunk_order(keys):
         blocks = np.concatenate([owned, _halo(owned, all_sorted)]).astype(np.int32)
-        tsdf, color = volume.blocks(blocks)
+        tsdf, color = volume.blocks(blocks, device_keys)
         scratch.native.reset()
         if not scratch.native.insert_blocks(blocks, tsdf, color):
             raise RuntimeError(f"mesh chunk {chunk}: {len(blocks)} blocks exceed the scratch map")

@@ -27,23 +27,13 @@ from ..config import DEFAULT_INITIAL_BLOCKS, DEFAULT_MAX_WEIGHT, default_truncat
 from ..io.files import atomic_output
 from ..voxel_grid import EMPTY_VOXEL, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap
-from .host_blocks import pack_keys
+from .host_blocks import lookup
 from .streaming import BlockStreamer
 
 BLOCK_SIZE = 8  # voxels per block edge
 BLOCK_VOXELS = BLOCK_SIZE**3
 SAVE_FIELDS = {"map", "voxel_size_m", "truncation_m", "max_weight", "color", "block_keys", "tsdf_packed"}
 LOAD_TO_DEVICE = 0.5  # load(): the blocks go to the device when at most this share of its capacity
-
-
-def lookup(table_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """(N,) int64 row of each of the (N, 3) keys in the (M, 3) table_keys, -1 where absent."""
-    packed, table = pack_keys(keys), pack_keys(table_keys)
-    if len(table) == 0:
-        return np.full(len(packed), -1, np.int64)
-    order = np.argsort(table, kind="stable")
-    at = np.minimum(np.searchsorted(table[order], packed), len(table) - 1)
-    return np.where(table[order][at] == packed, order[at], -1)
 
 
 class SparseTSDFVolume(TSDFMap):
@@ -172,14 +162,15 @@ class SparseTSDFVolume(TSDFMap):
         memory."""
         return np.concatenate([self.block_keys(), self._streamer.host.keys()])
 
-    def blocks(self, keys: np.ndarray) -> tuple[np.ndarray, Optional[np.ndarray]]:
+    def blocks(self, keys: np.ndarray, device_keys: Optional[np.ndarray] = None
+               ) -> tuple[np.ndarray, Optional[np.ndarray]]:
         """(tsdf (N, 512) uint32, color (N, 512) uint32 or None) packed voxels of the blocks with
-        the given (N, 3) coordinates, wherever they are; unallocated blocks read as empty."""
+        the given (N, 3) coordinates, wherever they are; unallocated blocks read as empty.
+        device_keys: `block_keys()` when the caller already has them (it reads them otherwise)."""
         keys = np.asarray(keys, np.int32).reshape(-1, 3)
         tsdf = np.full((len(keys), BLOCK_VOXELS), EMPTY_VOXEL, np.uint32)
         color = np.zeros((len(keys), BLOCK_VOXELS), np.uint32) if self.has_color else None
-        device = self.block_keys()
-        slot = lookup(device, keys)
+        slot = lookup(self.block_keys() if device_keys is None else device_keys, keys)
         on_device = slot >= 0
         if np.any(on_device):
             _, t, c, _ = self._native.download_blocks(slot[on_device].astype(np.uint32))
