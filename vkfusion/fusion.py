@@ -237,15 +237,27 @@ class KinectFusion:
 
     def _integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool = True) -> dict[str, float]:
         """One submission: integrate the frame (when asked) and predict the model from T; a sparse map
-        that grew to fit the frame is given the frame again (only its missing blocks are fused)."""
+        that grew to fit the frame is given the frame again (only its missing blocks are fused). A
+        sparse map with blocks in host memory is given its new blocks' stored copies between the two
+        (two submissions)."""
         stage_ms: dict[str, float] = {}
-        while True:
-            for k, v in self._record_integrate_and_predict(T, has_color, integrate).items():
-                stage_ms[k] = stage_ms.get(k, 0.0) + v
-            if not integrate or self.volume.finish_integration():
-                return stage_ms
 
-    def _record_integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool) -> dict[str, float]:
+        def add(spent: dict[str, float]) -> None:
+            for k, v in spent.items():
+                stage_ms[k] = stage_ms.get(k, 0.0) + v
+
+        split = integrate and self.volume.absorbs_after_integration
+        while True:
+            add(self._record_integrate_and_predict(T, has_color, integrate, predict=not split))
+            if not integrate or self.volume.finish_integration():
+                break
+        if split:
+            add(self.volume.absorb_new_blocks())
+            add(self._record_integrate_and_predict(T, has_color, integrate=False, predict=True))
+        return stage_ms
+
+    def _record_integrate_and_predict(self, T: np.ndarray, has_color: bool, integrate: bool,
+                                      predict: bool = True) -> dict[str, float]:
         s, c = self._stream, self.config
         w, h = self.intrinsics.width, self.intrinsics.height
         T32 = T.astype(np.float32).ravel()
@@ -254,6 +266,10 @@ class KinectFusion:
         if integrate:
             self.volume.record_integrate(s, self._measure.native.raw_depth_m(), self._color if has_color else None,
                                          w, h, self._intr, T32, weighting)
+        if not predict:
+            s.submit()
+            s.wait()
+            return dict(s.stage_ms)
         level, measured = self._pred_level, self._measure.native
         if c.tracking == "model":
             hint = measured.raw_depth_m() if level == 0 else measured.depth(level)
@@ -315,8 +331,10 @@ class KinectFusion:
             consecutive = self._T_good is not None and self._since_good == 1
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
             result.integrated = result.state in ("initialised", "tracked")
-            stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m))
-            stage_ms.update(self._integrate_and_predict(T, has_color, result.integrated))
+            stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m,
+                                                     lambda: frame.depth_m))
+            for k, v in self._integrate_and_predict(T, has_color, result.integrated).items():
+                stage_ms[k] = stage_ms.get(k, 0.0) + v
             self.color_frames += int(has_color and result.integrated)
             if result.integrated and self.keyframes is not None and self.keyframes.is_novel(T):
                 self.keyframes.offer(frame.depth_m, T)  # the depth is read (and encoded) only here

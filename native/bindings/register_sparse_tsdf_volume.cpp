@@ -113,6 +113,7 @@ void register_sparse_tsdf_volume(py::module_& m) {
             py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true))
         .def_property_readonly("frame", &SparseTsdfVolume::frame)
         .def_property_readonly("headroom", &SparseTsdfVolume::headroom)
+        .def_property_readonly("max_new_per_frame", &SparseTsdfVolume::max_new_per_frame)
         .def(
             "download_blocks",
             [](SparseTsdfVolume& v, const Array<uint32_t>& slots) {
@@ -147,7 +148,17 @@ void register_sparse_tsdf_volume(py::module_& m) {
                 py::gil_scoped_release release;
                 return v.insert_blocks(d);
             },
-            py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true));
+            py::arg("keys"), py::arg("tsdf"), py::arg("color").none(true))
+        .def(
+            "write_voxels",
+            [](SparseTsdfVolume& v, const Array<uint32_t>& slots, const Array<uint32_t>& tsdf,
+               std::optional<Array<uint32_t>> color) {
+                std::vector<uint32_t> s = to_vector(slots), t = to_vector(tsdf),
+                                      c = color ? to_vector(*color) : std::vector<uint32_t>{};
+                py::gil_scoped_release release;
+                v.write_voxels(s, t, c);
+            },
+            py::arg("slots"), py::arg("tsdf"), py::arg("color").none(true));
 }
 
 }  // namespace vkf::bindings

@@ -428,35 +428,20 @@ bool BlockMap::write_blocks(const BlockData& blocks, uint32_t frame) {
         (desc_.color ? blocks.color.size() != blocks.tsdf.size() : !blocks.color.empty()))
         throw std::invalid_argument("write_blocks: keys, voxels and colours disagree");
     if (uint64_t(allocated_) + n > max_capacity() || !grow(allocated_ + static_cast<uint32_t>(n))) return false;
-    const uint64_t voxel_bytes = uint64_t(kBlockVoxels) * 4;
+    std::vector<uint32_t> slots(n);
+    for (size_t i = 0; i < n; ++i) slots[i] = allocated_ + static_cast<uint32_t>(i);
+    upload_voxels(slots, blocks.tsdf, blocks.color);
     const uint32_t batch = static_cast<uint32_t>(std::min<size_t>(kTransferBlocks, std::max<size_t>(n, 1)));
-    Buffer tsdf(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload voxels");
-    std::unique_ptr<Buffer> color;
-    if (desc_.color) color = std::make_unique<Buffer>(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload colour");
     Buffer keys(context_, uint64_t(batch) * kKeyBytes, MemoryKind::Upload, "block upload keys");
     std::vector<int32_t> padded(uint64_t(batch) * 4, 0);
     for (size_t first = 0; first < n; first += batch) {
         const size_t count = std::min<size_t>(batch, n - first);
-        tsdf.upload(blocks.tsdf.data() + first * kBlockVoxels, count * voxel_bytes);
-        if (color) color->upload(blocks.color.data() + first * kBlockVoxels, count * voxel_bytes);
         for (size_t i = 0; i < count; ++i)
             for (int a = 0; a < 3; ++a) padded[4 * i + a] = blocks.keys[3 * (first + i) + a];
         keys.upload(padded.data(), count * kKeyBytes);
         const uint32_t base = allocated_ + static_cast<uint32_t>(first);
         context_->run_now([&](VkCommandBuffer cmd) {
             after_earlier_work(cmd);
-            std::vector<std::vector<VkBufferCopy>> voxels(kMaxPages);
-            for (size_t i = 0; i < count; ++i) {
-                uint32_t s = base + static_cast<uint32_t>(i);
-                add_region(voxels[page_of(s)], i * voxel_bytes, voxel_offset(s), voxel_bytes);
-            }
-            for (uint32_t p = 0; p < kMaxPages; ++p) {
-                if (voxels[p].empty()) continue;
-                vkCmdCopyBuffer(cmd, tsdf.handle(), tsdf_pages_[p]->handle(), uint32_t(voxels[p].size()), voxels[p].data());
-                if (color)
-                    vkCmdCopyBuffer(cmd, color->handle(), color_pages_[p]->handle(), uint32_t(voxels[p].size()),
-                                    voxels[p].data());
-            }
             VkBufferCopy k{0, base * kKeyBytes, count * kKeyBytes};
             vkCmdCopyBuffer(cmd, keys.handle(), keys_->handle(), 1, &k);
             vkCmdFillBuffer(cmd, last_frame_->handle(), base * 4ull, count * 4, frame);
@@ -464,6 +449,46 @@ bool BlockMap::write_blocks(const BlockData& blocks, uint32_t frame) {
     }
     allocated_ += static_cast<uint32_t>(n);
     return true;
+}
+
+void BlockMap::write_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                            const std::vector<uint32_t>& color) {
+    if (tsdf.size() != slots.size() * kBlockVoxels || (desc_.color ? color.size() != tsdf.size() : !color.empty()))
+        throw std::invalid_argument("write_voxels: slots, voxels and colours disagree");
+    for (uint32_t s : slots)
+        if (s >= allocated_) throw std::invalid_argument("write_voxels: slots must be allocated slots");
+    upload_voxels(slots, tsdf, color);
+}
+
+void BlockMap::upload_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                             const std::vector<uint32_t>& color) {
+    const size_t n = slots.size();
+    const uint64_t voxel_bytes = uint64_t(kBlockVoxels) * 4;
+    const uint32_t batch = static_cast<uint32_t>(std::min<size_t>(kTransferBlocks, std::max<size_t>(n, 1)));
+    Buffer tsdf_stage(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload voxels");
+    std::unique_ptr<Buffer> color_stage;
+    if (desc_.color) color_stage = std::make_unique<Buffer>(context_, batch * voxel_bytes, MemoryKind::Upload, "block upload colour");
+    for (size_t first = 0; first < n; first += batch) {
+        const size_t count = std::min<size_t>(batch, n - first);
+        tsdf_stage.upload(tsdf.data() + first * kBlockVoxels, count * voxel_bytes);
+        if (color_stage) color_stage->upload(color.data() + first * kBlockVoxels, count * voxel_bytes);
+        context_->run_now([&](VkCommandBuffer cmd) {
+            after_earlier_work(cmd);
+            std::vector<std::vector<VkBufferCopy>> voxels(kMaxPages);
+            for (size_t i = 0; i < count; ++i) {
+                uint32_t s = slots[first + i];
+                add_region(voxels[page_of(s)], i * voxel_bytes, voxel_offset(s), voxel_bytes);
+            }
+            for (uint32_t p = 0; p < kMaxPages; ++p) {
+                if (voxels[p].empty()) continue;
+                vkCmdCopyBuffer(cmd, tsdf_stage.handle(), tsdf_pages_[p]->handle(), uint32_t(voxels[p].size()),
+                                voxels[p].data());
+                if (color_stage)
+                    vkCmdCopyBuffer(cmd, color_stage->handle(), color_pages_[p]->handle(), uint32_t(voxels[p].size()),
+                                    voxels[p].data());
+            }
+        });
+    }
 }
 
 template <typename T>

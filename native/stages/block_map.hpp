@@ -9,7 +9,8 @@
 // allows: with a budget the map never holds more device memory than it (a growth whose old and
 // new buffers together would not fit goes through host memory). Slots [0, allocated) hold
 // blocks; compact() removes blocks (the caller moves them to host memory) and write_blocks()
-// appends blocks, each followed by the caller's rebuild of the hash and the neighbourhood.
+// appends blocks, each followed by the caller's rebuild of the hash and the neighbourhood;
+// write_voxels() replaces the contents of allocated blocks in place.
 // The hash table has a fixed 2^19 entries (at most half full), each with the key of the block
 // claiming it during an allocation round (entry_keys).
 #pragma once
@@ -128,6 +129,10 @@ public:
     // Appends blocks at slots [allocated(), allocated() + n) (growing the pool; false, changing
     // nothing, when they do not fit), their last frame set to `frame`; the caller then links them.
     bool write_blocks(const BlockData& blocks, uint32_t frame);
+    // Replaces the voxels (and colours) of the blocks in `slots` (each < allocated(), distinct;
+    // 512 per block, in slot order); keys, hash and neighbourhood stay. Immediate.
+    void write_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                      const std::vector<uint32_t>& color);
 
     // Host access (waits): the block coordinates of slots [0, allocated()) (3 ints each), their
     // packed voxels (512 per block, slot order) and colours; upload replaces the whole map.
@@ -153,6 +158,8 @@ private:
     std::shared_ptr<Buffer> stats_, stats_readback_;
 
     void allocate(uint32_t blocks);
+    void upload_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                       const std::vector<uint32_t>& color);
     bool grow_in_place(uint32_t blocks);
     bool grow_through_host(uint32_t blocks);
     uint64_t growth_bytes(uint32_t blocks) const;

@@ -437,9 +437,15 @@ void SparseTsdfVolume::remove_blocks(const std::vector<uint32_t>& slots) {
 bool SparseTsdfVolume::insert_blocks(const BlockData& blocks) {
     if (pending_) throw std::logic_error("SparseTsdfVolume::insert_blocks while an integration awaits finish_integration()");
     const uint32_t first = map_->allocated();
-    if (!map_->write_blocks(blocks, frame_)) return false;
+    if (!map_->write_blocks(blocks, 2 * frame_)) return false;  // as requested in the last frame
     rebuild(first, false);
     return true;
+}
+
+void SparseTsdfVolume::write_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                                    const std::vector<uint32_t>& color) {
+    if (pending_) throw std::logic_error("SparseTsdfVolume::write_voxels while an integration awaits finish_integration()");
+    map_->write_voxels(slots, tsdf, color);
 }
 
 }  // namespace vkf

@@ -83,12 +83,17 @@ public:
     uint32_t frame() const { return frame_; }
     // Free slots the map keeps ahead of a frame: the most blocks a frame has allocated, >= 1024.
     uint32_t headroom() const;
+    // The most blocks one frame has allocated (the first view excepted).
+    uint32_t max_new_per_frame() const { return max_new_per_frame_; }
     // Removes the blocks in `slots` (distinct, each < allocated()): the others are moved down to
     // slots [0, allocated() - n) and the hash and neighbourhood rebuilt.
     void remove_blocks(const std::vector<uint32_t>& slots);
     // Adds blocks whose keys the map does not hold (the caller's promise) at the end of the pool,
-    // as seen in the current frame, and links them; false, changing nothing, when they do not fit.
+    // as requested in the last frame (last_frame 2 frame()), and links them; false, changing nothing, when they do not fit.
     bool insert_blocks(const BlockData& blocks);
+    // Replaces the voxels of allocated blocks (BlockMap::write_voxels; keys unchanged).
+    void write_voxels(const std::vector<uint32_t>& slots, const std::vector<uint32_t>& tsdf,
+                      const std::vector<uint32_t>& color);
 
 private:
     std::shared_ptr<Context> context_;

@@ -1,4 +1,4 @@
-"""vkfusion.maps.host_blocks.HostBlocks and vkfusion.maps.view.blocks_in_view (pure numpy)."""
+"""vkfusion.maps.host_blocks.HostBlocks and vkfusion.maps.view (blocks_in_view, DepthTiles): pure numpy."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from vkfusion.camera import Intrinsics
 from vkfusion.maps.host_blocks import KEY_RANGE, HostBlocks, pack_keys
 from vkfusion.maps.mesh_chunks import unpack
-from vkfusion.maps.view import blocks_in_view
+from vkfusion.maps.view import DepthTiles, blocks_in_view
 
 
 def blocks(n: int, seed: int = 0):
@@ -68,3 +68,69 @@ def test_blocks_in_view_follow_the_frustum_depth_and_margin():
     turn = np.diag([-1.0, 1.0, -1.0, 1.0])
     assert blocks_in_view(keys, voxel, INTR, turn, 2.0, 0.0).tolist() == [False, True, False, False]
     assert blocks_in_view(np.zeros((0, 3), np.int32), voxel, INTR, T, 2.0, 0.0).shape == (0,)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (17, 33), (48, 64), (93, 7)])
+def test_depth_tiles_give_the_deepest_valid_depth_over_any_tile_rectangle(shape):
+    rng = np.random.default_rng(shape[0])
+    depth = rng.uniform(0.3, 5.0, shape).astype(np.float32)
+    depth[rng.random(shape) < 0.3] = 0.0
+    tiles = DepthTiles(depth, tile_px=4)
+    th, tw = tiles.shape
+    assert (th, tw) == (-(-shape[0] // 4), -(-shape[1] // 4))
+    grid = np.zeros((th * 4, tw * 4), np.float32)
+    grid[:shape[0], :shape[1]] = depth
+    per_tile = grid.reshape(th, 4, tw, 4).max(axis=(1, 3))
+    y0, x0 = rng.integers(0, th, 200), rng.integers(0, tw, 200)
+    y1, x1 = np.minimum(y0 + rng.integers(0, th, 200), th - 1), np.minimum(x0 + rng.integers(0, tw, 200), tw - 1)
+    got = tiles.max_over(y0, y1, x0, x1)
+    for i in range(200):  # each rectangle grown by one tile, against the tiles' own maxima
+        want = per_tile[max(y0[i] - 1, 0):y1[i] + 2, max(x0[i] - 1, 0):x1[i] + 2].max()
+        assert got[i] == want
+
+
+def test_depth_tiles_of_an_all_invalid_image_hold_zero():
+    tiles = DepthTiles(np.zeros((5, 40), np.float32))
+    assert tiles.max_over(np.array([0]), np.array([0]), np.array([0]), np.array([2])).tolist() == [0.0]
+    with pytest.raises(ValueError, match="non-empty"):
+        DepthTiles(np.zeros((0, 4), np.float32))
+
+
+def test_blocks_behind_the_measured_wall_are_hidden_but_not_those_behind_its_doorway():
+    voxel, margin = 0.01, 0.04
+    depth = np.full((INTR.height, INTR.width), 1.0, np.float32)  # a wall 1 m ahead
+    depth[:, 40:] = 4.0  # a doorway on the right shows a wall 4 m away
+    tiles = DepthTiles(depth, tile_px=8)
+    at = lambda x, z: np.floor(np.array([x, 0.0, z]) / 0.08).astype(np.int32)  # noqa: E731
+    left, right = -0.3, 0.5  # camera x at 1 m seen left and right of the doorway edge (u = 40 at x 0.17 z)
+    keys = np.stack([at(left, 0.5), at(left, 1.0), at(left, 2.5), at(right * 2.5, 2.5), at(right * 4, 4.0)])
+    frustum = blocks_in_view(keys, voxel, INTR, np.eye(4), 5.0, margin)
+    assert frustum.all()
+    assert blocks_in_view(keys, voxel, INTR, np.eye(4), 5.0, margin, tiles).tolist() == [True, True, False, True, True]
+    holes = DepthTiles(np.where(depth > 2.0, 0.0, depth).astype(np.float32), tile_px=8)  # nothing measured there
+    assert blocks_in_view(keys, voxel, INTR, np.eye(4), 5.0, margin, holes).tolist() == [True, True, False, False, False]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_no_block_the_truncation_band_reaches_is_hidden(seed):
+    """Every block holding a point within `margin` of a valid pixel's ray between depth -
+    margin and depth + margin stays in view, whatever the depth image (rough, holed, mirrored)."""
+    rng = np.random.default_rng(seed)
+    intr = INTR if seed != 2 else Intrinsics(64, 48, 50.0, -50.0, 31.5, 23.5)
+    depth = rng.uniform(0.4, 3.0, (intr.height, intr.width)).astype(np.float32)
+    depth[rng.random(depth.shape) < 0.4] = 0.0
+    angle = rng.uniform(-0.5, 0.5)
+    T = np.eye(4)
+    T[:3, :3] = [[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]]
+    T[:3, 3] = rng.uniform(-1, 1, 3)
+    voxel, margin = 0.01, 0.04
+    v, u = np.nonzero(depth)
+    d = depth[v, u]
+    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(d)], axis=1)
+    s = rng.uniform(-margin, margin, (len(d), 1))
+    lateral = rng.uniform(-margin, margin, (len(d), 3)) / np.sqrt(3.0)
+    cam = rays * (d[:, None] + s) + lateral
+    world = cam @ T[:3, :3].T + T[:3, 3]
+    reached = np.unique(np.floor(world / (8 * voxel)).astype(np.int32), axis=0)
+    tiles = DepthTiles(depth, tile_px=8)
+    assert blocks_in_view(reached, voxel, intr, T, 3.0 + margin, margin, tiles).all()

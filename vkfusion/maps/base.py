@@ -113,10 +113,24 @@ class TSDFMap(ABC):
         be recorded again (the sparse map grew to fit the frame)."""
         return True
 
-    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> dict[str, float]:
+    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float,
+                     depth_m=None) -> dict[str, float]:
         """Before recording an integration or raycast from T_world_cam up to camera depth
-        max_depth_m: the sparse map brings back the blocks the view can reach from host memory
-        (and makes room); the dense map holds everything already. Returns ms spent per step."""
+        max_depth_m (depth_m: the view's measured depth image, or a callable giving it, when there
+        is one): the sparse map brings back the blocks the view can reach from host memory (and
+        makes room); the dense map holds everything already. Returns ms spent per step."""
+        return {}
+
+    @property
+    def absorbs_after_integration(self) -> bool:
+        """True when the coming integration must be followed by absorb_new_blocks() before the
+        map is read (the sparse map with blocks in host memory)."""
+        return False
+
+    def absorb_new_blocks(self) -> dict[str, float]:
+        """After an integration (finish_integration True) that followed prepare_view: folds the
+        stored copies of blocks it allocated afresh into them (vkfusion.maps.streaming). Returns
+        the ms spent ({"swap_in": ...} when it ran)."""
         return {}
 
     # -- GPU work ---------------------------------------------------------------------------
@@ -160,7 +174,7 @@ class TSDFMap(ABC):
         if weighting not in WEIGHTINGS:
             raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         rgba = None if color is None else pack_colors(check_color(color, intrinsics))
-        stage_ms = self.prepare_view(intrinsics, T, float(depth_m.max()))
+        stage_ms = self.prepare_view(intrinsics, T, float(depth_m.max()), depth_m)
         depth_buf, color_buf = self._input_buffers(intrinsics.width, intrinsics.height)
         depth_buf.upload(depth_m)
         use_color = rgba is not None and color_buf is not None
@@ -174,6 +188,8 @@ class TSDFMap(ABC):
                 stage_ms[k] = stage_ms.get(k, 0.0) + v
             if self.finish_integration():
                 break
+        for k, v in self.absorb_new_blocks().items():
+            stage_ms[k] = stage_ms.get(k, 0.0) + v
         self.last_stage_ms = stage_ms
 
     def _targets(self, cache: dict, kind, width: int, height: int):

@@ -202,15 +202,27 @@ class SparseTSDFVolume(TSDFMap):
         return out
 
     # -- streaming --------------------------------------------------------------------------
-    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> dict[str, float]:
+    def prepare_view(self, intrinsics, T_world_cam: np.ndarray, max_depth_m: float,
+                     depth_m=None) -> dict[str, float]:
         """Before integrating or raycasting from T_world_cam ((4, 4) camera-to-world) with
         `intrinsics` up to camera depth max_depth_m: brings back the blocks in host memory the view
         can reach, moving blocks out of view to host memory first when the budget needs room
-        (vkfusion.maps.streaming). Returns the ms spent ({"swap_out": ..., "swap_in": ...}, each
-        only when it ran)."""
-        self._streamer.prepare(intrinsics, np.asarray(T_world_cam, np.float64), float(max_depth_m))
+        (vkfusion.maps.streaming). depth_m: the depth image integrated from this view (and the
+        tracking raycast's hint), (H, W) metres with 0 = invalid, or a callable returning it (read
+        only when blocks may move); with it, blocks hidden behind the measured surface count as out
+        of view. None for a view without one (a raycast without a hint). Returns the ms spent
+        ({"swap_out": ..., "swap_in": ...}, each only when it ran)."""
+        self._streamer.prepare(intrinsics, np.asarray(T_world_cam, np.float64), float(max_depth_m), depth_m)
         self._peak_bytes = max(self._peak_bytes, self.memory_bytes)
         return dict(self._streamer.last_ms)
+
+    @property
+    def absorbs_after_integration(self) -> bool:
+        return len(self._streamer.host) > 0
+
+    def absorb_new_blocks(self) -> dict[str, float]:
+        spent_ms = self._streamer.absorb()
+        return {"swap_in": spent_ms} if spent_ms else {}
 
     # -- the pipeline side ------------------------------------------------------------------
     def record_integrate(self, stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting) -> None:

@@ -1,34 +1,48 @@
 """BlockStreamer: moves the sparse map's blocks between device and host memory between frames.
 
-Before each frame (SparseTSDFVolume.prepare_view) the blocks the view can reach
+Before each frame (SparseTSDFVolume.prepare_view) the streamer takes the view's reach
 (vkfusion.maps.view.blocks_in_view: the frustum to the depth limit, grown by VIEW_MARGIN: the
 world boxes block_request.comp bounds the truncation band's pieces by reach up to about
-2 sqrt(3) truncations beyond it) that wait in host memory come back to the device, where integration and the tracking raycast
-find them exactly as they left (bit for bit: the voxels are copied, the hash and neighbourhood
-rebuilt). When the pool, with those and the headroom a frame needs (the most blocks one frame has
-allocated, twice), would pass HIGH_WATER of the most blocks the device budget allows, the blocks out
-of view that were seen least recently move to host memory until the pool is down to LOW_WATER.
+2 sqrt(3) truncations beyond it; with the frame's depth image, less what is hidden behind the
+measured surface).
+- When the reach fits the budget, the blocks of it that wait in host memory come back to the
+  device, where integration and the tracking raycast find them exactly as they left (bit for bit:
+  the voxels are copied, the hash and neighbourhood rebuilt). When the pool, with those and the
+  headroom a frame needs (the most blocks one frame has allocated, twice), would pass HIGH_WATER of
+  the most blocks the device budget allows, the blocks out of reach that were seen least recently
+  move to host memory until the pool is down to LOW_WATER.
+- When it does not (fine voxels, deep views: counted in `budget_overflow_views`), nothing comes
+  back ahead of the frame; when the pool passes HIGH_WATER, the blocks the last frame did not
+  request move out, least recently requested first, those out of reach before those in it, down
+  to LOW_WATER. The blocks the frame's integration then allocates afresh while a copy waits in
+  host memory are merged with it right after the integration (`absorb`, before the tracking
+  raycast): the weighted mean of the stored voxel and the frame's observation, with the free-space
+  rule of tsdf_update.glsl, is what integrating into the stored block gives, up to the 16-bit
+  rounding of the observation. The raycast then misses only blocks near the surface that the frame
+  did not request.
 Blocks that hold no observation (every weight 0) are not kept: the map reads them as unobserved
 either way. Host memory grows with the observed surface; nothing is dropped while it lasts (when
 it runs out the blocks stay on the device, `host_memory_full` counts it, and the frames that then
 find the pool full drop blocks, counted as ever).
-Should a frame still allocate a block afresh while its copy waits in host memory (a view beyond
-the margin), the two are merged when the block next leaves (weighted TSDF average) and counted in
-`swap_conflicts`.
+A block found on the device and in host memory at once when it leaves (a frame integrated without
+`absorb`) is merged the same way and counted in `swap_conflicts`.
 """
 from __future__ import annotations
 
 import time
-from typing import Optional
+from collections import deque
+from typing import Callable, Optional, Union
 
 import numpy as np
 
 from ..camera import Intrinsics
 from .host_blocks import HostBlocks, pack_keys
-from .view import blocks_in_view
+from .view import DepthTiles, blocks_in_view
 
 HIGH_WATER = 0.9
 LOW_WATER = 0.6
+OVERFLOW_STEP = 0.1  # a view that overflows the budget frees at least this share of it when it evicts
+RECENT_FRAMES = 30  # the room kept for fresh blocks is twice the most of the last this many frames
 VIEW_MARGIN_TRUNCATIONS = 4.0  # the view's margin: this many truncations plus two voxels
 
 
@@ -48,44 +62,82 @@ class BlockStreamer:
         self.conflicts = 0  # blocks allocated afresh while their copy waited in host memory (merged)
         self.host_full = 0  # evictions refused because host memory ran out
         self.last_ms: dict[str, float] = {}
+        self._first_new = 0  # the first slot the coming integration allocates (absorb)
+        self._recent_new: deque[int] = deque(maxlen=RECENT_FRAMES)  # fresh blocks of the last integrations
+        self._last_absorbed = 0  # stored blocks the last integration brought back (absorb)
 
     def reset(self) -> None:
         self.host.clear()
         self.swapped_out = self.swapped_in = self.empty_released = self.overflow_views = self.conflicts = 0
         self.host_full = 0
         self.last_ms = {}
+        self._recent_new.clear()
+        self._last_absorbed = 0
 
-    def prepare(self, intrinsics: Intrinsics, T_world_cam: np.ndarray, max_depth_m: float) -> None:
+    def prepare(self, intrinsics: Intrinsics, T_world_cam: np.ndarray, max_depth_m: float,
+                depth_m: Union[None, np.ndarray, Callable[[], np.ndarray]] = None) -> None:
+        """depth_m: the view's (H, W) depth image in metres, 0 = invalid (or a callable giving it,
+        called only when host memory holds blocks or the pool needs room); None when the view has
+        no measured depth (the frustum test alone)."""
         m = self._native.map
-        cap = int(m.max_capacity)
+        cap, headroom = int(m.max_capacity), 2 * int(self._native.headroom)
         self.last_ms = {}
+        self._first_new = int(m.allocated)
+        if not len(self.host) and int(m.allocated) + headroom <= HIGH_WATER * cap:
+            return
+        view = _View(self._voxel_size_m, intrinsics, T_world_cam, max_depth_m, self._margin_m, depth_m)
+        keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
+        reach = view.reaches(keys)
         incoming = np.zeros((0, 3), np.int32)
         if len(self.host):
             held = self.host.keys()
-            incoming = held[blocks_in_view(held, self._voxel_size_m, intrinsics, T_world_cam, max_depth_m,
-                                           self._margin_m)]
-        headroom = 2 * int(self._native.headroom)
-        if int(m.allocated) + len(incoming) + headroom > HIGH_WATER * cap:
-            start = time.perf_counter()
-            self._evict(intrinsics, T_world_cam, max_depth_m, len(incoming), headroom, cap)
-            self.last_ms["swap_out"] = 1e3 * (time.perf_counter() - start)
-        if len(incoming):
-            start = time.perf_counter()
-            self._bring_back(incoming, cap, T_world_cam)
-            self.last_ms["swap_in"] = 1e3 * (time.perf_counter() - start)
+            incoming = held[view.reaches(held)]
+            incoming = incoming[~np.isin(pack_keys(incoming), pack_keys(keys))]
+        reserve = 2 * int(self._native.max_new_per_frame)  # room for the frame's new blocks
+        if int(reach.sum()) + len(incoming) + reserve <= cap:  # the reach fits
+            if len(keys) + len(incoming) + headroom > HIGH_WATER * cap:
+                out = np.flatnonzero(~reach)
+                self._timed("swap_out", self._evict, keys, out, int(LOW_WATER * cap) - len(incoming) - headroom)
+            if len(incoming):
+                self._timed("swap_in", self._bring_back, incoming, cap - reserve)
+        else:
+            self.overflow_views += 1
+            # room for two frames' fresh blocks and for as many stored ones as the last frame brought back
+            spare = 2 * max(self._recent_new, default=int(self._native.headroom)) + self._last_absorbed
+            if len(keys) + spare > HIGH_WATER * cap:
+                target = int((HIGH_WATER - OVERFLOW_STEP) * cap) - spare
+                self._timed("swap_out", self._evict_stale, keys, reach, target)
+            if depth_m is None and len(incoming):  # no integration follows: what is nearest, as fits
+                near = np.argsort(np.linalg.norm((incoming + 0.5) * 8 * self._voxel_size_m - T_world_cam[:3, 3],
+                                                 axis=1), kind="stable")
+                room = max(cap - int(m.allocated) - reserve, 0)
+                self._timed("swap_in", self._bring_back, incoming[near[:room]], cap - reserve)
+        self._first_new = int(m.allocated)
 
-    def _evict(self, intrinsics, T_world_cam, max_depth_m, incoming: int, headroom: int, cap: int) -> None:
-        m, native = self._native.map, self._native
-        keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
-        last = np.asarray(m.download_last_frame(), np.uint32)
-        out_of_view = np.flatnonzero(~blocks_in_view(keys, self._voxel_size_m, intrinsics, T_world_cam,
-                                                     max_depth_m, self._margin_m))
-        target = max(int(LOW_WATER * cap) - incoming - headroom, 0)
-        count = min(len(keys) - target, len(out_of_view))
+    def _timed(self, step: str, fn, *args) -> None:
+        start = time.perf_counter()
+        fn(*args)
+        self.last_ms[step] = self.last_ms.get(step, 0.0) + 1e3 * (time.perf_counter() - start)
+
+    def _evict_stale(self, keys: np.ndarray, reach: np.ndarray, target: int) -> None:
+        """Moves out blocks the last integration did not request: out of reach first, then least
+        recently requested first, until `target` are left (or none but the requested)."""
+        last = np.asarray(self._native.map.download_last_frame(), np.uint32)
+        stale = np.flatnonzero(last < 2 * np.uint32(self._native.frame))
+        order = np.lexsort((last[stale], reach[stale]))  # out of reach (False) first, then oldest
+        self._evict(keys, stale[order], target, ordered=True)
+
+    def _evict(self, keys: np.ndarray, candidates: np.ndarray, target: int, ordered: bool = False) -> None:
+        """Moves blocks among the slots `candidates` to host memory, least recently requested
+        first (or in the given order), until `target` blocks are left on the device."""
+        native = self._native
+        count = min(len(keys) - max(target, 0), len(candidates))
         if count <= 0:
             return
-        oldest = out_of_view[np.argsort(last[out_of_view], kind="stable")[:count]]
-        slots = np.sort(oldest).astype(np.uint32)
+        if not ordered:
+            last = np.asarray(native.map.download_last_frame(), np.uint32)
+            candidates = candidates[np.argsort(last[candidates], kind="stable")]
+        slots = np.sort(candidates[:count]).astype(np.uint32)
         out_keys, tsdf, color, _ = native.download_blocks(slots)
         observed = np.any(tsdf >> 16, axis=1)  # some voxel has a weight
         held = self.host.contains(out_keys)
@@ -106,17 +158,12 @@ class BlockStreamer:
         self.swapped_out += int(observed.sum())
         self.empty_released += int(len(slots) - observed.sum())
 
-    def _bring_back(self, incoming: np.ndarray, cap: int, T_world_cam: np.ndarray) -> None:
-        device = np.asarray(self._native.map.download_keys(), np.int32).reshape(-1, 3)
-        on_device = np.isin(pack_keys(incoming), pack_keys(device))
-        incoming = incoming[~on_device]  # a conflict: merged when the device copy leaves
-        room = cap - int(self._native.map.allocated)
-        if room < len(incoming):  # the budget cannot hold this view: the nearest fit, counted
-            self.overflow_views += 1
-            centres = (incoming + 0.5) * 8 * self._voxel_size_m
-            near = np.argsort(np.linalg.norm(centres - T_world_cam[:3, 3], axis=1), kind="stable")
-            incoming = incoming[near[:max(room, 0)]]
+    def _bring_back(self, incoming: np.ndarray, limit: int) -> None:
+        """Inserts the host blocks `incoming` (none on the device) when the pool stays within limit."""
         if len(incoming) == 0:
+            return
+        if int(self._native.map.allocated) + len(incoming) > limit:
+            self.overflow_views += 1
             return
         tsdf, color = self.host.take(incoming)
         if not self._native.insert_blocks(np.ascontiguousarray(incoming, np.int32), tsdf, color):
@@ -124,6 +171,31 @@ class BlockStreamer:
             self.overflow_views += 1
             return
         self.swapped_in += len(incoming)
+
+    def absorb(self) -> float:
+        """After an integration that followed prepare(): merges each block it allocated afresh
+        whose copy waits in host memory with that copy (see the module docstring). Returns the ms
+        spent."""
+        m, native = self._native.map, self._native
+        first, end = self._first_new, int(m.allocated)
+        self._last_absorbed = 0
+        if not len(self.host) or end <= first:
+            self._recent_new.append(max(end - first, 0))
+            return 0.0
+        start = time.perf_counter()
+        new_keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)[first:end]
+        held = np.flatnonzero(self.host.contains(new_keys))
+        if len(held):
+            slots = (first + held).astype(np.uint32)
+            _, fresh, fresh_color, _ = native.download_blocks(slots)
+            old, old_color = self.host.take(new_keys[held])
+            tsdf, color = merge_blocks(old, old_color, fresh, fresh_color, self._max_weight)
+            native.write_voxels(slots, np.ascontiguousarray(tsdf), None if color is None else np.ascontiguousarray(color))
+            self.swapped_in += len(held)
+        self._recent_new.append(end - first - len(held))
+        self._last_absorbed = len(held)
+        self._first_new = end
+        return 1e3 * (time.perf_counter() - start)
 
     def summary(self) -> dict:
         return {"map_host_bytes": self.host.nbytes, "swapped_out_blocks": len(self.host),
@@ -140,14 +212,44 @@ class BlockStreamer:
 
 def merge_blocks(tsdf_a: np.ndarray, color_a: Optional[np.ndarray], tsdf_b: np.ndarray,
                  color_b: Optional[np.ndarray], max_weight: float):
-    """Two packed versions of the same blocks ((N, 512) uint32 each) as one: per voxel the
-    weighted mean TSDF and the summed weight (capped), the colour of the heavier."""
+    """Two packed versions of the same blocks ((N, 512) uint32 each, colour RGBA8 with its weight
+    in alpha, or None) as one: a, the stored version, with b, observations made since, folded in as
+    tsdf_update.glsl would have: per voxel the weighted mean TSDF, the summed weight (capped), and
+    the colour's weighted mean; a free-space +1 in b leaves a voxel of a below
+    FREE_SPACE_MIN_TSDF as it was."""
+    from ..reference.tsdf import COLOR_WEIGHT_SCALE, FREE_SPACE_MIN_TSDF
     from ..voxel_grid import pack_voxels, unpack_voxels
 
     ta, wa = unpack_voxels(tsdf_a, max_weight)
     tb, wb = unpack_voxels(tsdf_b, max_weight)
+    wb = np.where((tb >= 1.0) & (ta < FREE_SPACE_MIN_TSDF), 0.0, wb)  # the free-space gate
     w = wa + wb
     t = np.where(w > 0, (ta * wa + tb * wb) / np.maximum(w, 1e-12), ta)
     merged = pack_voxels(t.astype(np.float32), np.minimum(w, max_weight).astype(np.float32), max_weight)
-    color = None if color_a is None else np.where(wa >= wb, color_a, color_b)
+    if color_a is None:
+        return merged.reshape(tsdf_a.shape), None
+    ca = color_a.view(np.uint8).reshape(*color_a.shape, 4).astype(np.float64)
+    cb = color_b.view(np.uint8).reshape(*color_b.shape, 4).astype(np.float64)
+    cwa, cwb = ca[..., 3:] / COLOR_WEIGHT_SCALE, cb[..., 3:] / COLOR_WEIGHT_SCALE
+    cw = cwa + cwb
+    rgb = np.where(cw > 0, (ca[..., :3] * cwa + cb[..., :3] * cwb) / np.maximum(cw, 1e-12), ca[..., :3])
+    cap = min(max_weight, 255.0 / COLOR_WEIGHT_SCALE)
+    alpha = np.minimum(cw, cap) * COLOR_WEIGHT_SCALE
+    rgba = np.concatenate([rgb, alpha], axis=-1)
+    color = np.clip(np.rint(rgba), 0, 255).astype(np.uint8).reshape(-1).view(np.uint32).reshape(color_a.shape)
     return merged.reshape(tsdf_a.shape), color
+
+
+class _View:
+    """One view's reach test (vkfusion.maps.view), the depth tiles built on first use."""
+
+    def __init__(self, voxel_size_m, intrinsics, T_world_cam, max_depth_m, margin_m, depth_m) -> None:
+        self._args = (voxel_size_m, intrinsics, T_world_cam, max_depth_m, margin_m)
+        self._depth_m = depth_m
+        self._tiles: Optional[DepthTiles] = None
+
+    def reaches(self, keys: np.ndarray) -> np.ndarray:
+        if self._tiles is None and self._depth_m is not None:
+            depth = self._depth_m() if callable(self._depth_m) else self._depth_m
+            self._tiles = DepthTiles(depth)
+        return blocks_in_view(keys, *self._args, depth_tiles=self._tiles)
