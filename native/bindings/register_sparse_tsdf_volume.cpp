@@ -114,6 +114,9 @@ void register_sparse_tsdf_volume(py::module_& m) {
         .def_property_readonly("frame", &SparseTsdfVolume::frame)
         .def_property_readonly("headroom", &SparseTsdfVolume::headroom)
         .def_property_readonly("max_new_per_frame", &SparseTsdfVolume::max_new_per_frame)
+        .def("set_caller_makes_room", &SparseTsdfVolume::set_caller_makes_room, py::arg("on"))
+        .def_property_readonly("room_needed", &SparseTsdfVolume::room_needed)
+        .def("drop_refused", &SparseTsdfVolume::drop_refused)
         .def(
             "download_blocks",
             [](SparseTsdfVolume& v, const Array<uint32_t>& slots) {

@@ -210,6 +210,7 @@ bool SparseTsdfVolume::finish_integration() {
     if (!pending_) throw std::logic_error("SparseTsdfVolume::finish_integration without an integration");
     pending_ = false;
     stats_ = map_->read_stats();
+    room_needed_ = 0;
     frame_new_ += stats_.new_blocks;
     bool retry = stats_.deferred_left > 0;
     if (stats_.deferred_full > 0) retry = map_->grow_deferred() || retry;  // the repeat makes them again
@@ -226,21 +227,34 @@ bool SparseTsdfVolume::finish_integration() {
             target = map_->capacity() + (target - map_->capacity()) / 2;
         if (grown) {
             retry = true;
+        } else if (caller_makes_room_) {
+            room_needed_ = static_cast<uint32_t>(std::min<uint64_t>(refused, map_->capacity()));
+            retry = true;  // the caller frees slots (or calls drop_refused) and repeats
         } else {
             dropped_ += refused;  // nothing more fits: those blocks stay unfused, reported
             retry = false;
         }
     }
     frame_complete_ = !retry;
+    if (frame_complete_) end_frame();
+    return frame_complete_;
+}
+
+void SparseTsdfVolume::end_frame() {
     // Requests a full deferred list dropped (counted on the GPU in STAT_DEFERRED_FULL): when no repeat
     // makes them again (the lists could not grow, or the pool is full and the frame ends here), they
     // stay unfused like the blocks the pool refused.
-    if (frame_complete_) dropped_ += stats_.deferred_full;
-    if (frame_complete_) {
-        if (frame_ > 1) max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);  // not the first view
-        grow_ahead();
-    }
-    return frame_complete_;
+    dropped_ += stats_.deferred_full;
+    if (frame_ > 1) max_new_per_frame_ = std::max(max_new_per_frame_, frame_new_);  // not the first view
+    grow_ahead();
+}
+
+void SparseTsdfVolume::drop_refused() {
+    if (pending_ || room_needed_ == 0) throw std::logic_error("SparseTsdfVolume::drop_refused without a refused frame");
+    dropped_ += room_needed_;
+    room_needed_ = 0;
+    frame_complete_ = true;
+    end_frame();
 }
 
 uint32_t SparseTsdfVolume::next_capacity(uint32_t needed) const {

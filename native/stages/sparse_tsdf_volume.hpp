@@ -49,6 +49,13 @@ public:
     // requested (or reported those that could not fit in dropped_blocks()); false when the map grew
     // and the same integration must be recorded again to fuse the blocks still missing.
     bool finish_integration();
+    // With caller_makes_room(true), a frame that finds the pool full and unable to grow does not
+    // drop the blocks it could not allocate: finish_integration() returns false with room_needed()
+    // > 0, and the caller frees slots (remove_blocks) before recording the integration again, or
+    // calls drop_refused() to count them as dropped and end the frame.
+    void set_caller_makes_room(bool on) { caller_makes_room_ = on; }
+    uint32_t room_needed() const { return room_needed_; }
+    void drop_refused();
     // Counters of the last finished integration submission.
     const IntegrationStats& last_stats() const { return stats_; }
     // Block requests dropped because the map could not grow: new blocks the pool refused, and
@@ -107,6 +114,8 @@ private:
     IntegrationStats stats_;
     uint32_t frame_ = 0;           // id of the frame being integrated (block_alloc.glsl last_frame)
     bool frame_complete_ = true;   // the next record_integrate starts a new frame
+    bool caller_makes_room_ = false;
+    uint32_t room_needed_ = 0;     // blocks the last round found no room for (caller_makes_room_)
     bool pending_ = false;         // an integration was recorded; finish_integration is due
     uint32_t frame_new_ = 0;       // blocks the current frame allocated so far
     uint32_t max_new_per_frame_ = 0;
@@ -121,6 +130,7 @@ private:
     const Buffer& tile_buffer(uint32_t width, uint32_t height);
     void grow_ahead();
     uint32_t next_capacity(uint32_t needed) const;
+    void end_frame();
     uint32_t pages() const;
 };
 

@@ -80,6 +80,7 @@ class SparseTSDFVolume(TSDFMap):
             raise ValueError(f"device_budget_bytes must be None or a positive integer, got {device_budget_bytes!r}")
         desc.device_budget_bytes = 0 if device_budget_bytes is None else int(device_budget_bytes)  # 0: none
         self._native = _native.SparseTsdfVolume(self._ctx, desc)
+        self._native.set_caller_makes_room(device_budget_bytes is not None)  # blocks stream rather than drop
         self._streamer = BlockStreamer(self._native, self._voxel_size_m, desc.truncation_m, desc.max_weight, desc.color)
         self._peak_bytes = self.memory_bytes
 
@@ -230,6 +231,10 @@ class SparseTSDFVolume(TSDFMap):
 
     def finish_integration(self) -> bool:
         done = bool(self._native.finish_integration())
+        if not done and self._native.room_needed:  # the budget is spent: blocks out of this frame leave
+            if not self._streamer.make_room(int(self._native.room_needed)):
+                self._native.drop_refused()
+                done = True
         self._peak_bytes = max(self._peak_bytes, self.memory_bytes)
         return done
 

@@ -62,7 +62,9 @@ class BlockStreamer:
         self.conflicts = 0  # blocks allocated afresh while their copy waited in host memory (merged)
         self.host_full = 0  # evictions refused because host memory ran out
         self.last_ms: dict[str, float] = {}
-        self._first_new = 0  # the first slot the coming integration allocates (absorb)
+        self._view: Optional[_View] = None  # the view of the last prepare()
+        self._allocated_before = 0  # blocks on the device when the coming integration starts
+        self._keys_before: Optional[np.ndarray] = None  # their sorted packed keys (absorb), when host memory holds blocks
         self._recent_new: deque[int] = deque(maxlen=RECENT_FRAMES)  # fresh blocks of the last integrations
         self._last_absorbed = 0  # stored blocks the last integration brought back (absorb)
 
@@ -82,16 +84,16 @@ class BlockStreamer:
         m = self._native.map
         cap, headroom = int(m.max_capacity), 2 * int(self._native.headroom)
         self.last_ms = {}
-        self._first_new = int(m.allocated)
+        self._view = _View(self._voxel_size_m, intrinsics, T_world_cam, max_depth_m, self._margin_m, depth_m)
+        self._allocated_before, self._keys_before = int(m.allocated), None
         if not len(self.host) and int(m.allocated) + headroom <= HIGH_WATER * cap:
             return
-        view = _View(self._voxel_size_m, intrinsics, T_world_cam, max_depth_m, self._margin_m, depth_m)
         keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
-        reach = view.reaches(keys)
+        reach = self._view.reaches(keys)
         incoming = np.zeros((0, 3), np.int32)
         if len(self.host):
             held = self.host.keys()
-            incoming = held[view.reaches(held)]
+            incoming = held[self._view.reaches(held)]
             incoming = incoming[~np.isin(pack_keys(incoming), pack_keys(keys))]
         reserve = 2 * int(self._native.max_new_per_frame)  # room for the frame's new blocks
         if int(reach.sum()) + len(incoming) + reserve <= cap:  # the reach fits
@@ -106,26 +108,43 @@ class BlockStreamer:
             spare = 2 * max(self._recent_new, default=int(self._native.headroom)) + self._last_absorbed
             if len(keys) + spare > HIGH_WATER * cap:
                 target = int((HIGH_WATER - OVERFLOW_STEP) * cap) - spare
-                self._timed("swap_out", self._evict_stale, keys, reach, target)
+                self._timed("swap_out", self._evict_in_order, keys, reach, target, 2 * self._native.frame + 2)
             if depth_m is None and len(incoming):  # no integration follows: what is nearest, as fits
                 near = np.argsort(np.linalg.norm((incoming + 0.5) * 8 * self._voxel_size_m - T_world_cam[:3, 3],
                                                  axis=1), kind="stable")
                 room = max(cap - int(m.allocated) - reserve, 0)
                 self._timed("swap_in", self._bring_back, incoming[near[:room]], cap - reserve)
-        self._first_new = int(m.allocated)
+        self._allocated_before = int(m.allocated)
+        if len(self.host):
+            self._keys_before = np.sort(pack_keys(np.asarray(m.download_keys(), np.int32).reshape(-1, 3)))
+
+    def make_room(self, needed: int) -> bool:
+        """During an integration that found the pool full (and the budget spent): moves blocks this
+        frame did not request to host memory, out of the view's reach first, then least recently
+        requested, `needed` and a step of OVERFLOW_STEP of the pool more. False when none could go
+        (every block is this frame's, or host memory is spent)."""
+        m = self._native.map
+        start = time.perf_counter()
+        keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
+        reach = self._view.reaches(keys) if self._view is not None else np.zeros(len(keys), bool)
+        want = int(needed) + 2 * max(self._recent_new, default=0) + int(OVERFLOW_STEP * int(m.max_capacity))
+        before = int(m.allocated)
+        self._evict_in_order(keys, reach, len(keys) - want, 2 * self._native.frame)
+        self.last_ms["swap_out"] = self.last_ms.get("swap_out", 0.0) + 1e3 * (time.perf_counter() - start)
+        return int(m.allocated) < before
 
     def _timed(self, step: str, fn, *args) -> None:
         start = time.perf_counter()
         fn(*args)
         self.last_ms[step] = self.last_ms.get(step, 0.0) + 1e3 * (time.perf_counter() - start)
 
-    def _evict_stale(self, keys: np.ndarray, reach: np.ndarray, target: int) -> None:
-        """Moves out blocks the last integration did not request: out of reach first, then least
-        recently requested first, until `target` are left (or none but the requested)."""
+    def _evict_in_order(self, keys: np.ndarray, reach: np.ndarray, target: int, requested_from: int) -> None:
+        """Moves out blocks last requested before `requested_from` (a last_frame value: 2 frame),
+        out of reach first, then least recently requested first, until `target` are left."""
         last = np.asarray(self._native.map.download_last_frame(), np.uint32)
-        stale = np.flatnonzero(last < 2 * np.uint32(self._native.frame))
-        order = np.lexsort((last[stale], reach[stale]))  # out of reach (False) first, then oldest
-        self._evict(keys, stale[order], target, ordered=True)
+        free = np.flatnonzero(last < np.uint32(requested_from))
+        order = np.lexsort((last[free], reach[free]))  # out of reach (False) first, then oldest
+        self._evict(keys, free[order], target, ordered=True)
 
     def _evict(self, keys: np.ndarray, candidates: np.ndarray, target: int, ordered: bool = False) -> None:
         """Moves blocks among the slots `candidates` to host memory, least recently requested
@@ -177,24 +196,26 @@ class BlockStreamer:
         whose copy waits in host memory with that copy (see the module docstring). Returns the ms
         spent."""
         m, native = self._native.map, self._native
-        first, end = self._first_new, int(m.allocated)
         self._last_absorbed = 0
-        if not len(self.host) or end <= first:
-            self._recent_new.append(max(end - first, 0))
+        if self._keys_before is None or not len(self.host):
+            self._recent_new.append(max(int(m.allocated) - self._allocated_before, 0))
             return 0.0
         start = time.perf_counter()
-        new_keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)[first:end]
-        held = np.flatnonzero(self.host.contains(new_keys))
+        keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
+        packed = pack_keys(keys)
+        at = np.minimum(np.searchsorted(self._keys_before, packed), max(len(self._keys_before) - 1, 0))
+        new = np.flatnonzero(self._keys_before[at] != packed) if len(self._keys_before) else np.arange(len(keys))
+        held = new[self.host.contains(keys[new])]
         if len(held):
-            slots = (first + held).astype(np.uint32)
+            slots = held.astype(np.uint32)
             _, fresh, fresh_color, _ = native.download_blocks(slots)
-            old, old_color = self.host.take(new_keys[held])
+            old, old_color = self.host.take(keys[held])
             tsdf, color = merge_blocks(old, old_color, fresh, fresh_color, self._max_weight)
             native.write_voxels(slots, np.ascontiguousarray(tsdf), None if color is None else np.ascontiguousarray(color))
             self.swapped_in += len(held)
-        self._recent_new.append(end - first - len(held))
+        self._recent_new.append(len(new) - len(held))
         self._last_absorbed = len(held)
-        self._first_new = end
+        self._keys_before = None
         return 1e3 * (time.perf_counter() - start)
 
     def summary(self) -> dict:

@@ -1,0 +1,123 @@
+"""Building-scale maps when one view reaches more blocks than the device budget holds
+(vkfusion.maps.streaming: the overflow path, issue #22's house at 5.86 mm).
+
+The corridor walk of test_map_streaming on 1 cm voxels reaches up to about 5300 stored blocks
+from one pose (the frustum to 3 m, less what is hidden behind the measured surface), while one
+frame's integration requests at most about 2700. A budget of 1.5 times the latter cannot hold the
+reach: nothing may come back ahead of such frames, the blocks the integration asks for come back
+folded into the blocks it allocates (absorb), and the map must equal the unbudgeted one up to the
+rounding of that fold. Through KinectFusion the fold happens between integration and the tracking
+raycast, and tracking must follow the unbudgeted run.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+from test_map_streaming import DEPTH_MAX_M, fuse, walk
+
+from vkfusion import FusionConfig, KinectFusion
+from vkfusion.loaders import SyntheticLoader
+from vkfusion.maps import SparseTSDFVolume
+from vkfusion.maps.view import DepthTiles, blocks_in_view
+from vkfusion.voxel_grid import unpack_voxels
+
+pytestmark = pytest.mark.e2e
+
+VOXEL_M = 0.01
+# Tolerances of the fold (merge_blocks): per voxel the TSDF may differ from integrating into the
+# stored block by the 16-bit rounding of the frame's observation (<= 1/2 step, divided by the summed
+# weight) plus the rounding of the result, a few steps of 1/32767 after many frames; the weight by
+# its 16-bit rounding; colour channels by the 8-bit rounding of each fold. A band observation within
+# 1/65534 of a truncation of +1 is stored as +1 and then reads as free space, which the free-space
+# gate may keep out of a stored voxel below 0.5 where integration would have averaged it in (and
+# the voxel's later updates then differ too): such voxels (20 of 10 million here) are allowed up to
+# ODD_SHARE of the observed ones.
+TSDF_TOL = 4.0 / 32767.0
+WEIGHT_TOL = 1e-3
+COLOR_TOL = 3
+ODD_SHARE = 1e-5
+
+
+@lru_cache(maxsize=1)
+def unbudgeted():
+    intrinsics, frames = walk()
+    vol = SparseTSDFVolume(VOXEL_M, color=True, initial_blocks=1024)
+    requested = 0
+    for f in frames:
+        fuse([f], intrinsics, vol)
+        requested = max(requested, vol.native.last_stats.visible)
+    return vol, requested
+
+
+def budget_bytes() -> int:
+    vol, requested = unbudgeted()
+    m = vol.native.map
+    return int(m.fixed_bytes + max(3 * requested // 2, 1024) * m.slot_bytes)
+
+
+@lru_cache(maxsize=1)
+def budgeted():
+    intrinsics, frames = walk()
+    peaks: list[int] = []
+    vol = fuse(frames, intrinsics, SparseTSDFVolume(VOXEL_M, color=True, initial_blocks=1024,
+                                                    device_budget_bytes=budget_bytes()), peaks)
+    return vol, peaks
+
+
+def test_some_views_reach_more_than_the_budget_holds():
+    vol, _ = unbudgeted()
+    intrinsics, frames = walk()
+    keys = vol.all_block_keys()
+    margin = 4 * vol.truncation_m + 2 * VOXEL_M  # streaming.VIEW_MARGIN_TRUNCATIONS
+    reach = max(int(blocks_in_view(keys, VOXEL_M, intrinsics, T, DEPTH_MAX_M, margin, DepthTiles(d)).sum())
+                for d, _, T in frames)
+    capacity = (budget_bytes() - vol.native.map.fixed_bytes) // vol.native.map.slot_bytes
+    assert reach > 1.2 * capacity
+
+
+def test_a_view_bigger_than_the_budget_fuses_as_without_one_up_to_rounding():
+    ref, _ = unbudgeted()
+    vol, peaks = budgeted()
+    s = vol.summary()
+    assert max(peaks) <= budget_bytes() and vol.peak_memory_bytes <= budget_bytes()
+    assert s["budget_overflow_views"] > 0 and s["swap_ins"] > 0 and s["swap_outs"] > 0
+    assert s["dropped_blocks"] == 0 and s["swap_conflicts"] == 0
+    keys = ref.all_block_keys()
+    t_ref, c_ref = ref.blocks(keys)
+    observed = np.any(t_ref >> 16, axis=1)
+    mine = vol.all_block_keys()
+    assert len(np.unique(mine, axis=0)) == len(mine)
+    assert set(map(tuple, mine)) >= set(map(tuple, keys[observed]))
+    t, c = vol.blocks(keys[observed])
+    tsdf_ref, w_ref = unpack_voxels(t_ref[observed], ref.max_weight)
+    tsdf, w = unpack_voxels(t, vol.max_weight)
+    seen = w_ref > 0
+    odd = np.abs(w - w_ref) > WEIGHT_TOL
+    assert odd.sum() <= ODD_SHARE * seen.sum()
+    same = seen & ~odd
+    assert np.abs(tsdf - tsdf_ref)[same].max() <= TSDF_TOL
+    rgb = lambda packed: packed.view(np.uint8).reshape(*packed.shape, 4)[..., :3].astype(int)  # noqa: E731
+    assert np.abs(rgb(c) - rgb(c_ref[observed]))[same].max() <= COLOR_TOL
+
+
+def _track(config):
+    loader = SyntheticLoader(n_frames=60, width=160, height=120, seed=4)
+    fusion = KinectFusion(loader.intrinsics, config)
+    results = [fusion.process(frame) for frame in loader]
+    return fusion, np.asarray([r.T_world_cam for r in results]), results
+
+
+def test_tracking_with_an_overflowing_budget_follows_the_unbudgeted_run():
+    config = FusionConfig(voxel_size_m=0.005)
+    ref, T_ref, _ = _track(config)
+    requested = ref.volume.native.last_stats.visible
+    m = ref.volume.native.map
+    budget_mb = (m.fixed_bytes + max(3 * requested // 2, 1024) * m.slot_bytes) / 2**20
+    fusion, T, results = _track(config.with_(map_budget_mb=budget_mb))
+    s = fusion.volume.summary()
+    assert all(r.tracked for r in results)
+    assert s["swap_ins"] > 0 and s["budget_overflow_views"] > 0 and s["dropped_blocks"] == 0
+    assert s["map_device_bytes_peak"] <= budget_mb * 2**20
+    assert np.abs(T[:, :3, 3] - T_ref[:, :3, 3]).max() < 1e-3
