@@ -120,7 +120,9 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
                      "--map-budget, a larger --voxel-size or a smaller --depth-max")
     if summary.get("budget_overflow_views"):
         found.append(f"{summary['budget_overflow_views']} views reached more stored blocks than the device budget "
-                     "holds; the farthest stayed in host memory for those frames (use a larger --map-budget)")
+                     "holds: those frames fetched from host memory only the blocks their integration asked for "
+                     "(merged, equal up to rounding), so their tracking raycast and renders missed stored blocks "
+                     "just beyond the measured surface (a larger --map-budget avoids it)")
     if summary.get("host_memory_full"):
         found.append("host memory ran out for the blocks leaving the device; they stayed there and later blocks "
                      "were refused (see dropped_blocks)")

@@ -251,8 +251,9 @@ class KinectFusion:
             add(self._record_integrate_and_predict(T, has_color, integrate, predict=not split))
             if not integrate or self.volume.finish_integration():
                 break
-        if split:
+        if integrate:
             add(self.volume.absorb_new_blocks())
+        if split:
             add(self._record_integrate_and_predict(T, has_color, integrate=False, predict=True))
         return stage_ms
 

@@ -130,7 +130,8 @@ class TSDFMap(ABC):
     def absorb_new_blocks(self) -> dict[str, float]:
         """After an integration (finish_integration True) that followed prepare_view: folds the
         stored copies of blocks it allocated afresh into them (vkfusion.maps.streaming). Returns
-        the ms spent ({"swap_in": ...} when it ran)."""
+        the ms spent ({"swap_in": ..., "swap_out": ...: room made during the integration}, each
+        only when it ran)."""
         return {}
 
     # -- GPU work ---------------------------------------------------------------------------

@@ -222,8 +222,7 @@ class SparseTSDFVolume(TSDFMap):
         return len(self._streamer.host) > 0
 
     def absorb_new_blocks(self) -> dict[str, float]:
-        spent_ms = self._streamer.absorb()
-        return {"swap_in": spent_ms} if spent_ms else {}
+        return self._streamer.absorb()
 
     # -- the pipeline side ------------------------------------------------------------------
     def record_integrate(self, stream, depth_m, color, width, height, intrinsics, T_world_cam, weighting) -> None:

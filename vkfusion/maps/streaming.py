@@ -12,14 +12,17 @@ measured surface).
   the most blocks the device budget allows, the blocks out of reach that were seen least recently
   move to host memory until the pool is down to LOW_WATER.
 - When it does not (fine voxels, deep views: counted in `budget_overflow_views`), nothing comes
-  back ahead of the frame; when the pool passes HIGH_WATER, the blocks the last frame did not
-  request move out, least recently requested first, those out of reach before those in it, down
-  to LOW_WATER. The blocks the frame's integration then allocates afresh while a copy waits in
-  host memory are merged with it right after the integration (`absorb`, before the tracking
-  raycast): the weighted mean of the stored voxel and the frame's observation, with the free-space
-  rule of tsdf_update.glsl, is what integrating into the stored block gives, up to the 16-bit
-  rounding of the observation. The raycast then misses only blocks near the surface that the frame
-  did not request.
+  back ahead of the frame. When the pool, with room for twice the most fresh blocks of the last
+  RECENT_FRAMES frames and the stored ones the last frame brought back, would pass HIGH_WATER,
+  blocks move out, those out of reach first, then the least recently requested, down to
+  HIGH_WATER - OVERFLOW_STEP less that room. Should the frame's integration still find the pool
+  full, `make_room` moves out blocks the frame has not requested and the integration is repeated
+  for the blocks still missing (only when none can leave are they dropped and counted). The blocks
+  the integration allocated afresh while a copy waits in host memory are then merged with it
+  (`absorb`, before the tracking raycast): the weighted mean of the stored voxel and the frame's
+  observation, with the free-space rule of tsdf_update.glsl, is what integrating into the stored
+  block gives, up to the 16-bit rounding of the observation. The raycast then misses only blocks
+  near the surface that the frame did not request.
 Blocks that hold no observation (every weight 0) are not kept: the map reads them as unobserved
 either way. Host memory grows with the observed surface; nothing is dropped while it lasts (when
 it runs out the blocks stay on the device, `host_memory_full` counts it, and the frames that then
@@ -67,6 +70,7 @@ class BlockStreamer:
         self._keys_before: Optional[np.ndarray] = None  # their sorted packed keys (absorb), when host memory holds blocks
         self._recent_new: deque[int] = deque(maxlen=RECENT_FRAMES)  # fresh blocks of the last integrations
         self._last_absorbed = 0  # stored blocks the last integration brought back (absorb)
+        self._room_ms = 0.0  # ms make_room spent during the coming integration
 
     def reset(self) -> None:
         self.host.clear()
@@ -85,7 +89,7 @@ class BlockStreamer:
         cap, headroom = int(m.max_capacity), 2 * int(self._native.headroom)
         self.last_ms = {}
         self._view = _View(self._voxel_size_m, intrinsics, T_world_cam, max_depth_m, self._margin_m, depth_m)
-        self._allocated_before, self._keys_before = int(m.allocated), None
+        self._allocated_before, self._keys_before, self._room_ms = int(m.allocated), None, 0.0
         if not len(self.host) and int(m.allocated) + headroom <= HIGH_WATER * cap:
             return
         keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
@@ -96,27 +100,36 @@ class BlockStreamer:
             incoming = held[self._view.reaches(held)]
             incoming = incoming[~np.isin(pack_keys(incoming), pack_keys(keys))]
         reserve = 2 * int(self._native.max_new_per_frame)  # room for the frame's new blocks
-        if int(reach.sum()) + len(incoming) + reserve <= cap:  # the reach fits
-            if len(keys) + len(incoming) + headroom > HIGH_WATER * cap:
-                out = np.flatnonzero(~reach)
-                self._timed("swap_out", self._evict, keys, out, int(LOW_WATER * cap) - len(incoming) - headroom)
-            if len(incoming):
-                self._timed("swap_in", self._bring_back, incoming, cap - reserve)
+        if int(reach.sum()) + len(incoming) + reserve <= cap:
+            self._prepare_reach(keys, reach, incoming, cap, headroom, reserve)
         else:
             self.overflow_views += 1
-            # room for two frames' fresh blocks and for as many stored ones as the last frame brought back
-            spare = 2 * max(self._recent_new, default=int(self._native.headroom)) + self._last_absorbed
-            if len(keys) + spare > HIGH_WATER * cap:
-                target = int((HIGH_WATER - OVERFLOW_STEP) * cap) - spare
-                self._timed("swap_out", self._evict_in_order, keys, reach, target, 2 * self._native.frame + 2)
-            if depth_m is None and len(incoming):  # no integration follows: what is nearest, as fits
-                near = np.argsort(np.linalg.norm((incoming + 0.5) * 8 * self._voxel_size_m - T_world_cam[:3, 3],
-                                                 axis=1), kind="stable")
-                room = max(cap - int(m.allocated) - reserve, 0)
-                self._timed("swap_in", self._bring_back, incoming[near[:room]], cap - reserve)
+            self._prepare_overflow(keys, reach, incoming, cap, reserve, T_world_cam, depth_m is None)
         self._allocated_before = int(m.allocated)
         if len(self.host):
             self._keys_before = np.sort(pack_keys(np.asarray(m.download_keys(), np.int32).reshape(-1, 3)))
+
+    def _prepare_reach(self, keys, reach, incoming, cap: int, headroom: int, reserve: int) -> None:
+        """The reach fits: room out of it, then every stored block of it back (exact)."""
+        if len(keys) + len(incoming) + headroom > HIGH_WATER * cap:
+            out = np.flatnonzero(~reach)
+            self._timed("swap_out", self._evict, keys, out, int(LOW_WATER * cap) - len(incoming) - headroom)
+        if len(incoming):
+            self._timed("swap_in", self._bring_back, incoming, cap - reserve)
+
+    def _prepare_overflow(self, keys, reach, incoming, cap: int, reserve: int, T_world_cam, no_depth: bool) -> None:
+        """The reach does not fit: room for the frame; stored blocks come back only through absorb
+        (or, for a view without depth that no integration follows, the nearest that fit)."""
+        # room for two frames' fresh blocks and for as many stored ones as the last frame brought back
+        spare = 2 * max(self._recent_new, default=int(self._native.headroom)) + self._last_absorbed
+        if len(keys) + spare > HIGH_WATER * cap:
+            target = int((HIGH_WATER - OVERFLOW_STEP) * cap) - spare
+            self._timed("swap_out", self._evict_in_order, keys, reach, target, 2 * self._native.frame + 2)
+        if no_depth and len(incoming):
+            centres = (incoming + 0.5) * 8 * self._voxel_size_m
+            near = np.argsort(np.linalg.norm(centres - T_world_cam[:3, 3], axis=1), kind="stable")
+            room = max(cap - int(self._native.map.allocated) - reserve, 0)
+            self._timed("swap_in", self._bring_back, incoming[near[:room]], cap - reserve)
 
     def make_room(self, needed: int) -> bool:
         """During an integration that found the pool full (and the budget spent): moves blocks this
@@ -130,7 +143,7 @@ class BlockStreamer:
         want = int(needed) + 2 * max(self._recent_new, default=0) + int(OVERFLOW_STEP * int(m.max_capacity))
         before = int(m.allocated)
         self._evict_in_order(keys, reach, len(keys) - want, 2 * self._native.frame)
-        self.last_ms["swap_out"] = self.last_ms.get("swap_out", 0.0) + 1e3 * (time.perf_counter() - start)
+        self._room_ms += 1e3 * (time.perf_counter() - start)
         return int(m.allocated) < before
 
     def _timed(self, step: str, fn, *args) -> None:
@@ -191,15 +204,18 @@ class BlockStreamer:
             return
         self.swapped_in += len(incoming)
 
-    def absorb(self) -> float:
+    def absorb(self) -> dict[str, float]:
         """After an integration that followed prepare(): merges each block it allocated afresh
         whose copy waits in host memory with that copy (see the module docstring). Returns the ms
-        spent."""
+        spent on it ("swap_in") and on make_room during the integration ("swap_out"), each only
+        when it ran."""
+        spent = {"swap_out": self._room_ms} if self._room_ms else {}
+        self._room_ms = 0.0
         m, native = self._native.map, self._native
         self._last_absorbed = 0
         if self._keys_before is None or not len(self.host):
             self._recent_new.append(max(int(m.allocated) - self._allocated_before, 0))
-            return 0.0
+            return spent
         start = time.perf_counter()
         keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
         packed = pack_keys(keys)
@@ -216,7 +232,8 @@ class BlockStreamer:
         self._recent_new.append(len(new) - len(held))
         self._last_absorbed = len(held)
         self._keys_before = None
-        return 1e3 * (time.perf_counter() - start)
+        spent["swap_in"] = 1e3 * (time.perf_counter() - start)
+        return spent
 
     def summary(self) -> dict:
         return {"map_host_bytes": self.host.nbytes, "swapped_out_blocks": len(self.host),
