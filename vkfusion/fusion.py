@@ -267,16 +267,12 @@ class KinectFusion:
         if integrate:
             self.volume.record_integrate(s, self._measure.native.raw_depth_m(), self._color if has_color else None,
                                          w, h, self._intr, T32, weighting)
-        if not predict:
-            s.submit()
-            s.wait()
-            return dict(s.stage_ms)
         level, measured = self._pred_level, self._measure.native
-        if c.tracking == "model":
+        if predict and c.tracking == "model":
             hint = measured.raw_depth_m() if level == 0 else measured.depth(level)
             self.volume.record_raycast(s, self._model, self._pred_intr, T32, c.depth_min_m, np.inf, hint,
                                        self._hint_window_m)
-        else:
+        elif predict:
             s.begin_stage("copy_live_maps")
             s.copy(measured.vertex_map(level), self._prev_v, self._prev_v.size)
             s.copy(measured.normal_map(level), self._prev_n, self._prev_n.size)

@@ -62,13 +62,18 @@ def budget_bytes() -> int:
     return int(m.fixed_bytes + blocks * m.slot_bytes)
 
 
-@lru_cache(maxsize=1)
-def budgeted():
+def fuse_under_budget(voxel_m: float, budget: int):
+    """(volume, device bytes after each frame): the walk fused under `budget` bytes."""
     intrinsics, frames = walk()
     peaks: list[int] = []
-    vol = fuse(frames, intrinsics, SparseTSDFVolume(VOXEL_M, color=True, initial_blocks=1024,
-                                                    device_budget_bytes=budget_bytes()), peaks)
+    vol = fuse(frames, intrinsics, SparseTSDFVolume(voxel_m, color=True, initial_blocks=1024,
+                                                    device_budget_bytes=budget), peaks)
     return vol, peaks
+
+
+@lru_cache(maxsize=1)
+def budgeted():
+    return fuse_under_budget(VOXEL_M, budget_bytes())
 
 
 def test_the_walk_needs_several_budgets():

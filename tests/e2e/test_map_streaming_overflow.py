@@ -15,11 +15,12 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
-from test_map_streaming import DEPTH_MAX_M, fuse, walk
+from test_map_streaming import DEPTH_MAX_M, fuse, fuse_under_budget, walk
 
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.loaders import SyntheticLoader
 from vkfusion.maps import SparseTSDFVolume
+from vkfusion.maps.streaming import VIEW_MARGIN_TRUNCATIONS
 from vkfusion.maps.view import DepthTiles, blocks_in_view
 from vkfusion.voxel_grid import unpack_voxels
 
@@ -59,18 +60,14 @@ def budget_bytes() -> int:
 
 @lru_cache(maxsize=1)
 def budgeted():
-    intrinsics, frames = walk()
-    peaks: list[int] = []
-    vol = fuse(frames, intrinsics, SparseTSDFVolume(VOXEL_M, color=True, initial_blocks=1024,
-                                                    device_budget_bytes=budget_bytes()), peaks)
-    return vol, peaks
+    return fuse_under_budget(VOXEL_M, budget_bytes())
 
 
 def test_some_views_reach_more_than_the_budget_holds():
     vol, _ = unbudgeted()
     intrinsics, frames = walk()
     keys = vol.all_block_keys()
-    margin = 4 * vol.truncation_m + 2 * VOXEL_M  # streaming.VIEW_MARGIN_TRUNCATIONS
+    margin = VIEW_MARGIN_TRUNCATIONS * vol.truncation_m + 2 * VOXEL_M
     reach = max(int(blocks_in_view(keys, VOXEL_M, intrinsics, T, DEPTH_MAX_M, margin, DepthTiles(d)).sum())
                 for d, _, T in frames)
     capacity = (budget_bytes() - vol.native.map.fixed_bytes) // vol.native.map.slot_bytes

@@ -39,7 +39,7 @@ from typing import Callable, Optional, Union
 import numpy as np
 
 from ..camera import Intrinsics
-from .host_blocks import HostBlocks, pack_keys
+from .host_blocks import HostBlocks, lookup, pack_keys
 from .view import DepthTiles, blocks_in_view
 
 HIGH_WATER = 0.9
@@ -67,7 +67,7 @@ class BlockStreamer:
         self.last_ms: dict[str, float] = {}
         self._view: Optional[_View] = None  # the view of the last prepare()
         self._allocated_before = 0  # blocks on the device when the coming integration starts
-        self._keys_before: Optional[np.ndarray] = None  # their sorted packed keys (absorb), when host memory holds blocks
+        self._keys_before: Optional[np.ndarray] = None  # their keys (absorb), when host memory holds blocks
         self._recent_new: deque[int] = deque(maxlen=RECENT_FRAMES)  # fresh blocks of the last integrations
         self._last_absorbed = 0  # stored blocks the last integration brought back (absorb)
         self._room_ms = 0.0  # ms make_room spent during the coming integration
@@ -107,7 +107,8 @@ class BlockStreamer:
             self._prepare_overflow(keys, reach, incoming, cap, reserve, T_world_cam, depth_m is None)
         self._allocated_before = int(m.allocated)
         if len(self.host):
-            self._keys_before = np.sort(pack_keys(np.asarray(m.download_keys(), np.int32).reshape(-1, 3)))
+            moved = self.last_ms.keys() & {"swap_out", "swap_in"}
+            self._keys_before = np.asarray(m.download_keys(), np.int32).reshape(-1, 3) if moved else keys
 
     def _prepare_reach(self, keys, reach, incoming, cap: int, headroom: int, reserve: int) -> None:
         """The reach fits: room out of it, then every stored block of it back (exact)."""
@@ -218,9 +219,7 @@ class BlockStreamer:
             return spent
         start = time.perf_counter()
         keys = np.asarray(m.download_keys(), np.int32).reshape(-1, 3)
-        packed = pack_keys(keys)
-        at = np.minimum(np.searchsorted(self._keys_before, packed), max(len(self._keys_before) - 1, 0))
-        new = np.flatnonzero(self._keys_before[at] != packed) if len(self._keys_before) else np.arange(len(keys))
+        new = np.flatnonzero(lookup(self._keys_before, keys) < 0)
         held = new[self.host.contains(keys[new])]
         if len(held):
             slots = held.astype(np.uint32)
