@@ -4,6 +4,7 @@
 // Bindings: 0 out (uint[X*Y*Z], x fastest), 1 table, 2 keys, 3..6 pool pages (TSDF or colour).
 // Push constants: ivec4 origin (world voxel index of output voxel 0, 0); uvec4 box (X, Y, Z,
 //   table_mask); uvec4 fill (empty, 0, 0, 0) (48 bytes).
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT, SLAB_SHIFT).
 // Local size: 64, one invocation per output voxel.
 // Reference: vkfusion.reference.sparse_tsdf.region
 #version 450

@@ -12,6 +12,8 @@
 // Push constants: vec4 eye_near (eye_m xyz, near_m); vec4 light_far (direction towards the
 //   light xyz, far_m); uvec4 size_mode (W, H, mode, headlight) (48 bytes). headlight: light from
 //   the eye.
+// Specialisation constants: 0 slab / page count, 2 slab / page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT,
+//   SLAB_SHIFT).
 // Local size: 64 x 1 x 1, one invocation per pixel.
 // Reference: vkfusion.reference.raycast.shade (the image), vkfusion.reference.raycast.window_depth
 //   (the GL depth).

@@ -7,6 +7,7 @@
 // Bindings: 0 keys (ivec4[]), 1 neighbors (uint[27 N]), 2..5 TSDF pool pages, 6 rows (uint[64 N],
 //   written), 7 cells (uint[64 N], written), 8 case table (mc_table_buffer.glsl).
 // Push constants: sparse_mc.glsl Push (32 bytes).
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT, SLAB_SHIFT).
 // Local size: 64, one workgroup per block at a time (grid stride over the slots), one invocation
 // per row.
 // Reference: vkfusion.reference.marching_cubes.marching_cubes over the same voxels as a box

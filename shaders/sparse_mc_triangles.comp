@@ -7,6 +7,7 @@
 //   7 cells (uint[64 N]), 8 counts (uvec2[N]: scanned first indices), 9 row_first (uint[64 N]),
 //   10 triangles (uint[3 F], written), 11 case table (mc_table_buffer.glsl).
 // Push constants: sparse_mc.glsl Push (32 bytes).
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT, SLAB_SHIFT).
 // Local size: 64, one workgroup per block at a time, one invocation per row.
 // Reference: vkfusion.reference.marching_cubes.marching_cubes over the same voxels as a box
 //   (vkfusion.reference.sparse_tsdf.to_dense); tests/shaders/test_sparse_marching_cubes.py compares

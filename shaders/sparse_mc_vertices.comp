@@ -8,6 +8,7 @@
 //   scanned first indices), 12 row_first (uint[64 N], written), 13 positions (float[3 V]),
 //   14 normals (float[3 V]), 15 colours (uint[V], written when has_color).
 // Push constants: sparse_mc.glsl Push (32 bytes).
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT, SLAB_SHIFT).
 // Local size: 64, one workgroup per block at a time, one invocation per row.
 // Reference: vkfusion.reference.marching_cubes.marching_cubes over the same voxels as a box
 //   (vkfusion.reference.sparse_tsdf.to_dense); tests/shaders/test_sparse_marching_cubes.py compares

@@ -18,6 +18,7 @@
 // Push constants: mat4 T_world_cam; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, truncation_m,
 //   min_depth_m, max_depth_m); uvec4 image (W | H << 16, table_mask, flags, tiles_x); float
 //   hint_window_m; 3 x pad (128 bytes). flags: 1 = use the hint, 2 = use the range image.
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT, SLAB_SHIFT).
 // Local size: 8 x 8 x 1, one invocation per pixel.
 // Reference: vkfusion.reference.sparse_tsdf.raycast
 #version 450

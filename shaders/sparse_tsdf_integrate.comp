@@ -9,8 +9,8 @@
 //   (tsdf_voxel.glsl slabs; pool index = slot * 512 + local index, block_map.glsl).
 // Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, truncation_m,
 //   max_weight, 0); uvec4 image (W, H, 0, 0) (112 bytes).
-// Specialisation constants: 0 page count (tsdf_voxel.glsl slabs), 1 INTEGRATE_FLAGS
-//   (tsdf_update.glsl FLAG_*).
+// Specialisation constants: 0 page count, 2 page shift (tsdf_voxel.glsl TSDF_SLAB_COUNT,
+//   SLAB_SHIFT), 1 INTEGRATE_FLAGS (tsdf_update.glsl FLAG_*).
 // Local size: 8 x 8 x 1, one workgroup per block at a time.
 // Reference: vkfusion.reference.sparse_tsdf.integrate
 #version 450

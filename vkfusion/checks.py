@@ -118,6 +118,12 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
                      f"{summary['dropped_blocks']} block requests were refused and those parts of the scene "
                      "were not fused: one view needed more blocks than the device holds; use a larger "
                      "--map-budget, a larger --voxel-size or a smaller --depth-max")
+    budget, capacity = summary.get("map_budget_bytes"), summary.get("map_capacity_bytes")
+    pages_bound = summary.get("block_capacity") == 4 * summary.get("page_blocks", 0)
+    if budget and capacity and pages_bound and capacity < 0.99 * budget and summary.get("swap_outs"):
+        found.append(f"the map streamed at {capacity / 2**20:.0f} MiB, below its {budget / 2**20:.0f} MiB budget: "
+                     f"this device's buffers hold 4 pool pages of {summary['page_blocks']} blocks "
+                     f"({summary['block_capacity']} blocks; maxStorageBufferRange)")
     if summary.get("budget_overflow_views"):
         found.append(f"{summary['budget_overflow_views']} views reached more stored blocks than the device budget "
                      "holds: those frames fetched from host memory only the blocks their integration asked for "

@@ -120,7 +120,8 @@ def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map-budget", type=float, default=None, metavar="MB",
                    help=f"sparse map: the most device memory (MiB) the map may hold; blocks out of view move to "
                         f"host memory and back (default: {DEFAULT_MAP_BUDGET_SHARE:g} of the device's device-local "
-                        f"memory, at most {DEFAULT_MAP_BUDGET_CAP_MB} MiB)")
+                        f"memory, at most {DEFAULT_MAP_BUDGET_CAP_MB} MiB; the map also holds at most 4 pages of "
+                        f"one storage buffer each, which a warning names when it binds)")
     p.add_argument("--truncation", type=float, default=None,
                    help=f"TSDF truncation in metres (default {TRUNCATION_VOXELS:g} voxels, at least "
                         f"{MIN_TRUNCATION_M * 100:g} cm)")

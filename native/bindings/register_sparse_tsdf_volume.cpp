@@ -26,7 +26,8 @@ void register_block_map(py::module_& m) {
         .def_readwrite("max_blocks", &SparseDesc::max_blocks)
         .def_readwrite("initial_blocks", &SparseDesc::initial_blocks)
         .def_readwrite("max_deferred", &SparseDesc::max_deferred)
-        .def_readwrite("device_budget_bytes", &SparseDesc::device_budget_bytes);
+        .def_readwrite("device_budget_bytes", &SparseDesc::device_budget_bytes)
+        .def_readwrite("page_blocks", &SparseDesc::page_blocks);
     py::class_<IntegrationStats>(m, "IntegrationStats")
         .def_readonly("allocated", &IntegrationStats::allocated)
         .def_readonly("visible", &IntegrationStats::visible)
@@ -39,18 +40,19 @@ void register_block_map(py::module_& m) {
         .def_property_readonly("desc", &BlockMap::desc)
         .def_property_readonly("capacity", &BlockMap::capacity)
         .def_property_readonly("page_count", &BlockMap::page_count)
+        .def_property_readonly("page_blocks", &BlockMap::page_blocks)
         .def_property_readonly("max_capacity", &BlockMap::max_capacity)
         .def_property_readonly("allocated", &BlockMap::allocated)
         .def_property_readonly("memory_bytes", &BlockMap::memory_bytes)
         .def_property_readonly("slot_bytes", &BlockMap::slot_bytes)
         .def_property_readonly("fixed_bytes", &BlockMap::fixed_bytes)
         .def("download_last_frame", [](const BlockMap& b) { return rows(b.download_last_frame(), 1); })
-        .def_readonly_static("table_entries", &BlockMap::kTableEntries)
+        .def_property_readonly("table_entries", &BlockMap::table_entries)
         .def("download_keys", [](const BlockMap& b) { return rows(b.download_keys(), 3); })
         .def("download_tsdf", [](const BlockMap& b) { return rows(b.download_tsdf(), BlockMap::kBlockVoxels); })
         .def("download_color", [](const BlockMap& b) { return rows(b.download_color(), BlockMap::kBlockVoxels); })
         .def("download_table", [](const BlockMap& b) {
-            std::vector<uint32_t> t(BlockMap::kTableEntries);
+            std::vector<uint32_t> t(b.table_entries());
             b.table().download(t.data(), t.size() * 4);
             return rows(std::move(t), 1);
         })

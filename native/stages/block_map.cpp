@@ -36,8 +36,6 @@ void validate(const SparseDesc& d) {
     if (d.initial_blocks == 0) throw std::invalid_argument("initial_blocks must be >= 1");
 }
 
-uint32_t page_of(uint32_t slot) { return slot / BlockMap::kPageBlocks; }
-
 // Appends the copy of `count` consecutive units from src_offset to dst_offset, merged into the
 // last region when both ends continue it (few regions: the validation layer checks them pairwise).
 void add_region(std::vector<VkBufferCopy>& regions, uint64_t src_offset, uint64_t dst_offset, uint64_t bytes) {
@@ -50,7 +48,6 @@ void add_region(std::vector<VkBufferCopy>& regions, uint64_t src_offset, uint64_
     }
     regions.push_back({src_offset, dst_offset, bytes});
 }
-uint64_t voxel_offset(uint32_t slot) { return uint64_t(slot % BlockMap::kPageBlocks) * BlockMap::kBlockVoxels * 4; }
 
 std::shared_ptr<Buffer> device(const std::shared_ptr<Context>& c, uint64_t bytes, const std::string& label) {
     return std::make_shared<Buffer>(c, std::max<uint64_t>(bytes, 16), MemoryKind::Device, label);
@@ -77,16 +74,41 @@ void fill_then_copy(VkCommandBuffer cmd, const Buffer& dst, uint32_t value, cons
     vkCmdCopyBuffer(cmd, src->handle(), dst.handle(), 1, &region);
 }
 
-uint32_t page_blocks(uint32_t capacity, uint32_t page) {
-    uint64_t first = uint64_t(page) * BlockMap::kPageBlocks;
-    return capacity > first ? static_cast<uint32_t>(std::min<uint64_t>(BlockMap::kPageBlocks, capacity - first)) : 0;
+uint32_t log2_exact(uint32_t v) {
+    uint32_t shift = 0;
+    while ((1u << shift) < v) ++shift;
+    return shift;
 }
 
 }  // namespace
 
+uint32_t BlockMap::device_page_blocks(const Context& context) {
+    const DeviceInfo& d = context.selected();
+    uint64_t bytes = d.max_storage_buffer_range;
+    if (d.max_memory_allocation_size) bytes = std::min(bytes, d.max_memory_allocation_size);
+    uint64_t blocks = bytes / (uint64_t(kBlockVoxels) * 4);
+    uint32_t page = 1;
+    while (uint64_t(page) * 2 <= blocks) page *= 2;
+    return page;
+}
+
+uint32_t BlockMap::blocks_in_page(uint32_t capacity, uint32_t page) const {
+    uint64_t first = uint64_t(page) * page_blocks_;
+    return capacity > first ? static_cast<uint32_t>(std::min<uint64_t>(page_blocks_, capacity - first)) : 0;
+}
+
 BlockMap::BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc)
     : context_(std::move(context)), desc_(desc) {
     validate(desc_);
+    const uint32_t largest = device_page_blocks(*context_);
+    page_blocks_ = desc_.page_blocks ? desc_.page_blocks : largest;
+    if ((page_blocks_ & (page_blocks_ - 1)) != 0 || page_blocks_ > largest)
+        throw std::invalid_argument("page_blocks must be a power of two of at most " + std::to_string(largest) +
+                                    " blocks (one buffer on this device), not " + std::to_string(page_blocks_));
+    page_shift_ = log2_exact(page_blocks_ * kBlockVoxels);
+    // At most half full at max_capacity(), which the table's own bytes lower: one step settles it.
+    const uint32_t table = 1u << log2_exact(std::max(kMinTableEntries, 2 * max_capacity()));
+    table_entries_ = std::max(table_entries_, table);
     deferred_capacity_ = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
     const uint32_t least = desc_.max_blocks ? std::min(kMinBudgetBlocks, desc_.max_blocks) : kMinBudgetBlocks;
     if (desc_.device_budget_bytes && max_capacity() < least) {
@@ -101,7 +123,7 @@ BlockMap::BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc)
 BlockMap::~BlockMap() = default;
 
 uint32_t BlockMap::max_capacity() const {
-    uint64_t cap = uint64_t(kMaxPages) * kPageBlocks;
+    uint64_t cap = uint64_t(kMaxPages) * page_blocks_;
     if (desc_.max_blocks) cap = std::min<uint64_t>(cap, desc_.max_blocks);
     if (desc_.device_budget_bytes) {
         uint64_t fixed = fixed_bytes();
@@ -118,7 +140,7 @@ uint64_t BlockMap::slot_bytes() const {
 uint64_t BlockMap::fixed_bytes() const {
     // hash table and entry keys, the two deferred lists at their first size, stats and readback
     uint32_t deferred = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
-    return uint64_t(kTableEntries) * (4 + kKeyBytes) + 2 * uint64_t(deferred) * 16 + 2 * kStats * 4;
+    return uint64_t(table_entries_) * (4 + kKeyBytes) + 2 * uint64_t(deferred) * 16 + 2 * kStats * 4;
 }
 
 uint64_t BlockMap::memory_bytes() const {
@@ -146,7 +168,7 @@ void BlockMap::resize_pages(std::vector<std::shared_ptr<Buffer>>& pages, uint32_
     std::vector<std::shared_ptr<Buffer>> grown;
     std::vector<std::function<void(VkCommandBuffer)>> copies;
     for (uint32_t p = 0; p < kMaxPages; ++p) {
-        uint32_t n = page_blocks(blocks, p);
+        uint32_t n = blocks_in_page(blocks, p);
         if (n == 0) break;
         const Buffer* old = p < pages.size() ? pages[p].get() : nullptr;
         if (old && old->size() == uint64_t(n) * kBlockVoxels * 4) {
@@ -174,8 +196,8 @@ void BlockMap::allocate(uint32_t blocks) {
     capacity_ = blocks;
     allocated_ = 0;
     deferred_capacity_ = desc_.max_deferred ? std::min(kInitialDeferred, desc_.max_deferred) : kInitialDeferred;
-    table_ = device(context_, uint64_t(kTableEntries) * 4, "block hash table");
-    entry_keys_ = device(context_, uint64_t(kTableEntries) * kKeyBytes, "block hash entry keys");
+    table_ = device(context_, uint64_t(table_entries_) * 4, "block hash table");
+    entry_keys_ = device(context_, uint64_t(table_entries_) * kKeyBytes, "block hash entry keys");
     keys_ = device(context_, uint64_t(blocks) * kKeyBytes, "block keys");
     neighbors_ = device(context_, uint64_t(blocks) * kNeighbors * 4, "block neighbours");
     last_frame_ = device(context_, uint64_t(blocks) * 4, "block last frame");
@@ -196,7 +218,7 @@ void BlockMap::allocate(uint32_t blocks) {
 uint64_t BlockMap::growth_bytes(uint32_t blocks) const {
     uint64_t bytes = uint64_t(blocks) * (slot_bytes() - uint64_t(kBlockVoxels) * 4 * (desc_.color ? 2 : 1));
     for (uint32_t p = 0; p < kMaxPages; ++p) {
-        uint32_t n = page_blocks(blocks, p);
+        uint32_t n = blocks_in_page(blocks, p);
         if (n == 0) break;
         if (p < tsdf_pages_.size() && tsdf_pages_[p]->size() == uint64_t(n) * kBlockVoxels * 4) continue;
         bytes += uint64_t(n) * kBlockVoxels * 4 * (desc_.color ? 2 : 1);
@@ -410,7 +432,7 @@ void BlockMap::compact(const std::vector<std::pair<uint32_t, uint32_t>>& moves, 
         vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1, &b, 0, nullptr,
                              0, nullptr);
         for (uint32_t s = keep; s < allocated_;) {  // the vacated slots read as never observed again
-            uint32_t p = page_of(s), end = std::min(allocated_, (p + 1) * kPageBlocks);
+            uint32_t p = page_of(s), end = std::min(allocated_, (p + 1) * page_blocks_);
             uint64_t offset = voxel_offset(s), bytes = uint64_t(end - s) * voxel_bytes;
             vkCmdFillBuffer(cmd, tsdf_pages_[p]->handle(), offset, bytes, VoxelGrid::kEmptyVoxel);
             if (desc_.color) vkCmdFillBuffer(cmd, color_pages_[p]->handle(), offset, bytes, VoxelGrid::kEmptyColor);

@@ -3,16 +3,20 @@
 // slots, the block neighbourhood, and the per-integration lists and counters. Shared by the sparse
 // integration, raycast, render and marching cubes, as VoxelGrid is for the dense map.
 //
-// The pool grows when it fills (a new, larger last page; the contents are copied), in pages of
-// 65536 blocks (2^25 voxels, 128 MiB of TSDF: the dense slab size, so the pool shares the slab
-// addressing of tsdf_voxel.glsl), up to 4 pages, `max_blocks`, or what `device_budget_bytes`
-// allows: with a budget the map never holds more device memory than it (a growth whose old and
-// new buffers together would not fit goes through host memory). Slots [0, allocated) hold
+// The pool grows when it fills (a new, larger last page; the contents are copied), in up to 4
+// pages (the 4 slab bindings of tsdf_voxel.glsl). A page holds page_blocks() blocks: the largest
+// power of two whose voxels fit one buffer on this device (maxStorageBufferRange and
+// maxMemoryAllocationSize; 65536 blocks = 128 MiB of TSDF on lavapipe, 2^20 blocks = 2 GiB on
+// devices with a 4 GiB range), or SparseDesc::page_blocks. The pool holds up to 4 pages,
+// `max_blocks`, or what `device_budget_bytes` allows: with a budget the map never holds more
+// device memory than it (a growth whose old and new buffers together would not fit goes through
+// host memory). Slots [0, allocated) hold
 // blocks; compact() removes blocks (the caller moves them to host memory) and write_blocks()
 // appends blocks, each followed by the caller's rebuild of the hash and the neighbourhood;
 // write_voxels() replaces the contents of allocated blocks in place.
-// The hash table has a fixed 2^19 entries (at most half full), each with the key of the block
-// claiming it during an allocation round (entry_keys).
+// The hash table has a power of two of entries, at least 2^19 and twice the most blocks the pool
+// may hold (so at most half full; counted in the budget), each with the key of the block claiming
+// it during an allocation round (entry_keys).
 #pragma once
 
 #include <array>
@@ -37,6 +41,7 @@ struct SparseDesc {
     uint32_t initial_blocks = 0;  // pool capacity at construction and after reset (>= 1)
     uint32_t max_deferred = 0;    // the most requests a deferred list may hold; 0 = as many as a buffer holds
     uint64_t device_budget_bytes = 0;  // the most device memory the map may hold; 0 = no budget
+    uint32_t page_blocks = 0;  // blocks per pool page, a power of two; 0 = as many as one buffer holds
 };
 
 // Host copies of blocks: keys (3 ints each), packed voxels and colours (512 each; colour empty
@@ -62,16 +67,16 @@ struct IntegrationStats {
 class BlockMap {
 public:
     static constexpr uint32_t kBlockVoxels = 512;
-    static constexpr uint32_t kPageBlocks = 65536;
     static constexpr uint32_t kMaxPages = 4;
-    static constexpr uint32_t kTableEntries = 1u << 19;
+    static constexpr uint32_t kMinTableEntries = 1u << 19;
     static constexpr uint32_t kNeighbors = 27;
     static constexpr uint32_t kStats = 16;
     static constexpr uint32_t kEmptyEntry = 0xffffffffu;
     static constexpr uint32_t kNoBlock = 0xffffffffu;
 
-    // Throws std::invalid_argument for a non-positive voxel size, truncation or weight, or a
-    // budget below what the map needs for 1024 blocks.
+    // Throws std::invalid_argument for a non-positive voxel size, truncation or weight, a budget
+    // below what the map needs for 1024 blocks, or a page size that is not a power of two or does
+    // not fit one buffer.
     BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc);
     ~BlockMap();
 
@@ -81,6 +86,18 @@ public:
     // Pool pages in use (1..4): the kernels reading the pool are specialised on it
     // (TSDF_SLAB_COUNT of tsdf_voxel.glsl: one page needs no page selection per voxel).
     uint32_t page_count() const { return static_cast<uint32_t>(tsdf_pages_.size()); }
+    // Blocks per page and log2 of its voxels (SLAB_SHIFT, constant_id 2 of tsdf_voxel.glsl).
+    uint32_t page_blocks() const { return page_blocks_; }
+    uint32_t page_shift() const { return page_shift_; }
+    // Hash table entries (a power of two; the kernels take table_entries() - 1 as the mask).
+    uint32_t table_entries() const { return table_entries_; }
+    // Specialisation constants of the kernels reading the pool: page count, `flags` (constant_id
+    // 1), page shift.
+    std::vector<uint32_t> pool_constants(uint32_t flags = 0) const {
+        return {std::max<uint32_t>(page_count(), 1), flags, page_shift_};
+    }
+    // The largest page (in blocks) one buffer holds on this device.
+    static uint32_t device_page_blocks(const Context& context);
     // The most blocks the pool may ever hold (max_blocks, 4 pages, and the budget).
     uint32_t max_capacity() const;
     // Device bytes per pool slot (voxels, colour, key, neighbourhood, lists) and of the rest.
@@ -148,6 +165,9 @@ public:
 private:
     std::shared_ptr<Context> context_;
     SparseDesc desc_;
+    uint32_t page_blocks_ = 0;
+    uint32_t page_shift_ = 0;
+    uint32_t table_entries_ = kMinTableEntries;
     uint32_t capacity_ = 0;
     uint32_t allocated_ = 0;
     uint32_t deferred_capacity_ = 0;
@@ -165,6 +185,9 @@ private:
     uint64_t growth_bytes(uint32_t blocks) const;
     void resize_pages(std::vector<std::shared_ptr<Buffer>>& pages, uint32_t blocks, uint32_t empty, const char* label);
     std::vector<const Buffer*> four(const std::vector<std::shared_ptr<Buffer>>& pages) const;
+    uint32_t page_of(uint32_t slot) const { return slot / page_blocks_; }
+    uint64_t voxel_offset(uint32_t slot) const { return uint64_t(slot % page_blocks_) * kBlockVoxels * 4; }
+    uint32_t blocks_in_page(uint32_t capacity, uint32_t page) const;
     template <typename T>
     std::vector<T> download_pages(const std::vector<std::shared_ptr<Buffer>>& pages) const;
 };

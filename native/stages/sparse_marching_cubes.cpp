@@ -55,7 +55,7 @@ void SparseMarchingCubes::reserve_rows(uint32_t blocks) {
 HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     const SparseDesc& d = map.desc();
     const uint32_t blocks = map.allocated();
-    const uint32_t pages = std::max<uint32_t>(map.page_count(), 1);
+    const std::vector<uint32_t> pages = map.pool_constants();
     stage_ms_.clear();
     if (blocks == 0) return output_.download({}, d.color);
     reserve_rows(blocks);
@@ -68,7 +68,7 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
     classify.insert(classify.end(), {rows_.get(), cells_.get(), table_.get()});
     stream_->begin();
     stream_->begin_stage("mc_classify");
-    stream_->dispatch(classify_({pages}), classify, &p, sizeof(p), groups);
+    stream_->dispatch(classify_(pages), classify, &p, sizeof(p), groups);
     stream_->barrier();
     stream_->begin_stage("mc_edges");
     stream_->dispatch(*edges_, {&map.keys(), &map.neighbors(), rows_.get(), cells_.get(), &scan_.counts()}, &p,
@@ -100,10 +100,10 @@ HostMesh SparseMarchingCubes::extract(const BlockMap& map, float min_weight) {
                                        &output_.triangles(), table_.get()});
     stream_->begin();
     stream_->begin_stage("mc_vertices");
-    stream_->dispatch(vertices_({pages}), vertices, &p, sizeof(p), groups);
+    stream_->dispatch(vertices_(pages), vertices, &p, sizeof(p), groups);
     stream_->barrier();
     stream_->begin_stage("mc_triangles");
-    stream_->dispatch(triangles_({pages}), triangles, &p, sizeof(p), groups);
+    stream_->dispatch(triangles_(pages), triangles, &p, sizeof(p), groups);
     stream_->end_stage();
     stream_->submit();
     stream_->wait();

@@ -111,7 +111,7 @@ void SparseTsdfVolume::record_publish(CommandStream& stream) {
 }
 
 void SparseTsdfVolume::record_neighbors(CommandStream& stream) {
-    ParamsPush p{{BlockMap::kTableEntries - 1, 0, 0, 0}};
+    ParamsPush p{{map_->table_entries() - 1, 0, 0, 0}};
     stream.dispatch(*neighbors_, {&map_->table(), &map_->keys(), &map_->neighbors(), &map_->stats(),
                                   &map_->new_blocks()},
                     &p, sizeof(p), kLoopGroups);
@@ -122,7 +122,7 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
                                          uint32_t height, const std::array<float, 4>& intrinsics,
                                          const std::array<float, 16>& T_world_cam) {
     const SparseDesc& d = map_->desc();
-    const uint32_t mask = BlockMap::kTableEntries - 1;
+    const uint32_t mask = map_->table_entries() - 1;
     std::vector<const Buffer*> alloc{&map_->table(),  &map_->keys(),       &map_->last_frame(), &map_->stats(),
                                      &map_->claims(), &map_->deferred(0), &map_->entry_keys()};
     stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(kStatSlowTiles + 1) - stat_offset(kStatVisible));
@@ -200,7 +200,7 @@ void SparseTsdfVolume::record_integrate(CommandStream& stream, const Buffer& dep
                                        &map_->keys()};
     for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
     for (const Buffer* b : map_->color_bindings()) buffers.push_back(b);
-    stream.dispatch(integrate_({pages(), flags}), buffers, &p, sizeof(p), kIntegrateGroups);
+    stream.dispatch(integrate_(map_->pool_constants(flags)), buffers, &p, sizeof(p), kIntegrateGroups);
     stream.barrier();
     stream.copy(map_->stats(), map_->stats_readback(), BlockMap::kStats * 4);
     stream.end_stage();
@@ -260,7 +260,7 @@ void SparseTsdfVolume::drop_refused() {
 uint32_t SparseTsdfVolume::next_capacity(uint32_t needed) const {
     // At least double, but open no page beyond the one `needed` reaches: every page the pool spans
     // costs the kernels that select a page per voxel.
-    const uint64_t page = BlockMap::kPageBlocks;
+    const uint64_t page = map_->page_blocks();
     uint64_t target = std::max<uint64_t>(2 * uint64_t(map_->capacity()), needed);
     target = std::min(target, (uint64_t(needed) + page - 1) / page * page);
     return static_cast<uint32_t>(std::min<uint64_t>(target, map_->max_capacity()));
@@ -331,7 +331,7 @@ void SparseTsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& tar
     p.geom[2] = min_depth_m;
     p.geom[3] = max_depth_m;
     p.image[0] = targets.width | (targets.height << 16);
-    p.image[1] = BlockMap::kTableEntries - 1;
+    p.image[1] = map_->table_entries() - 1;
     p.image[2] = hint_depth_m ? kRaycastHint : kRaycastRange;
     p.image[3] = tiles_x;
     p.hint_window_m = hint_depth_m ? hint_window_m : 0.0f;
@@ -341,7 +341,7 @@ void SparseTsdfVolume::record_raycast(CommandStream& stream, RaycastTargets& tar
     for (const Buffer* b : map_->tsdf_bindings()) buffers.push_back(b);
     buffers.push_back(hint_depth_m ? hint_depth_m : no_hint_.get());
     buffers.push_back(&range);
-    stream.dispatch_threads(raycast_({pages()}), buffers, &p, sizeof(p), targets.width, targets.height);
+    stream.dispatch_threads(raycast_(map_->pool_constants()), buffers, &p, sizeof(p), targets.width, targets.height);
     stream.end_stage();
 }
 
@@ -353,7 +353,7 @@ void SparseTsdfVolume::record_render(CommandStream& stream, RenderTargets& targe
         throw std::invalid_argument("mode 'color' needs a map with colour");
     record_raycast(stream, targets.raycast, pin.intrinsics, pin.T_world_cam, camera.near_m, camera.far_m);
     auto& shading = shading_[pages() - 1];
-    if (!shading) shading = std::make_unique<Shading>(context_, pages());
+    if (!shading) shading = std::make_unique<Shading>(context_, pages(), map_->page_shift());
     shading->record(stream, targets, camera, mode, light_dir, headlight, map_->tsdf_bindings(),
                     map_->color_bindings());
 }
@@ -373,12 +373,12 @@ std::vector<uint32_t> SparseTsdfVolume::gather(const std::array<int32_t, 3>& ori
     for (uint32_t z = 0; z < box[2]; z += slices) {
         uint32_t n = std::min(slices, box[2] - z);
         GatherPush p{{origin[0], origin[1], origin[2] + int32_t(z), 0},
-                     {box[0], box[1], n, BlockMap::kTableEntries - 1},
+                     {box[0], box[1], n, map_->table_entries() - 1},
                      {color ? VoxelGrid::kEmptyColor : VoxelGrid::kEmptyVoxel, 0, 0, 0}};
         std::vector<const Buffer*> buffers{staging.get(), &map_->table(), &map_->keys()};
         for (const Buffer* b : color ? map_->color_bindings() : map_->tsdf_bindings()) buffers.push_back(b);
         stream.begin();
-        stream.dispatch_threads(gather_({pages()}), buffers, &p, sizeof(p), static_cast<uint32_t>(slice * n));
+        stream.dispatch_threads(gather_(map_->pool_constants()), buffers, &p, sizeof(p), static_cast<uint32_t>(slice * n));
         stream.submit();
         stream.wait();
         staging->download(out.data() + slice * z, slice * n * 4);
@@ -416,7 +416,7 @@ void SparseTsdfVolume::rebuild(uint32_t first, bool clear_index) {
     stream.fill(map_->stats(), n, 0, 4);  // STAT_USED
     stream.fill(map_->stats(), n - first, stat_offset(kStatNew), 4);
     stream.barrier();
-    ParamsPush p{{BlockMap::kTableEntries - 1, first, 0, 0}};
+    ParamsPush p{{map_->table_entries() - 1, first, 0, 0}};
     stream.dispatch(*insert_, {&map_->table(), &map_->keys(), &map_->stats(), &map_->new_blocks()}, &p, sizeof(p),
                     kLoopGroups);
     stream.barrier();

@@ -107,8 +107,8 @@ Pinhole look_at_pinhole(const LookAtCamera& cam, uint32_t width, uint32_t height
     return p;
 }
 
-Shading::Shading(std::shared_ptr<Context> context, uint32_t slab_count)
-    : render_(load_kernel(std::move(context), "render", sizeof(RenderPush), {slab_count})) {}
+Shading::Shading(std::shared_ptr<Context> context, uint32_t slab_count, uint32_t slab_shift)
+    : render_(load_kernel(std::move(context), "render", sizeof(RenderPush), {slab_count, 0, slab_shift})) {}
 
 Shading::~Shading() = default;
 

@@ -72,10 +72,11 @@ void check_raycast_image(uint32_t width, uint32_t height);
 void check_size(const Buffer& buffer, uint64_t bytes, const char* what);
 
 // The shading pass of a render (shaders/render.comp) over a raycast already recorded into
-// targets.raycast; tsdf / color: the four voxel bindings of the map (dense slabs or pool pages).
+// targets.raycast; tsdf / color: the four voxel bindings of the map (dense slabs or pool pages),
+// `slab_count` of them in use, each of 2^slab_shift voxels.
 class Shading {
 public:
-    Shading(std::shared_ptr<Context> context, uint32_t slab_count);
+    Shading(std::shared_ptr<Context> context, uint32_t slab_count, uint32_t slab_shift);
     ~Shading();
     void record(CommandStream& stream, RenderTargets& targets, const LookAtCamera& camera, RenderMode mode,
                 const std::array<float, 3>& light_dir, bool headlight, const std::vector<const Buffer*>& tsdf,

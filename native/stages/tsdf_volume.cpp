@@ -75,7 +75,7 @@ TsdfVolume::TsdfVolume(std::shared_ptr<Context> context, const GridDesc& desc)
       brick_compact_(load_kernel(context_, "tsdf_brick_compact", sizeof(BrickCompactPush), {grid_->slab_count()})),
       integrate_(context_, "tsdf_integrate", sizeof(IntegratePush)),
       raycast_(load_kernel(context_, "raycast", sizeof(RaycastPush), {grid_->slab_count()})),
-      shading_(context_, grid_->slab_count()),
+      shading_(context_, grid_->slab_count(), VoxelGrid::kSlabShift),
       brick_marks_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,
                                             "tsdf brick marks")),
       brick_list_(std::make_shared<Buffer>(context_, grid_->brick_count() * 4, MemoryKind::Device,

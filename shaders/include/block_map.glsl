@@ -1,6 +1,7 @@
 // The sparse voxel-block map (vkf::BlockMap): world voxel addressing, the block hash and the
 // block neighbourhood, shared by the sparse kernels. Include after tsdf_voxel.glsl (the pool's
-// voxels use its packing and its 4-slab load_voxel/store_voxel: pool index = slot * 512 + local).
+// voxels use its packing and its 4-slab load_voxel/store_voxel: pool index = slot * 512 + local;
+// a page is a slab of 2^SLAB_SHIFT voxels).
 //
 // Geometry: the world origin is a voxel corner; world voxel v = (i, j, k) (any sign) has its centre
 // at (v + 0.5) * voxel_m. Block b = floor(v / 8) (arithmetic shift) holds voxels 8 b .. 8 b + 7;

@@ -2,8 +2,10 @@
 //
 // A volume of resolution (X, Y, Z) stores voxel (i, j, k) at linear index i + X * (j + Y * k)
 // (x fastest). Its centre is origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m.
-// The voxels are split into up to 4 slabs of 2^25 voxels (128 MiB each at 4 bytes per voxel, the
-// smallest maxStorageBufferRange Vulkan allows), slab s holding indices [s * 2^25, (s + 1) * 2^25).
+// The voxels are split into up to 4 slabs of 2^SLAB_SHIFT voxels, slab s holding indices
+// [s * 2^SLAB_SHIFT, (s + 1) * 2^SLAB_SHIFT). The dense VoxelGrid keeps the default 2^25 (128 MiB at
+// 4 bytes per voxel, the smallest maxStorageBufferRange Vulkan allows); the sparse pool sets the
+// shift of its page size (constant_id 2, BlockMap::page_shift), as large as the device allows.
 // A voxel is one uint: low 16 bits the TSDF as snorm16 (+1 in front of the surface, -1 behind),
 // high 16 bits the weight as unorm16 of weight / max_weight. An untouched voxel is 0x00007fff
 // (TSDF +1, weight 0). Colour, when enabled, is a parallel set of slabs of packed RGBA8.
@@ -30,7 +32,7 @@
 // that the compiler drops the slab selection where there is a single slab.
 layout(constant_id = 0) const uint TSDF_SLAB_COUNT = 4u;
 
-const uint SLAB_SHIFT = 25u;
+layout(constant_id = 2) const uint SLAB_SHIFT = 25u;
 const uint SLAB_MASK = (1u << SLAB_SHIFT) - 1u;
 const uint EMPTY_VOXEL = 0x00007fffu;
 

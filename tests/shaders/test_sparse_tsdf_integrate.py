@@ -107,7 +107,7 @@ def test_a_pool_of_several_pages(ctx):
     intr = Intrinsics(W, H, 200.0, 200.0, (W - 1) / 2, (H - 1) / 2)
     depth = np.full((H, W), 1.2, np.float32)
     depth[:, W // 2:] = 1.5  # two planes, a step between them
-    vol = SparseTSDFVolume(0.002, truncation_m=0.01)
+    vol = SparseTSDFVolume(0.002, truncation_m=0.01, page_blocks=65536)  # 128 MiB: fits any device
     vol.integrate(depth, intr, np.eye(4))
     keys = vol.block_keys()
     assert len(keys) > 65536 and vol.native.map.page_count == 2

@@ -23,7 +23,7 @@ def test_properties_and_defaults(ctx):
     vol = SparseTSDFVolume(0.01)
     assert vol.voxel_size_m == 0.01 and vol.truncation_m == pytest.approx(default_truncation_m(0.01))
     assert vol.max_weight == 128.0 and not vol.has_color and vol.allocated_blocks == 0 and vol.bounds_m() is None
-    assert vol.block_capacity == 4 * 65536 and vol.memory_bytes > 0 and not vol.map_full
+    assert vol.block_capacity == 4 * vol.page_blocks and vol.memory_bytes > 0 and not vol.map_full
     assert SparseTSDFVolume(0.01, block_capacity=100).block_capacity == 100
     summary = _fused().summary()
     assert summary["map"] == "sparse" and summary["voxel_size_m"] == 0.05

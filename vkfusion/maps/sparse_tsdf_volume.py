@@ -5,8 +5,10 @@ The world is cut into blocks of 8^3 voxels (the world origin is a voxel corner: 
 blocks its truncation band reaches (in a GPU hash from block coordinates to pool slots) and fuses
 them with the dense map's rule; the scene has no edge (block coordinates are 32-bit integers, far
 beyond +-100 m at any voxel size >= 2 mm) and memory follows the observed surface. The pool grows
-when it fills, up to 4 pages of 65536 blocks (4 x 128 MiB of TSDF), `block_capacity` blocks or
-what `device_budget_bytes` allows (the map never holds more device memory than that). Blocks out
+when it fills, up to 4 pages of `page_blocks` blocks (by default as many as one buffer holds on
+the device: 65536 blocks, 128 MiB of TSDF, on lavapipe; 2^20 blocks, 2 GiB, where the device's
+storage buffer range is 4 GiB), `block_capacity` blocks or what `device_budget_bytes` allows (the
+map never holds more device memory than that). Blocks out
 of view move to host memory and come back when a view can reach them again (`prepare_view`,
 vkfusion.maps.streaming), so a building fits any budget that holds one view. When a frame's blocks
 cannot fit even so, those that do not fit are not fused and are counted (`dropped_blocks`,
@@ -42,13 +44,16 @@ class SparseTSDFVolume(TSDFMap):
     voxel_size_m: voxel edge in metres. truncation_m: TSDF truncation (None: 4 voxels, at least
     2.5 cm, as FusionConfig). max_weight: cap of the running weights. color: keep an RGB colour
     per voxel. block_capacity: the most blocks the map may hold (None: as many as the device's
-    memory and the 4-page pool allow). initial_blocks: pool capacity at construction and after
+    memory and 4 pool pages allow). initial_blocks: pool capacity at construction and after
     reset (it grows as needed; None = vkfusion.config.DEFAULT_INITIAL_BLOCKS). device: Vulkan
     device index, name substring or Context. max_deferred_requests: the most block requests an
     allocation round may put off to the next one (contended hash entries; None: as many as a
     storage buffer holds); requests beyond it are dropped and counted in `dropped_blocks`.
     device_budget_bytes: the most device memory the map may hold (pool, colour, hash, lists; None:
-    no budget but the 4-page pool and the device); ValueError below what 1024 blocks need.
+    no budget but 4 pool pages and the device); ValueError below what 1024 blocks need.
+    page_blocks: blocks per pool page, a power of two (None: as many as one storage buffer holds on
+    the device; smaller pages only spread a small map over several pages, as tests do); ValueError
+    when it is not a power of two or exceeds one buffer.
     """
 
     kind = "sparse"
@@ -57,7 +62,7 @@ class SparseTSDFVolume(TSDFMap):
                  max_weight: float = DEFAULT_MAX_WEIGHT, color: bool = False,
                  block_capacity: Optional[int] = None, device=None, initial_blocks: Optional[int] = None,
                  max_deferred_requests: Optional[int] = None,
-                 device_budget_bytes: Optional[int] = None) -> None:
+                 device_budget_bytes: Optional[int] = None, page_blocks: Optional[int] = None) -> None:
         super().__init__(device)
         desc = _native.SparseDesc()
         self._voxel_size_m = check_positive("voxel_size_m", voxel_size_m)
@@ -67,7 +72,7 @@ class SparseTSDFVolume(TSDFMap):
         desc.max_weight = check_positive("max_weight", max_weight)
         desc.color = bool(color)
         for name, value in (("block_capacity", block_capacity), ("initial_blocks", initial_blocks),
-                            ("max_deferred_requests", max_deferred_requests)):
+                            ("max_deferred_requests", max_deferred_requests), ("page_blocks", page_blocks)):
             if value is not None and (int(value) != value or not 1 <= value < 2**32):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
         desc.initial_blocks = DEFAULT_INITIAL_BLOCKS if initial_blocks is None else int(initial_blocks)
@@ -79,6 +84,7 @@ class SparseTSDFVolume(TSDFMap):
                                                 or device_budget_bytes < 1):
             raise ValueError(f"device_budget_bytes must be None or a positive integer, got {device_budget_bytes!r}")
         desc.device_budget_bytes = 0 if device_budget_bytes is None else int(device_budget_bytes)  # 0: none
+        desc.page_blocks = 0 if page_blocks is None else int(page_blocks)  # 0: one buffer's worth
         self._native = _native.SparseTsdfVolume(self._ctx, desc)
         self._native.set_caller_makes_room(device_budget_bytes is not None)  # blocks stream rather than drop
         self._streamer = BlockStreamer(self._native, self._voxel_size_m, desc.truncation_m, desc.max_weight, desc.color)
@@ -105,6 +111,18 @@ class SparseTSDFVolume(TSDFMap):
     def block_capacity(self) -> int:
         """The most blocks the map may hold."""
         return int(self._native.map.max_capacity)
+
+    @property
+    def page_blocks(self) -> int:
+        """Blocks per pool page (the pool has at most 4 pages)."""
+        return int(self._native.map.page_blocks)
+
+    @property
+    def capacity_bytes(self) -> int:
+        """Device bytes of the map at `block_capacity` blocks: the budget, unless 4 pages of
+        `page_blocks` hold fewer blocks than it allows (or block_capacity is smaller)."""
+        m = self._native.map
+        return int(m.fixed_bytes + m.max_capacity * m.slot_bytes)
 
     @property
     def allocated_blocks(self) -> int:
@@ -199,6 +217,7 @@ class SparseTSDFVolume(TSDFMap):
         out = {"map": self.kind, "voxel_size_m": self.voxel_size_m, "allocated_blocks": self.allocated_blocks,
                "map_memory_bytes": self.memory_bytes, "map_device_bytes_peak": self.peak_memory_bytes,
                "map_budget_bytes": self.device_budget_bytes, "block_capacity": self.block_capacity,
+               "map_capacity_bytes": self.capacity_bytes, "page_blocks": self.page_blocks,
                "map_full": self.map_full, "dropped_blocks": self.dropped_blocks, **self._streamer.summary()}
         return out
 
