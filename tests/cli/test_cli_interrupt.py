@@ -17,7 +17,8 @@ from vkfusion.io.trajectory import read_trajectory, write_tum
 def test_signal_finishes_the_frame_and_writes_everything(tmp_path, sig):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "vkfusion", "run", "synthetic:frames=2000,width=96,height=72",
-                             "--out", str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+                             "--voxel-size", "0.05", "--out", str(out)],  # coarse voxels: quick frames
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         for line in proc.stderr:  # progress lines (not a terminal): one per 50 frames
             if line.startswith("100/2000 frames"):
