@@ -30,7 +30,7 @@ def check_positive(name: str, value: float) -> float:
 DEPTH_SAMPLE_STEP = 4  # depth statistics look at every 4th pixel of every 4th row
 MAX_OUTSIDE_FRACTION = 0.5  # warn when more of the measured depth lies outside the depth range
 MAX_LOST_FRACTION = 0.5  # warn when more of the frames were lost
-MAX_OUTSIDE_BOX_FRACTION = 0.1  # warn when more of the first frame's depth lies outside a dense box
+MAX_OUTSIDE_BOX_FRACTION = 0.1  # warn when more of the frames' depth lies outside a dense box
 
 
 def sampled_depth_m(frame: Frame, step: int = DEPTH_SAMPLE_STEP) -> np.ndarray:
@@ -56,25 +56,33 @@ def sampled_points_m(frame: Frame, intr: Intrinsics, depth_min_m: float, depth_m
 
 @dataclass
 class DepthStats:
-    """Sampled depth measurements of a run's frames and how many lay inside the depth range; the
-    first frame's in-range samples as camera-frame points (the world is the first camera)."""
+    """Sampled depth measurements of a run's frames and how many lay inside the depth range; with
+    a dense map's box (box_m: world (lo, hi) metres) and the frames' poses, how many of the in-range
+    samples of the tracked frames lay outside the box."""
 
     depth_min_m: float
     depth_max_m: float
     intrinsics: Optional[Intrinsics] = None
+    box_m: Optional[tuple[np.ndarray, np.ndarray]] = None
     measured: int = 0
     in_range: int = 0
     medians_m: list[float] = field(default_factory=list)
-    first_points_m: Optional[np.ndarray] = None
+    box_samples: int = 0
+    outside_box: int = 0
 
-    def add(self, frame: Frame) -> None:
+    def add(self, frame: Frame, T_world_cam: Optional[np.ndarray] = None) -> None:
+        """Count `frame`'s samples; T_world_cam: its (4, 4) pose when tracked (for the box test)."""
         depth = sampled_depth_m(frame)
         self.measured += depth.size
         self.in_range += int(np.count_nonzero((depth >= self.depth_min_m) & (depth <= self.depth_max_m)))
         if depth.size:
             self.medians_m.append(float(np.median(depth)))
-        if self.first_points_m is None and self.intrinsics is not None:
-            self.first_points_m = sampled_points_m(frame, self.intrinsics, self.depth_min_m, self.depth_max_m)
+        if self.box_m is not None and self.intrinsics is not None and T_world_cam is not None:
+            points = sampled_points_m(frame, self.intrinsics, self.depth_min_m, self.depth_max_m)
+            world = points @ T_world_cam[:3, :3].T + T_world_cam[:3, 3]
+            lo, hi = self.box_m
+            self.box_samples += len(world)
+            self.outside_box += int(np.count_nonzero(np.any((world < lo) | (world > hi), axis=1)))
 
 
 def depth_range_warning(depth: DepthStats, depth_scale: float) -> Optional[str]:
@@ -89,24 +97,97 @@ def depth_range_warning(depth: DepthStats, depth_scale: float) -> Optional[str]:
             f"{depth_scale:g} raw units per metre): check --depth-scale, or raise --depth-max")
 
 
+TRAJECTORY_SCALE_TOLERANCE = 1.25  # warn when the tracked camera positions spread this much more or less than
+MIN_TRUE_SPREAD_M = 0.1  # ... the true ones, where those spread at least this far (RMS about their mean)
+
+
+def depth_scale_warning(depth_scale: float, format_depth_scale: Optional[float], format_name: str) -> Optional[str]:
+    """A --depth-scale other than the one the data's format defines."""
+    if format_depth_scale is None or math.isclose(depth_scale, format_depth_scale, rel_tol=1e-6):
+        return None
+    return (f"--depth-scale {depth_scale:g} differs from the {format_depth_scale:g} raw units per metre that the "
+            f"{format_name} format defines: every distance is scaled by {format_depth_scale / depth_scale:.3g}; drop "
+            "--depth-scale unless this recording really differs from its format")
+
+
+def _spread_m(points: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((points - points.mean(axis=0)) ** 2, axis=1))))
+
+
+def trajectory_scale_warning(poses: list[np.ndarray], truth: list[Optional[np.ndarray]]) -> Optional[str]:
+    """How far the tracked camera positions spread against the ground truth's over the same
+    frames (poses and truth: (4, 4) camera-to-world per tracked frame, truth None where unknown;
+    the spread, RMS about the mean, is the same in any world frame): a ratio beyond
+    TRAJECTORY_SCALE_TOLERANCE says the depth is scaled wrong, which an SE(3)-aligned ATE hides."""
+    pairs = [(T, G) for T, G in zip(poses, truth) if G is not None]
+    if len(pairs) < 3:
+        return None
+    true_m = _spread_m(np.array([G[:3, 3] for _, G in pairs]))
+    if true_m < MIN_TRUE_SPREAD_M:
+        return None
+    ratio = _spread_m(np.array([T[:3, 3] for T, _ in pairs])) / true_m
+    if 1 / TRAJECTORY_SCALE_TOLERANCE <= ratio <= TRAJECTORY_SCALE_TOLERANCE:
+        return None
+    return (f"the tracked camera positions spread {ratio:.2f} times as far as the ground truth's "
+            f"({ratio * true_m:.2f} m against {true_m:.2f} m RMS over {len(pairs)} frames): the scene is scaled "
+            "wrong, most likely the depth scale (--depth-scale); the ATE, aligned without scale, does not show it")
+
+
 def loss_kind(reason: str) -> str:
     """The kind of a loss reason without its numbers: 'too few inliers (12 < 300)' -> 'too few inliers'."""
     return re.split(r"[\d(]", reason, maxsplit=1)[0].strip() or reason
 
 
-def lost_frames_warning(lost_frames: list[dict], frames: int) -> Optional[str]:
-    """More than MAX_LOST_FRACTION of the frames lost: tracking failed."""
+ICP_REACH_DEG, ICP_REACH_M = 10.0, 0.15  # frame-to-frame motion beyond which projective ICP rarely converges
+LOSS_ADVICE = {  # what each kind of loss says about the data, when the ground truth does not say more
+    "too few inliers": "too little of the frame matched the model: the camera moved too far between frames (fast "
+                       "motion, a large --stride) or the depth is wrong (--depth-scale, --intrinsics)",
+    "inlier ratio": "too little of the frame matched the model: the camera moved too far between frames (fast "
+                    "motion, a large --stride) or the depth is wrong (--depth-scale, --intrinsics)",
+    "residual": "the frame did not align with the model: moving objects, or depth that disagrees with the model "
+                "(--depth-scale, --intrinsics)",
+    "ill-conditioned": "the view constrains the pose poorly (a flat wall, a corridor): ICP cannot fix the pose "
+                       "along it",
+    "translation jump": "ICP moved the camera implausibly far in one frame: fast motion or too little overlap",
+    "rotation jump": "ICP turned the camera implausibly far in one frame: fast motion or too little overlap",
+}
+
+
+def frame_step(T_prev: Optional[np.ndarray], T: Optional[np.ndarray]) -> Optional[tuple[float, float]]:
+    """(degrees, metres) of the ground-truth motion between two camera-to-world poses, or None."""
+    if T_prev is None or T is None:
+        return None
+    step = np.linalg.inv(T_prev) @ T
+    cos = np.clip((np.trace(step[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
+    return float(np.degrees(np.arccos(cos))), float(np.linalg.norm(step[:3, 3]))
+
+
+def lost_frames_warning(lost_frames: list[dict], frames: int, depth: Optional[DepthStats] = None) -> Optional[str]:
+    """More than MAX_LOST_FRACTION of the frames lost: tracking failed. The advice follows the
+    evidence: depth mostly out of range, else the ground-truth motion into the lost frames where
+    known (lost_frames' "gt_step_deg", "gt_step_m"), else what the most frequent loss reason means."""
     if frames == 0 or len(lost_frames) <= MAX_LOST_FRACTION * frames:
         return None
     kind, count = Counter(loss_kind(f["reason"]) for f in lost_frames).most_common(1)[0]
-    return (f"{len(lost_frames)} of {frames} frames were lost (most often: {kind}, {count} frames; every reason is "
-            "in summary.json lost_frames): the trajectory and mesh are unreliable; check the depth scale and "
-            "intrinsics (--depth-scale, --intrinsics)")
+    head = (f"{len(lost_frames)} of {frames} frames were lost (most often: {kind}, {count} frames; every reason is "
+            "in summary.json lost_frames): the trajectory and mesh are unreliable; ")
+    if depth is not None and depth.measured and depth.in_range < (1.0 - MAX_OUTSIDE_FRACTION) * depth.measured:
+        return head + ("most depth lies outside the depth range: check --depth-scale and --depth-max (see the depth "
+                       "warning)")
+    steps = [(f["gt_step_deg"], f["gt_step_m"]) for f in lost_frames if f.get("gt_step_deg") is not None]
+    if steps:
+        deg, m = (float(np.median(v)) for v in zip(*steps))
+        if deg > ICP_REACH_DEG or m > ICP_REACH_M:
+            return head + (f"the ground truth has the camera move {deg:.0f} degrees and {m * 100:.0f} cm (median) "
+                           f"into the lost frames, beyond what frame-to-frame ICP converges from (about "
+                           f"{ICP_REACH_DEG:g} degrees, {ICP_REACH_M * 100:g} cm): use frames closer together "
+                           "(a smaller --stride, a denser recording)")
+    return head + LOSS_ADVICE.get(kind, "check the depth scale and intrinsics (--depth-scale, --intrinsics)")
 
 
 def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStats] = None) -> list[str]:
     """Checks of the fused map: an empty mesh (`mesh_vertices` 0; None: no mesh was written, so
-    not checked); a sparse map that ran out of room; depth of the first frame beyond a dense map's box."""
+    not checked); a sparse map that ran out of room; depth of the run's frames beyond a dense map's box."""
     found = []
     if mesh_vertices == 0:
         found.append("the mesh is empty (0 vertices): no surface was fused")
@@ -135,19 +216,36 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
     if summary.get("swap_conflicts"):
         found.append(f"{summary['swap_conflicts']} blocks were fused afresh while their stored copy waited in host "
                      "memory (merged by weighted average when they left the device)")
-    if volume.kind == "dense" and depth is not None and depth.first_points_m is not None and len(depth.first_points_m):
-        lo, hi = volume.bounds_m()
-        outside = float(np.mean(np.any((depth.first_points_m < lo) | (depth.first_points_m > hi), axis=1)))
+    if volume.kind == "dense" and depth is not None and depth.box_m is not None and depth.box_samples:
+        lo, hi = depth.box_m
+        outside = depth.outside_box / depth.box_samples
         if outside > MAX_OUTSIDE_BOX_FRACTION:
-            found.append(f"{outside:.0%} of the first frame's depth lies outside the dense map's box "
-                         f"({lo.round(2).tolist()} .. {hi.round(2).tolist()} m) and is not fused: use the sparse "
-                         "map (--map sparse, no box), or a larger --volume-size / --volume-origin")
+            found.append(f"{outside:.0%} of the depth measured (over every tracked frame) lies outside the dense "
+                         f"map's box ({lo.round(2).tolist()} .. {hi.round(2).tolist()} m) and is not fused: use the "
+                         "sparse map (--map sparse, no box), or a larger --volume-size / --volume-origin")
     return found
 
 
-def run_warnings(depth: DepthStats, depth_scale: float, lost_frames: list[dict], frames: int,
-                 mesh_vertices: Optional[int], volume) -> list[str]:
+@dataclass
+class RunEvidence:
+    """What a run measured for its checks: depth statistics, the data's depth scale and the one
+    its format defines, the lost frames, and the tracked frames' poses with their ground truth."""
+
+    depth: DepthStats
+    depth_scale: float
+    format_depth_scale: Optional[float] = None
+    format_name: str = "the data's format"
+    lost_frames: list[dict] = field(default_factory=list)
+    frames: int = 0
+    tracked_poses: list[np.ndarray] = field(default_factory=list)
+    tracked_truth: list[Optional[np.ndarray]] = field(default_factory=list)
+
+
+def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) -> list[str]:
     """Every check's message, most basic cause first (depth, then tracking, then the map);
     `mesh_vertices` None when no mesh was written."""
-    found = [depth_range_warning(depth, depth_scale), lost_frames_warning(lost_frames, frames)]
-    return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, depth)
+    e = evidence
+    found = [depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
+             depth_range_warning(e.depth, e.depth_scale), lost_frames_warning(e.lost_frames, e.frames, e.depth),
+             trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
+    return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, e.depth)

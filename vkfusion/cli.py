@@ -1,4 +1,4 @@
-"""The `vkfusion` command line: devices, run, demo, eval (and the viewers added by later stages).
+"""The `vkfusion` command line: devices, config, run, demo, eval, view and ar.
 
 Bad input (a missing folder, a malformed file, an invalid option) ends the command with one line
 on stderr naming the file and the problem, and exit status 2.
@@ -40,6 +40,13 @@ def format_devices(infos: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _cmd_config(args: argparse.Namespace) -> int:
+    from .config_file import defaults_toml
+
+    print(defaults_toml(), end="")
+    return 0
+
+
 def _cmd_devices(args: argparse.Namespace) -> int:
     from .engine import devices
 
@@ -65,6 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("devices", help="list Vulkan devices, the selected one and why others were rejected")
     p.add_argument("--device", default=None, help=DEVICE_HELP)
     p.set_defaults(func=_cmd_devices)
+    p = sub.add_parser("config", help="print FusionConfig's defaults as a TOML file for --config")
+    p.set_defaults(func=_cmd_config)
     add_run_parser(sub)
     add_demo_parser(sub)
     from .cli_view import add_view_parsers

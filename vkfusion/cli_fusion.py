@@ -8,18 +8,24 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from .io.mesh import MESH_FORMATS
+from .loaders.detect import FORMATS
 from .config import (DEFAULT_MAP_BUDGET_CAP_MB, DEFAULT_MAP_BUDGET_SHARE, DEFAULT_VOXEL_SIZE_M,
                      DENSE_DEFAULT_RESOLUTION, DENSE_DEFAULT_SIZE_M, MAPS, MIN_TRUNCATION_M, TRUNCATION_VOXELS,
                      FusionConfig, dense_geometry)
 
-INTERRUPTED_EXIT = 130  # exit status of a run stopped by SIGINT/SIGTERM (outputs written)
 OUTPUT_FAILED_EXIT = 3  # exit status of a run some of whose outputs could not be written (the others were)
-RUN_EXIT_STATUS = (f"exit status: 0 everything written; {OUTPUT_FAILED_EXIT} fused, but an output could not be "
-                   f"written (a full disk, host memory, a mesh over the device's buffer limit; also when "
-                   f"interrupted): one 'vkfusion: error:' line each naming the file and the cause, also in "
-                   f"summary.json warnings, the other outputs written; {INTERRUPTED_EXIT} stopped by SIGINT/SIGTERM, "
-                   f"what was fused written; 2 bad input, options or output folder, nothing written; 1 a device "
-                   f"(Vulkan) error")
+POOR_RESULT_EXIT = 4  # a finished run whose result is not usable: most frames lost, or an empty mesh
+BAD_FRAME_EXIT = 5  # a run stopped at an unreadable frame by --on-bad-frame stop (what was fused written)
+SIGNAL_EXIT_BASE = 128  # a run stopped by a signal exits 128 + its number: 130 SIGINT, 143 SIGTERM
+RUN_EXIT_STATUS = (f"exit status: 0 everything written and the result usable; {OUTPUT_FAILED_EXIT} fused, but an "
+                   f"output could not be written (a full disk, host memory, a mesh over the device's buffer limit; "
+                   f"also when interrupted): one 'vkfusion: error:' line each naming the file and the cause, also in "
+                   f"summary.json warnings, the other outputs written; {POOR_RESULT_EXIT} everything written, but "
+                   f"most frames were lost or the mesh is empty (summary.json poor_result); {BAD_FRAME_EXIT} stopped "
+                   f"at an unreadable frame (--on-bad-frame stop), what was fused written; 130 / 143 stopped by "
+                   f"SIGINT / SIGTERM, what was fused written; 2 bad input, options or output folder, nothing "
+                   f"written; 1 a device (Vulkan) error")
 DEFAULTS = FusionConfig()
 DEVICE_HELP = "Vulkan device index or name substring (default: VKFUSION_DEVICE, else the best device)"
 
@@ -101,7 +107,10 @@ def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", type=counting(1), default=None, help="fuse at most N frames (default: all)")
     p.add_argument("--stride", type=counting(1), default=1, help="use every K-th frame (default 1)")
     p.add_argument("--start", type=counting(0), default=0, help="first frame index (default 0)")
-    p.add_argument("--map", choices=MAPS, default=d.map,
+    p.add_argument("--config", type=Path, default=None, metavar="FILE",
+                   help="FusionConfig fields from a TOML file (`vkfusion config` writes the defaults as one); "
+                        "flags override it (default: none)")
+    p.add_argument("--map", choices=MAPS, default=None,
                    help=f"'sparse': voxel blocks allocated wherever depth is observed, no box to size; "
                         f"'dense': a fixed box of voxels (default {d.map})")
     p.add_argument("--voxel-size", type=float, default=None,
@@ -133,14 +142,29 @@ def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-color", action="store_true",
                    help="do not integrate colour (default: integrate it when frames carry registered colour)")
     p.add_argument("--device", default=None, help=DEVICE_HELP)
-    p.add_argument("--tracking", choices=("model", "frame"), default=d.tracking,
+    p.add_argument("--tracking", choices=("model", "frame"), default=None,
                    help=f"frame-to-model or frame-to-frame ICP (default {d.tracking})")
     p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip",
                    help="what to do with an unreadable frame (default skip)")
+    p.add_argument("--format", choices=FORMATS, default=None,
+                   help="read DATA as this format (default: detected from the folder's contents)")
+
+
+def file_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """The FusionConfig fields of --config FILE ({} without one), read once; sets args.map to the
+    file's map when --map is not given, and to the default when neither says."""
+    if not hasattr(args, "_file_fields"):
+        from .config_file import load_config
+
+        args._file_fields = load_config(args.config) if getattr(args, "config", None) else {}
+        if args.map is None:
+            args.map = args._file_fields.get("map", DEFAULTS.map)
+    return args._file_fields
 
 
 def map_fields(args: argparse.Namespace) -> dict[str, Any]:
     """FusionConfig fields of the map flags; ValueError naming the flags when they do not fit together."""
+    file_fields(args)
     if args.voxel_size is not None and not (args.voxel_size > 0 and math.isfinite(args.voxel_size)):
         raise ValueError(f"--voxel-size must be a positive number of metres, got {args.voxel_size}")
     given = [flag for name, flag in DENSE_FLAGS if getattr(args, name) is not None]
@@ -154,8 +178,10 @@ def map_fields(args: argparse.Namespace) -> dict[str, Any]:
         fields["map_budget_mb"] = budget
     if args.map != "dense":
         if given:
-            raise ValueError(f"{', '.join(given)} apply to --map dense only: the sparse map has no box "
-                             f"(it grows wherever depth is observed); drop them or add --map dense")
+            raise ValueError(f"{', '.join(given)} appl{'y' if len(given) > 1 else 'ies'} to --map dense only: "
+                             f"the sparse map has no box "
+                             f"(it grows wherever depth is observed); drop {'them' if len(given) > 1 else 'it'} "
+                             f"or add --map dense")
         return fields
     size, res = args.volume_size, args.resolution
     if size is not None and res is None and args.voxel_size is None and len(set(size)) > 1:
@@ -165,23 +191,38 @@ def map_fields(args: argparse.Namespace) -> dict[str, Any]:
     try:
         dense_geometry(res, size, args.voxel_size)
     except ValueError as exc:
-        message = str(exc).replace("FusionConfig: ", "").replace("volume_resolution", "--resolution")
-        message = message.replace("volume_size_m", "--volume-size").replace("voxel_size_m", "--voxel-size")
-        raise ValueError(message) from None
+        raise ValueError(flag_names(str(exc).replace("FusionConfig: ", ""))) from None
     return fields
 
 
 def config_from_args(args: argparse.Namespace, **overrides: Any) -> FusionConfig:
-    """FusionConfig from the fusion flags (ValueError on inconsistent values)."""
-    fields: dict[str, Any] = map_fields(args)
+    """FusionConfig from --config FILE, overridden by the fusion flags given, then by `overrides`
+    (ValueError on inconsistent values, naming the flags)."""
+    fields = {k: v for k, v in map_fields(args).items() if v is not None}
     if args.truncation is not None:
         fields["truncation_m"] = args.truncation
     if args.depth_max is not None:
         fields["depth_max_m"] = args.depth_max
-    fields["color"] = not args.no_color
-    fields["tracking"] = args.tracking
-    fields.update(overrides)
-    return FusionConfig(**fields)
+    if args.no_color:
+        fields["color"] = False
+    if args.tracking is not None:
+        fields["tracking"] = args.tracking
+    try:
+        return FusionConfig(**{**file_fields(args), **fields, **overrides})
+    except (ValueError, TypeError) as exc:
+        where = f" (with --config {args.config})" if getattr(args, "config", None) else ""
+        raise ValueError(flag_names(str(exc).replace("FusionConfig: ", "")) + where) from None
+
+
+FIELD_FLAGS = {"voxel_size_m": "--voxel-size", "truncation_m": "--truncation", "depth_max_m": "--depth-max",
+               "map_budget_mb": "--map-budget", "volume_resolution": "--resolution", "volume_size_m": "--volume-size"}
+
+
+def flag_names(message: str) -> str:
+    """A FusionConfig message with its field names written as the flags that set them."""
+    for name, flag in FIELD_FLAGS.items():
+        message = re.sub(rf"\b{name}\b", flag, message)
+    return message
 
 
 def open_loader(data: str, args: argparse.Namespace):
@@ -189,6 +230,8 @@ def open_loader(data: str, args: argparse.Namespace):
     from . import loaders
 
     options: dict[str, Any] = {"stride": args.stride, "start": args.start, "on_bad_frame": args.on_bad_frame}
+    if getattr(args, "format", None) is not None:
+        options["format"] = args.format
     if args.frames is not None:
         options["max_frames"] = args.frames
     if args.depth_scale is not None:
@@ -205,49 +248,89 @@ def _flat(d: dict, prefix: str = "") -> list[tuple[str, Any]]:
     return out
 
 
-def print_setup(args: argparse.Namespace, loader, config: FusionConfig) -> None:
-    """With -v/--verbose: what was detected and will be used, one `vkfusion:` line each on stderr."""
-    if not getattr(args, "verbose", False):
-        return
+def setup_line(loader) -> str:
+    """What was detected, in one line: data, format, frames, intrinsics (and where from), depth scale."""
     from .run import describe_data
 
     d, k = describe_data(loader), loader.intrinsics
     try:
-        count = f", {len(loader)} frames selected"
+        count = f", {plural(len(loader), 'frame')}"
     except TypeError:
         count = ""
-    lines = [f"data: {d['data']} (format {d['format']}{count})",
-             f"intrinsics: {k.width}x{k.height} fx={k.fx:g} fy={k.fy:g} cx={k.cx:g} cy={k.cy:g} "
-             f"(from {loader.intrinsics_source})",
-             f"depth scale: {d['depth_scale']:g} raw units per metre",
-             *(f"config: {key} = {value}" for key, value in _flat(config.to_dict()))]
-    for line in lines:
-        print(f"vkfusion: {line}", file=sys.stderr)
+    return (f"{d['data']}: format {d['format']}{count}; intrinsics {k.width}x{k.height} fx={k.fx:g} fy={k.fy:g} "
+            f"cx={k.cx:g} cy={k.cy:g} (from {loader.intrinsics_source}); depth scale {d['depth_scale']:g} per metre")
+
+
+def print_setup(args: argparse.Namespace, loader, config: FusionConfig) -> None:
+    """What was detected and will be used, as one line on stdout; with -v/--verbose also the
+    configuration, one `vkfusion: config:` line per field on stderr."""
+    print(setup_line(loader), flush=True)
+    if getattr(args, "verbose", False):
+        for key, value in _flat(config.to_dict()):
+            print(f"vkfusion: config: {key} = {value}", file=sys.stderr)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .run import run_sequence
+    from .run import OutputChoices, run_sequence
 
     config = config_from_args(args, **saved_map_fields(args))
     with open_loader(args.data, args) as loader:
         print_setup(args, loader, config)
+        choices = OutputChoices(mesh_format=None if args.no_mesh else args.mesh_format,
+                                point_cloud=args.point_cloud, picture=not args.no_picture, frame_log=args.log)
         result = run_sequence(loader, config, args.out, device=args.device, load_map=args.load_map,
-                              save_map=args.save_map)
+                              save_map=args.save_map, all_poses=args.all_poses, known_poses=args.poses,
+                              choices=choices)
     s = result.summary
-    ate = f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm" if s.get("ate_rmse_m") is not None else ""
-    interrupted = " (interrupted)" if s["interrupted"] else ""
-    print(f"fused {s['frames']} frames{interrupted} ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} "
-          f"skipped) at {s['fps']:.2f} fps{ate}")
+    print(run_report(s))
     no_color = s["config"]["color"] and s["color_frames"] == 0
     why = " (no vertex colours: no frame had registered colour)" if no_color else ""
-    for label, path, note in (("mesh", result.mesh_path, why), ("trajectory", result.trajectory_path, ""),
-                              ("summary", result.summary_path, "")):
-        print(f"{label}: {path}{note}" if path.exists() else f"{label}: not written")
+    shown = [("mesh", result.mesh_path, why), ("trajectory", result.trajectory_path, ""),
+             ("summary", result.summary_path, ""), ("points", result.out_dir / "points.ply", ""),
+             ("picture", result.out_dir / "render.png", ""), ("frame log", args.log, ""),
+             ("map", args.save_map, "")]
+    for label, path, note in shown:
+        if path is not None and (path.name in s["outputs"] or path == result.summary_path):
+            print(f"{label}: {path}{note}" if path.exists() else f"{label}: not written")
     for line in result.failed_outputs:
         print(f"vkfusion: error: {line}", file=sys.stderr)
-    if result.failed_outputs:
+    if s["stopped_at_bad_frame"]:
+        print(f"vkfusion: error: {s['stopped_at_bad_frame']} (--on-bad-frame stop): stopped after "
+              f"{plural(s['frames'], 'frame')}; what was fused is written", file=sys.stderr)
+    return run_exit_status(s, result.failed_outputs)
+
+
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def run_report(s: dict[str, Any]) -> str:
+    """The one line `run` prints: frames, tracking, speed, ATE over the frames it covers, and why
+    the run stopped early or its result is poor."""
+    line = (f"fused {plural(s['frames'], 'frame')} ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} "
+            f"skipped) at {s['fps']:.2f} fps")
+    if s.get("ate_rmse_m") is not None:
+        line += f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm over {s['ate_frames']} of {plural(s['frames'], 'frame')}"
+    if s["interrupted"]:
+        line += f"; interrupted by {s['interrupted_by']}"
+    if s.get("stopped_at_bad_frame"):
+        line += "; stopped at an unreadable frame (--on-bad-frame stop)"
+    if s.get("poor_result"):
+        line += f"; poor result: {', '.join(s['poor_result'])}"
+    return line
+
+
+def run_exit_status(s: dict[str, Any], failed_outputs: list[str]) -> int:
+    """RUN_EXIT_STATUS of a finished `run` from its summary."""
+    import signal
+
+    if failed_outputs:
         return OUTPUT_FAILED_EXIT
-    return INTERRUPTED_EXIT if s["interrupted"] else 0
+    if s["interrupted"]:
+        return SIGNAL_EXIT_BASE + int(signal.Signals[s["interrupted_by"]])
+    if s.get("stopped_at_bad_frame"):
+        return BAD_FRAME_EXIT
+    return POOR_RESULT_EXIT if s.get("poor_result") else 0
 
 
 def saved_map_fields(args: argparse.Namespace) -> dict[str, Any]:
@@ -257,6 +340,7 @@ def saved_map_fields(args: argparse.Namespace) -> dict[str, Any]:
         return {}
     import numpy as np
 
+    file_fields(args)
     if args.map != "sparse":
         raise ValueError("--load-map needs the sparse map")
     try:
@@ -280,6 +364,25 @@ def add_run_parser(sub) -> None:
     p.add_argument("--save-map", type=Path, default=None, metavar="FILE",
                    help="also write the whole map (device and host blocks, colour, configuration, last pose) to "
                         "FILE (.npz), to go on later with --load-map or to re-mesh (default: not written)")
+    p.add_argument("--poses", default=None, metavar="gt|FILE",
+                   help="fuse with known poses instead of tracking: 'gt' the data set's ground truth, or a "
+                        "trajectory file (TUM, .log, 4x4 per line), a frame taking the pose stamped within 0.02 s "
+                        "(default: track)")
+    p.add_argument("--mesh-format", choices=MESH_FORMATS, default="ply",
+                   help="mesh.ply (binary, streamed: any size), mesh.obj or mesh.glb (held in memory) "
+                        "(default ply)")
+    p.add_argument("--no-mesh", action="store_true", help="write no mesh (default: write one)")
+    p.add_argument("--point-cloud", action="store_true",
+                   help="also write points.ply: the surface points with normals and colour (default: not)")
+    p.add_argument("--no-picture", action="store_true",
+                   help="write no render.png, the picture of the map from above and behind the first camera "
+                        "(default: write it)")
+    p.add_argument("--log", type=Path, default=None, metavar="FILE",
+                   help="also write a CSV with one row per frame: state, reason, ICP health, ms per stage "
+                        "(default: not written)")
+    p.add_argument("--all-poses", action="store_true",
+                   help="write every frame's pose to trajectory.txt, a lost frame with the last good pose "
+                        "(default: the tracked frames only; summary.json lists the lost ones)")
     p.add_argument("--load-map", type=Path, default=None, metavar="FILE",
                    help="start from a map written by --save-map (its voxel size, truncation and weight cap) and "
                         "track on from its last pose (default: start with an empty map)")

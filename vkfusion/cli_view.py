@@ -38,25 +38,36 @@ def _add_output_arguments(p: argparse.ArgumentParser, default_save: str) -> None
 
 
 def _run(scene, args: argparse.Namespace) -> int:
+    """Run the scene headless or in a window. A SIGINT or SIGTERM stops it after the current
+    frame; headless runs and stopped windowed ones then write mesh.ply and trajectory.txt to the
+    save folder, and a stopped one exits 128 + the signal's number."""
+    import signal
+
+    from .run import StopOnSignal
     from .viewer.gl import GLUnavailable
+    from .viewer.scene import save_outputs
 
+    if args.mp4 and not args.headless:
+        raise ValueError("--mp4 needs --headless")
     try:
-        if args.headless:
-            from .viewer.headless import run_headless
-            from .viewer.scene import save_outputs
+        with StopOnSignal() as stop:
+            stopped = lambda: stop.requested is not None  # noqa: E731
+            if args.headless:
+                from .viewer.headless import run_headless
 
-            run_headless(scene, scene.save_dir, args.mp4)
-            saved = save_outputs(scene.worker.fusion, scene.save_dir)["message"]
-            print(f"drew {scene.worker.latest().frames_done} frames to {scene.save_dir}; {saved}")
-            return 0
-        if args.mp4:
-            raise ValueError("--mp4 needs --headless")
-        from .viewer.app import run_window
+                run_headless(scene, scene.save_dir, args.mp4, should_stop=stopped)
+            else:
+                from .viewer.app import run_window
 
-        return run_window(scene)
+                run_window(scene, should_stop=stopped)
     except GLUnavailable as exc:
         print(f"vkfusion: error: {exc}", file=sys.stderr)
         return 2
+    if args.headless or stop.requested:
+        saved = save_outputs(scene.worker.fusion, scene.save_dir)["message"]
+        stopped_by = f" (interrupted by {stop.requested})" if stop.requested else ""
+        print(f"drew {scene.worker.latest().frames_done} frames to {scene.save_dir}{stopped_by}; {saved}")
+    return 128 + int(signal.Signals[stop.requested]) if stop.requested else 0
 
 
 def _gl_packages(command: str) -> None:

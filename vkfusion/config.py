@@ -28,6 +28,8 @@ TRUNCATION_VOXELS = 4.0  # default truncation: this many voxels ...
 MIN_TRUNCATION_M = 0.025  # ... and at least this (depth noise of a Kinect-class sensor at 2-3 m)
 DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
 DEFAULT_INITIAL_BLOCKS = 8192  # sparse map: pool capacity (blocks) at construction and after reset; it grows
+MAX_VOXEL_SIZE_M = 0.5  # larger voxels cannot resolve a depth camera's surfaces: FusionConfig refuses them
+MIN_TRUNCATION_VOXELS = 2.0  # a truncation under this many voxels lets the surface fall between voxels
 # Sparse map device memory budget when FusionConfig.map_budget_mb is None: this share of the
 # device's largest device-local memory heap, at most DEFAULT_MAP_BUDGET_CAP_MB.
 DEFAULT_MAP_BUDGET_SHARE = 0.25
@@ -203,6 +205,13 @@ class FusionConfig:
              f"map_budget_mb must be None or a positive number of MiB, and applies to map='sparse' only, "
              f"got {self.map_budget_mb!r} for map={self.map!r}")
         need(self.truncation_m is None or self.truncation_m > 0, f"truncation_m must be positive, got {self.truncation_m}")
+        need(self.voxel_size_m <= MAX_VOXEL_SIZE_M,
+             f"voxel_size_m is {self.voxel_size_m:g} m, above {MAX_VOXEL_SIZE_M:g} m: such voxels cannot resolve "
+             f"what a depth camera sees (the unit is metres: 5 mm is 0.005)")
+        need(self.effective_truncation_m >= MIN_TRUNCATION_VOXELS * self.voxel_size_m,
+             f"truncation_m {self.effective_truncation_m:g} m is under {MIN_TRUNCATION_VOXELS:g} voxels "
+             f"({MIN_TRUNCATION_VOXELS * self.voxel_size_m:g} m at {self.voxel_size_m:g} m voxels): the surface "
+             f"would fall between voxels and not be fused (the default is {TRUNCATION_VOXELS:g} voxels)")
         need(self.max_weight > 0, f"max_weight must be positive, got {self.max_weight}")
         need(self.weighting in ("constant", "cos_depth"), f"weighting must be 'constant' or 'cos_depth', got {self.weighting!r}")
         need(0 <= self.depth_min_m < self.depth_max_m, f"need 0 <= depth_min_m < depth_max_m, got {self.depth_min_m}, {self.depth_max_m}")

@@ -32,6 +32,7 @@ def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int
 
     Returns the paths of the mesh, trajectory, summary and rendered picture.
     """
+    from .io.files import record_output
     from .loaders import SyntheticLoader
     from .run import run_sequence
 
@@ -42,5 +43,6 @@ def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int
     config = FusionConfig()
     result = run_sequence(loader, config, out, device=device, keep_fusion=True)
     picture = render_overview(result.fusion, loader.sequence, out / "render.png")
+    record_output(picture)
     return {"mesh": result.mesh_path, "trajectory": result.trajectory_path, "summary": result.summary_path,
             "picture": picture}

@@ -18,6 +18,7 @@ from .surface_measurement import SurfaceMeasurement
 from .tracking_health import assess
 from .maps import make_map
 from .relocalisation import KeyframeDatabase
+from .se3 import check_rigid
 from .voxel_grid import pack_colors
 
 
@@ -30,7 +31,8 @@ class TrackingResult:
         was fused into the volume (a re-acquired or relocalised frame only moves the model
         prediction to its pose; the next frame, tracked against that prediction, is integrated).
     state: "initialised" (first frame), "tracked", "reacquired" (tracked again from the last good
-        pose after lost frames), "relocalised" (found again from a keyframe's pose) or "lost".
+        pose after lost frames), "relocalised" (found again from a keyframe's pose), "lost", or
+        "known" (the pose was given: `process(frame, T_world_cam)`).
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
     condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
     first frame); icp_steps: every ICP reduction (vkfusion.icp.IcpStep). stage_ms: GPU
@@ -298,8 +300,10 @@ class KinectFusion:
             return best, None, "relocalised"
         return (icp, None, "reacquired") if reason is None else (icp, reason, "lost")
 
-    def process(self, frame: Frame) -> TrackingResult:
+    def process(self, frame: Frame, T_world_cam: Optional[np.ndarray] = None) -> TrackingResult:
         """Fuse one frame: measure, track (except on the first frame), integrate, predict.
+        T_world_cam: the frame's known (4, 4) camera-to-world pose, in any world frame: no tracking,
+        the frame is integrated there (state "known"); ValueError when it is not rigid.
 
         frame.depth_m: (H, W) float32 metres matching the intrinsics, 0 = invalid (depth outside
         [depth_min_m, depth_max_m] is ignored), or frame.depth_raw ((H, W) uint16 with
@@ -307,10 +311,15 @@ class KinectFusion:
         raw * (1 / depth_scale) in float32, within one float32 rounding of frame.depth_m);
         frame.color: optional (H, W, 3) uint8 RGB.
         """
+        if T_world_cam is not None:
+            T_world_cam = check_rigid("T_world_cam", T_world_cam, tol=1e-3)
         self._upload_depth(frame)
         has_color = self._upload_color(frame)
         stage_ms = self._measure_frame()
-        if self._T_good is None:
+        if T_world_cam is not None:
+            T = np.array(T_world_cam, dtype=np.float64)
+            result = TrackingResult(frame.index, frame.timestamp_s, T, True, "known")
+        elif self._T_good is None:
             T = np.eye(4)
             result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")
         else:
@@ -327,7 +336,7 @@ class KinectFusion:
         if result.tracked:
             consecutive = self._T_good is not None and self._since_good == 1
             self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
-            result.integrated = result.state in ("initialised", "tracked")
+            result.integrated = result.state in ("initialised", "tracked", "known")
             stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m,
                                                      lambda: frame.depth_m))
             for k, v in self._integrate_and_predict(T, has_color, result.integrated).items():
@@ -337,7 +346,7 @@ class KinectFusion:
                 self.keyframes.offer(frame.depth_m, T)  # the depth is read (and encoded) only here
             self._T_good = T
             self._since_good = 1
-            if result.state != "initialised":
+            if result.state not in ("initialised", "known"):
                 self._last_inlier_ratio = result.inlier_ratio
         else:
             self._since_good += 1

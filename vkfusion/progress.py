@@ -3,31 +3,50 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Optional, TextIO
+from typing import Callable, Optional, TextIO
+
+
+def clock(seconds: float) -> str:
+    """'0:07', '12:34' or '1:02:03' for a duration in seconds."""
+    s = int(round(seconds))
+    h, m = s // 3600, s // 60 % 60
+    return f"{h}:{m:02d}:{s % 60:02d}" if h else f"{m}:{s % 60:02d}"
 
 
 class Progress:
-    """Shows frames done, fps and tracking state.
+    """Shows frames done, fps, elapsed time, the time left (when the total is known) and tracking.
 
-    total: number of frames when known. stream: where to write (stderr by default).
-    On a TTY the line is redrawn in place; elsewhere one line is printed every `every` frames.
+    total: number of frames when known. stream: where to write (stderr by default). On a TTY the
+    line is redrawn in place; elsewhere one line is printed every `every_s` seconds and at the end.
+    now: the clock (seconds; tests pass their own).
     """
 
-    def __init__(self, total: Optional[int], stream: Optional[TextIO] = None, every: int = 50) -> None:
+    def __init__(self, total: Optional[int], stream: Optional[TextIO] = None, every_s: float = 5.0,
+                 now: Callable[[], float] = time.perf_counter) -> None:
         self.total = total
         self.stream = stream or sys.stderr
-        self.every = every
+        self.every_s = every_s
+        self.now = now
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.start = time.perf_counter()
+        self.start = now()
+        self.last_line = self.start
         self.done = 0
 
     def fps(self) -> float:
-        elapsed = time.perf_counter() - self.start
+        elapsed = self.now() - self.start
         return self.done / elapsed if elapsed > 0 else 0.0
+
+    def text(self, state: str, lost: int) -> str:
+        elapsed = self.now() - self.start
+        fps = self.done / elapsed if elapsed > 0 else 0.0
+        line = f"{self.done}{'/' + str(self.total) if self.total else ''} frames  {fps:5.1f} fps  {clock(elapsed)}"
+        if self.total and fps > 0:
+            line += f"  {clock((self.total - self.done) / fps)} left"
+        return line + f"  last frame {state}, {lost} lost"
 
     def update(self, state: str, lost: int) -> None:
         self.done += 1
-        text = f"{self.done}{'/' + str(self.total) if self.total else ''} frames  {self.fps():5.1f} fps  {state}  lost {lost}"
+        text = self.text(state, lost)
         if self.tty:
             bar = ""
             if self.total:
@@ -35,7 +54,10 @@ class Progress:
                 bar = "[" + "#" * filled + "." * (30 - filled) + "] "
             self.stream.write("\r" + bar + text + "\033[K")
             self.stream.flush()
-        elif self.done % self.every == 0 or (self.total and self.done == self.total):
+            return
+        now = self.now()
+        if now - self.last_line >= self.every_s or (self.total and self.done == self.total):
+            self.last_line = now
             self.stream.write(text + "\n")
             self.stream.flush()
 

@@ -16,18 +16,42 @@ import numpy as np
 
 from .config import FusionConfig
 from .errors import DataError, error_line
-from .io.files import atomic_output, output_folder
+from .io.files import atomic_output, clear_earlier_outputs, output_folder, record_output
+from .io.mesh import MESH_FORMATS
 from .loaders.base import DataLoader
 from .loaders.prefetch import prefetch
 from .progress import Progress
-from .checks import DepthStats, run_warnings
+from .checks import DepthStats, RunEvidence, frame_step, run_warnings
 
 log = logging.getLogger("vkfusion.run")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 OUTPUTS = ("trajectory.txt", "summary.json", "mesh.ply")  # in the order written: small ones first
+OTHER_OUTPUTS = tuple(f"mesh.{f}" for f in MESH_FORMATS[1:]) + ("points.ply", "render.png")
 # Why an output step can fail: the file system (a full disk), host memory, a device limit (the native
 # module's ValueError: a mesh over maxStorageBufferRange; RuntimeError: VulkanError), bad data (DataError).
 OUTPUT_FAULTS = (OSError, MemoryError, ValueError, RuntimeError)
+POOR_LOST_FRACTION = 0.5  # a finished run that lost more than this share of its frames is a poor result
+
+
+@dataclass
+class OutputChoices:
+    """What a run writes beside trajectory.txt and summary.json.
+
+    mesh_format: "ply" (binary, streamed chunk by chunk: any size), "obj" or "glb" (the mesh whole
+    in host memory), or None for no mesh. point_cloud: also points.ply, the surface points (the
+    mesh's vertices) with normals and colour, no faces. picture: also render.png, the map rendered
+    from above and behind the first camera. frame_log: a CSV file with one row per frame (state,
+    reason, ICP health, ms per stage), or None.
+    """
+
+    mesh_format: Optional[str] = "ply"
+    point_cloud: bool = False
+    picture: bool = True
+    frame_log: Optional[os.PathLike | str] = None
+
+    def __post_init__(self) -> None:
+        if self.mesh_format is not None and self.mesh_format not in MESH_FORMATS:
+            raise ValueError(f"mesh format must be one of {', '.join(MESH_FORMATS)} or None, got {self.mesh_format!r}")
 
 
 @dataclass
@@ -35,7 +59,7 @@ class RunResult:
     """What a run produced: output paths and the summary written to summary.json."""
 
     out_dir: Path
-    mesh_path: Path
+    mesh_path: Optional[Path]  # None when no mesh was asked for
     trajectory_path: Path
     summary_path: Path
     summary: dict[str, Any] = field(default_factory=dict)
@@ -120,15 +144,75 @@ def write_json(path: Path, data: dict) -> None:
 
 
 def write_mesh(fusion, path: Path) -> int:
-    """Write the fused surface to `path` as binary PLY (atomically); return its vertex count.
-    Streamed in chunks by `fusion.export_mesh` where there is one, else extracted whole and saved."""
+    """Write the fused surface to `path` (atomically; format by extension, vkfusion.io.mesh);
+    return its vertex count. A .ply is streamed in chunks by `fusion.export_mesh` where there is
+    one; otherwise the mesh is extracted whole and saved."""
     from .io.mesh import ply_vertex_count, save_mesh
 
-    if hasattr(fusion, "export_mesh"):
+    if path.suffix == ".ply" and hasattr(fusion, "export_mesh"):
         fusion.export_mesh(path)
-    else:
-        save_mesh(fusion.extract_mesh(), path)
-    return ply_vertex_count(path)
+        return ply_vertex_count(path)
+    mesh = fusion.extract_mesh()
+    save_mesh(mesh, path)
+    return len(mesh.vertices)
+
+
+def write_points(fusion, path: Path) -> int:
+    """Write the surface points (the mesh's vertices) with normals and colour as a binary PLY
+    point cloud (atomically); return their count."""
+    from .io.mesh import save_point_cloud
+
+    mesh = fusion.extract_mesh()
+    colors = mesh.visual.vertex_colors[:, :3] if mesh.visual.kind == "vertex" else None
+    save_point_cloud(path, np.asarray(mesh.vertices), np.asarray(mesh.vertex_normals), colors)
+    return len(mesh.vertices)
+
+
+def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Path:
+    """A picture of the map seen from above and behind the first camera (world = first camera,
+    y down), framing every observed voxel; colour where the map has it, else shaded."""
+    from PIL import Image
+
+    bounds = fusion.volume.bounds_m()
+    if bounds is None:
+        raise ValueError("the map is empty: no picture to render")
+    lo, hi = bounds
+    centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.5)
+    direction = np.array([0.0, -0.6, -1.0]) / np.linalg.norm([0.0, -0.6, -1.0])  # behind (-z) and above (-y)
+    eye = centre + 1.6 * radius * direction
+    mode = "color" if fusion.volume.has_color and fusion.color_frames else "shaded"
+    image, _ = fusion.volume.render(eye, centre, up=(0.0, -1.0, 0.0), fov_y_deg=60.0, width=width, height=height,
+                                    near_m=0.05, far_m=4.0 * radius + 1.0, mode=mode)
+    with atomic_output(path) as tmp:
+        Image.fromarray(image).save(tmp, format="PNG")
+    return path
+
+
+FRAME_LOG_FIELDS = ("index", "timestamp_s", "state", "reason", "inliers", "inlier_ratio", "rms_residual_m",
+                    "condition_number", "icp_iterations")
+
+
+def write_frame_log(path: Path, rows: list[dict[str, Any]]) -> None:
+    """CSV of one row per frame: FRAME_LOG_FIELDS, then `ms_<stage>` for every stage any frame
+    ran (empty where a frame did not run it)."""
+    import csv
+
+    stages = sorted({k for r in rows for k in r["stage_ms"]})
+    with atomic_output(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*FRAME_LOG_FIELDS, *(f"ms_{s}" for s in stages)])
+        for r in rows:
+            writer.writerow([*("" if r[k] is None else r[k] for k in FRAME_LOG_FIELDS),
+                             *(f"{r['stage_ms'][s]:.3f}" if s in r["stage_ms"] else "" for s in stages)])
+
+
+def frame_row(result) -> dict[str, Any]:
+    """A frame log row of a TrackingResult."""
+    return {"index": result.frame_index, "timestamp_s": result.timestamp_s, "state": result.state,
+            "reason": result.reason, "inliers": result.inliers, "inlier_ratio": result.inlier_ratio,
+            "rms_residual_m": result.rms_residual_m, "condition_number": result.condition_number,
+            "icp_iterations": result.icp_iterations,
+            "stage_ms": {k: float(v) for k, v in (result.stage_ms or {}).items() if isinstance(v, (int, float))}}
 
 
 def failure_cause(exc: BaseException) -> str:
@@ -139,15 +223,20 @@ def failure_cause(exc: BaseException) -> str:
     return line or type(exc).__name__
 
 
-def guarded(outputs: dict[str, str], path: Path, write: Callable[[Path], Any]) -> Any:
+def guarded(outputs: dict[str, str], path: Path, write: Callable[[Path], Any], record: bool = True) -> Any:
     """`write(path)`'s result, outputs[path.name] = "written"; when it fails with one of
-    OUTPUT_FAULTS: None, outputs[path.name] = "failed: <cause>" (atomic_output left no file)."""
+    OUTPUT_FAULTS: None, outputs[path.name] = "failed: <cause>" (atomic_output left no file).
+    record: note the file in its folder's manifest, so that the next run there replaces it
+    (io.files.clear_earlier_outputs); a saved map is not noted, a later run must not remove it."""
     try:
         result = write(path)
     except OUTPUT_FAULTS as exc:
         outputs[path.name] = f"failed: {failure_cause(exc)}"
         return None
     outputs[path.name] = "written"
+    if record:
+        with contextlib.suppress(OSError):
+            record_output(path)
     return result
 
 
@@ -157,28 +246,94 @@ def failed_lines(outputs: dict[str, str]) -> list[str]:
             if status.startswith("failed: ")]
 
 
+def poor_result(frames: int, lost: int, mesh_vertices: Optional[int]) -> list[str]:
+    """Why a finished run's result is not usable (empty: it is): most frames lost, an empty mesh."""
+    why = []
+    if frames and lost > POOR_LOST_FRACTION * frames:
+        why.append(f"{lost} of {frames} frames lost")
+    if mesh_vertices == 0:
+        why.append("the mesh is empty")
+    return why
+
+
+class KnownPoses:
+    """Camera-to-world poses to fuse frames at instead of tracking them: "gt" (each frame's
+    ground truth) or a trajectory file (any vkfusion.io.trajectory format; a frame takes the pose
+    stamped within max_difference_s of it, as `eval` associates). ValueError for "gt" on data
+    without ground truth."""
+
+    def __init__(self, source: os.PathLike | str, loader: DataLoader, max_difference_s: float = 0.02) -> None:
+        from .io.trajectory import read_trajectory
+
+        self.source = os.fspath(source)
+        self.max_difference_s = max_difference_s
+        self._stamps = self._poses = None
+        if self.source == "gt":
+            if loader.ground_truth() is None:
+                raise ValueError(f"--poses gt: {loader.source} has no ground truth; give a trajectory file")
+        else:
+            stamps, poses = read_trajectory(source)
+            order = np.argsort(stamps)
+            self._stamps, self._poses = np.asarray(stamps)[order], np.asarray(poses)[order]
+
+    def pose_for(self, frame) -> Optional[np.ndarray]:
+        """The (4, 4) pose of `frame`, or None when none is known."""
+        if self._stamps is None:
+            return frame.T_world_cam_gt
+        i = int(np.searchsorted(self._stamps, frame.timestamp_s))
+        near = [j for j in (i - 1, i) if 0 <= j < len(self._stamps)]
+        j = min(near, key=lambda j: abs(self._stamps[j] - frame.timestamp_s), default=None)
+        if j is None or abs(self._stamps[j] - frame.timestamp_s) > self.max_difference_s:
+            return None
+        return self._poses[j]
+
+
+def _fuse_known(fusion, frame, known: KnownPoses, last_T: np.ndarray):
+    """`fusion.process` at the frame's known pose, or a lost result when none is known."""
+    from .fusion import TrackingResult
+
+    T = known.pose_for(frame)
+    if T is None:
+        return TrackingResult(frame.index, frame.timestamp_s, last_T.copy(), False, "lost",
+                              f"no pose in {known.source} for this frame", stage_ms={})
+    return fusion.process(frame, T)
+
+
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
                  device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False,
                  load_map: Optional[os.PathLike | str] = None,
-                 save_map: Optional[os.PathLike | str] = None) -> RunResult:
+                 save_map: Optional[os.PathLike | str] = None, all_poses: bool = False,
+                 known_poses: Optional[os.PathLike | str] = None,
+                 choices: OutputChoices = OutputChoices()) -> RunResult:
     """Fuse every frame of `loader` with `config`; write trajectory.txt, summary.json, mesh.ply.
+
+    known_poses: "gt" or a trajectory file (KnownPoses): fuse each frame at its known pose, no tracking
+    (the trajectory is then in that pose's world; a frame without one is lost). choices: the
+    outputs beside trajectory and summary (OutputChoices: mesh format or none, point cloud,
+    picture, frame log), each a guarded step as the mesh.
 
     load_map: a map file written by KinectFusion.save_map (`--save-map`) to go on from (its map,
     last pose and motion; config's voxel size, truncation and weight cap must match it).
     save_map: where to write the whole map at the end (after mesh.ply, a guarded step as the
     others: its status is summary["outputs"][file name]).
 
-    The trajectory is camera-to-world in TUM format with world = the first camera; frames whose
-    tracking was lost keep the last good pose. Ground truth, where the loader has it, is
-    evaluated with ATE (SE(3)-aligned) and RPE over 1 s. A SIGINT or SIGTERM during the frames
-    stops after the current one; what was fused is written with summary["interrupted"] true.
+    The trajectory is camera-to-world in TUM format with world = the first camera, of the frames
+    that were tracked (lost ones are in summary["lost_frames"]); all_poses: every frame, a lost
+    one with the last good pose. Ground truth, where the loader has it, is evaluated over the
+    written trajectory (summary["ate_frames"] of summary["frames"]) with ATE (SE(3)-aligned) and
+    RPE over 1 s. A SIGINT or SIGTERM during the frames stops after the current one; what was
+    fused is written with summary["interrupted"] true and summary["interrupted_by"] the signal's
+    name. With the loader's on_bad_frame="stop", an unreadable frame after the first stops the
+    frames the same way (summary["stopped_at_bad_frame"]: the problem). summary["poor_result"]
+    lists why a finished run's result is not usable (`poor_result`; empty when it is).
     Checks that name the likely cause of a bad result go to summary["warnings"] and, one line
     each, to the log (stderr).
 
     Outputs, small ones first: trajectory.txt; summary.json with what is known before the mesh
     (its "outputs" say "mesh.ply": "pending"; it stays if the process dies later, or if the
     final rewrite fails, as that failure's line says); mesh.ply; summary.json again, final.
-    Files of an earlier run in `out_dir` under these names are removed first. Each file is
+    Files an earlier vkfusion command wrote into `out_dir` (these names, and those its manifest
+    lists, io.files.clear_earlier_outputs: a demo's render.png, say) are removed first. Each file is
     written under a temporary name and renamed. A step that fails with one of OUTPUT_FAULTS
     (a full disk, host memory, a mesh over the device's buffer limit) leaves no file, not even
     a temporary one, and the next step still runs: the final summary's "outputs"
@@ -191,6 +346,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     from .io.trajectory import write_tum
 
     out = output_folder(out_dir)
+    known = KnownPoses(known_poses, loader) if known_poses is not None else None
     fusion = KinectFusion(loader.intrinsics, config=config, device=device)
     if load_map is not None:
         fusion.load_map(load_map)
@@ -199,36 +355,59 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
-    stamps, poses, stage_ms, lost_frames, relocalised = [], [], [], [], []
-    depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics)
+    stamps, poses, tracked, truth, stage_ms, lost_frames, relocalised, rows = [], [], [], [], [], [], [], []
+    box = fusion.volume.bounds_m() if fusion.volume.kind == "dense" else None
+    depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics, box)
+    bad_frame: Optional[str] = None
+    T_gt_prev = None
     start = time.perf_counter()
     with StopOnSignal() as stop:
-        for frame in prefetch(loader):
-            result = fusion.process(frame)
-            stamps.append(frame.timestamp_s)
-            poses.append(result.T_world_cam)
-            stage_ms.append(result.stage_ms)
-            depth.add(frame)
-            if not result.tracked:
-                lost_frames.append({"index": frame.index, "timestamp_s": frame.timestamp_s, "reason": result.reason})
-            if result.state == "relocalised":
-                relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
-            if bar:
-                bar.update(result.state, len(lost_frames))
-            if stop.requested:
-                break
+        try:
+            for frame in prefetch(loader):
+                result = (_fuse_known(fusion, frame, known, poses[-1] if poses else np.eye(4)) if known
+                          else fusion.process(frame))
+                stamps.append(frame.timestamp_s)
+                poses.append(result.T_world_cam)
+                tracked.append(result.tracked)
+                truth.append(frame.T_world_cam_gt)
+                stage_ms.append(result.stage_ms)
+                if choices.frame_log is not None:
+                    rows.append(frame_row(result))
+                depth.add(frame, result.T_world_cam if result.tracked else None)
+                if not result.tracked:
+                    lost = {"index": frame.index, "timestamp_s": frame.timestamp_s, "reason": result.reason}
+                    step = frame_step(T_gt_prev, frame.T_world_cam_gt)
+                    if step is not None:
+                        lost["gt_step_deg"], lost["gt_step_m"] = step
+                    lost_frames.append(lost)
+                T_gt_prev = frame.T_world_cam_gt
+                if result.state == "relocalised":
+                    relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
+                if bar:
+                    bar.update(result.state, len(lost_frames))
+                if stop.requested:
+                    break
+        except DataError as exc:  # on_bad_frame="stop": what was fused is still written
+            if not poses:
+                raise
+            bad_frame = error_line(exc)
+            log.warning("stopped at an unreadable frame (--on-bad-frame stop): %s; writing what %s fused",
+                        bad_frame, "the first frame" if len(poses) == 1 else f"{len(poses)} frames")
     elapsed = time.perf_counter() - start
     if bar:
         bar.close()
     if not poses:
         raise ValueError("the sequence yielded no frames")
 
-    traj_path, summary_path, mesh_path = (out / name for name in OUTPUTS)
-    for path in (traj_path, summary_path, mesh_path):
-        with contextlib.suppress(OSError):  # an earlier run's; one that cannot go fails its step below
-            path.unlink(missing_ok=True)
-    outputs = dict.fromkeys(OUTPUTS, "pending")
-    guarded(outputs, traj_path, lambda p: write_tum(p, stamps, np.asarray(poses)))
+    traj_path, summary_path = out / OUTPUTS[0], out / OUTPUTS[1]
+    mesh_path = out / f"mesh.{choices.mesh_format}" if choices.mesh_format else None
+    clear_earlier_outputs(out, OUTPUTS + OTHER_OUTPUTS)  # an earlier run's; one that cannot go fails its step
+    later = [p for p in (mesh_path, out / "points.ply" if choices.point_cloud else None,
+                         out / "render.png" if choices.picture else None) if p is not None]
+    outputs = dict.fromkeys([traj_path.name, summary_path.name, *(p.name for p in later)], "pending")
+    keep = [i for i, ok in enumerate(tracked) if ok or all_poses]
+    kept_stamps, kept_poses = [stamps[i] for i in keep], [poses[i] for i in keep]
+    guarded(outputs, traj_path, lambda p: write_tum(p, kept_stamps, np.asarray(kept_poses).reshape(-1, 4, 4)))
     summary: dict[str, Any] = {
         **describe_data(loader),
         "frames": len(poses),
@@ -240,6 +419,12 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
         "interrupted": stop.requested is not None,
+        "interrupted_by": stop.requested,
+        "stopped_at_bad_frame": bad_frame,
+        "trajectory_frames": len(keep),
+        "all_poses": all_poses,
+        "known_poses": None if known is None else known.source,
+        "poor_result": [],  # by write_summary
         "warnings": [],  # these two: by write_summary
         "outputs": {},
         "fps": len(poses) / elapsed if elapsed > 0 else 0.0,
@@ -251,24 +436,41 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         **fusion.volume.summary(),
         "validation_messages": len(engine.validation_messages()) if fusion.context.validation else None,
     }
-    summary.update(accuracy(loader.ground_truth(), stamps, poses))
+    ground_truth = loader.ground_truth()
+    summary.update(accuracy(ground_truth, kept_stamps, kept_poses) if kept_poses else {})
+    if ground_truth is not None:
+        summary["ate_frames"] = len(kept_poses) if summary.get("ate_rmse_m") is not None else 0
 
-    def write_summary(checks: list[str]) -> None:
+    def write_summary(checks: list[str], mesh_vertices: Optional[int]) -> None:
         others = {name: status for name, status in outputs.items() if name != summary_path.name}
-        summary.update(warnings=checks + failed_lines(others), outputs=others)
+        summary.update(warnings=checks + failed_lines(others), outputs=others,
+                       poor_result=poor_result(len(poses), len(lost_frames), mesh_vertices))
         guarded(outputs, summary_path, lambda p: write_json(p, summary))
 
-    write_summary(run_warnings(depth, loader.depth_scale, lost_frames, len(poses), None, fusion.volume))
+    evidence = RunEvidence(depth, loader.depth_scale, loader.format_depth_scale, loader.format_name, lost_frames,
+                           len(poses), [poses[i] for i, ok in enumerate(tracked) if ok],
+                           [truth[i] for i, ok in enumerate(tracked) if ok])
+    write_summary(run_warnings(evidence, None, fusion.volume), None)
     first_summary = outputs[summary_path.name]
-    mesh_vertices = guarded(outputs, mesh_path, lambda p: write_mesh(fusion, p))
+    if choices.frame_log is not None:
+        log_path = Path(choices.frame_log)
+        outputs[log_path.name] = "pending"
+        guarded(outputs, log_path, lambda p: write_frame_log(p, rows), record=log_path.parent.resolve() == out.resolve())
+    mesh_vertices = guarded(outputs, mesh_path, lambda p: write_mesh(fusion, p)) if mesh_path else None
+    if choices.point_cloud:
+        guarded(outputs, out / "points.ply", lambda p: write_points(fusion, p))
+    if choices.picture and fusion.volume.bounds_m() is None:
+        outputs["render.png"] = "skipped: the map is empty"
+    elif choices.picture:
+        guarded(outputs, out / "render.png", lambda p: write_picture(fusion, p))
     if save_map is not None:
         outputs[Path(save_map).name] = "pending"
-        guarded(outputs, Path(save_map), fusion.save_map)
+        guarded(outputs, Path(save_map), fusion.save_map, record=False)
     summary.update({k: v for k, v in fusion.volume.summary().items() if k.startswith(("map_", "swap"))})
-    checks = run_warnings(depth, loader.depth_scale, lost_frames, len(poses), mesh_vertices, fusion.volume)
+    checks = run_warnings(evidence, mesh_vertices, fusion.volume)
     for warning in checks:
         log.warning("warning: %s", warning)
-    write_summary(checks)
+    write_summary(checks, mesh_vertices)
     if first_summary == "written" and outputs[summary_path.name] != "written":
-        outputs[summary_path.name] += f"; the one written before {mesh_path.name} is kept"
+        outputs[summary_path.name] += f"; the one written before {mesh_path.name if mesh_path else 'the end'} is kept"
     return RunResult(out, mesh_path, traj_path, summary_path, summary, fusion if keep_fusion else None, outputs)

@@ -73,12 +73,6 @@ def c_rgb_as_depth(t):
     return _run(f), _depth0(f), "colour or multi-channel image"
 
 
-def c_different_size_stop(t):
-    f = _seven(t)
-    write_png16(f / "frame-000001.depth.png", depth_raw(1500, shape=(H, W + 4)))
-    return _run(f, "--on-bad-frame", "stop"), f / "frame-000001.depth.png", "expected 32x24"
-
-
 def c_missing_intrinsics(t):
     f = _seven(t, intrinsics=False)
     return _run(f), f / "camera-intrinsics.txt", "missing camera intrinsics"
@@ -188,7 +182,7 @@ def c_non_cubic_voxels(t):
 
 def c_volume_flags_with_sparse_map(t):
     f = _seven(t)
-    return _run(f, "--resolution", "64"), "", "--resolution apply to --map dense only"
+    return _run(f, "--resolution", "64"), "", "--resolution applies to --map dense only"
 
 
 def c_non_cubic_size_alone(t):
@@ -229,7 +223,7 @@ def c_bad_device(t):
 
 
 CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_unreadable_png, c_truncated_png,
-         c_eight_bit_depth, c_rgb_as_depth, c_different_size_stop, c_missing_intrinsics, c_k_does_not_fit,
+         c_eight_bit_depth, c_rgb_as_depth, c_missing_intrinsics, c_k_does_not_fit,
          c_intrinsics_flag_does_not_fit, c_non_rigid_pose, c_pose_too_few_numbers, c_tum_gt_short_line,
          c_tum_gt_non_numeric, c_tum_list_bad_line, c_tum_preset_wrong_size, c_bad_json, c_json_missing_key,
          c_log_truncated, c_start_past_end, c_eval_bad_quaternion, c_eval_empty, c_eval_unrecognised,

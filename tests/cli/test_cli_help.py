@@ -1,4 +1,5 @@
-"""Help shows every default; usage errors are one line in CLI terms; -v says what was detected."""
+"""Help shows every default; usage errors are one line in CLI terms; every run says in one line what
+was detected, -v adds the configuration."""
 from __future__ import annotations
 
 import argparse
@@ -34,7 +35,12 @@ def test_defaults_in_help_are_fusion_config_defaults():
     defaults = FusionConfig()
     assert f"(default {defaults.depth_max_m:g})" in helps["--depth-max"]
     assert f"(default {defaults.tracking})" in helps["--tracking"]
-    assert run.get_default("tracking") == defaults.tracking
+    # left None, so that --config FILE can set them: the flag given overrides the file, else the file, else the default
+    assert run.get_default("tracking") is None and run.get_default("map") is None
+    parsed = build_parser().parse_args(["run", "synthetic", "--out", "x"])
+    from vkfusion.cli_fusion import config_from_args
+
+    assert config_from_args(parsed) == FusionConfig()
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -56,10 +62,10 @@ def test_verbose_prints_format_intrinsics_depth_scale_and_config(tmp_path, capsy
     folder = tum_folder(tmp_path, n=3)
     args = ["run", str(folder), "--out", str(tmp_path / "out"), "--intrinsics", "30,30,15.5,11.5", "--frames", "2"]
     assert main(args + ["-v"] if where == "after" else ["-v"] + args) == 0
-    err = capsys.readouterr().err.splitlines()
-    assert f"vkfusion: data: {folder} (format tum, 2 frames selected)" in err
-    assert "vkfusion: intrinsics: 32x24 fx=30 fy=30 cx=15.5 cy=11.5 (from intrinsics override)" in err
-    assert "vkfusion: depth scale: 5000 raw units per metre" in err
+    captured = capsys.readouterr()
+    err = captured.err.splitlines()
+    assert (f"{folder}: format tum, 2 frames; intrinsics 32x24 fx=30 fy=30 cx=15.5 cy=11.5 (from "
+            "intrinsics override); depth scale 5000 per metre") in captured.out.splitlines()
     config = [line for line in err if line.startswith("vkfusion: config: ")]
     assert "vkfusion: config: depth_max_m = 4.0" in config and "vkfusion: config: health.min_inliers = 300" in config
     fields = FusionConfig().to_dict()  # nested sections (health, relocalisation) print one line per field
@@ -67,9 +73,11 @@ def test_verbose_prints_format_intrinsics_depth_scale_and_config(tmp_path, capsy
     assert "vkfusion: config: relocalisation.candidates = 3" in config
 
 
-def test_quiet_run_prints_no_setup(tmp_path, capsys):
+def test_every_run_prints_what_was_detected_in_one_line_and_only_verbose_the_config(tmp_path, capsys):
     assert main(["run", "synthetic:frames=2,width=96,height=72", "--out", str(tmp_path)]) == 0
-    assert "vkfusion: config:" not in capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert "vkfusion: config:" not in captured.err
+    assert captured.out.startswith("synthetic: format synthetic, 2 frames; intrinsics 96x72"), captured.out
 
 
 def test_headless_view_without_save_writes_to_the_default_folder_with_mesh_and_trajectory(tmp_path):
@@ -78,6 +86,6 @@ def test_headless_view_without_save_writes_to_the_default_folder_with_mesh_and_t
                          cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     folder = tmp_path / "vkfusion-view"
-    assert sorted(p.name for p in folder.iterdir()) == ["frame_00000.png", "frame_00001.png", "mesh.ply",
-                                                         "trajectory.txt"]
+    assert sorted(p.name for p in folder.iterdir()) == [".vkfusion-outputs", "frame_00000.png", "frame_00001.png",
+                                                         "mesh.ply", "trajectory.txt"]
     assert f"drew 2 frames to vkfusion-view; saved {folder.relative_to(tmp_path) / 'mesh.ply'}" in out.stdout

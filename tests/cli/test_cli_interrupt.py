@@ -1,7 +1,9 @@
-"""An interrupted run writes what it fused (summary says so, exit 130); outputs are never truncated."""
+"""An interrupted run writes what it fused (summary says so, exit 128 + the signal: 130 SIGINT, 143
+SIGTERM); outputs are never truncated."""
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -20,22 +22,25 @@ def test_signal_finishes_the_frame_and_writes_everything(tmp_path, sig):
                              "--voxel-size", "0.05", "--out", str(out)],  # coarse voxels: quick frames
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
-        for line in proc.stderr:  # progress lines (not a terminal): one per 50 frames
-            if line.startswith("100/2000 frames"):
+        for line in proc.stderr:  # progress lines (not a terminal): one every 5 s
+            done = re.match(r"(\d+)/2000 frames ", line)
+            if done and int(done.group(1)) >= 20:
                 break
         proc.send_signal(sig)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
         proc.kill()
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 128 + sig, stderr  # 130 SIGINT, 143 SIGTERM
     assert f"{sig.name}: finishing the current frame" in stderr and "Traceback" not in stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["interrupted"] is True and 100 <= summary["frames"] < 2000
+    assert summary["interrupted"] is True and summary["interrupted_by"] == sig.name
+    assert int(done.group(1)) <= summary["frames"] < 2000
     stamps, _ = read_trajectory(out / "trajectory.txt")
     assert len(stamps) == summary["frames"]
     assert (out / "mesh.ply").stat().st_size > 1000
-    assert "(interrupted)" in stdout
-    assert sorted(p.name for p in out.iterdir()) == ["mesh.ply", "summary.json", "trajectory.txt"]
+    assert f"; interrupted by {sig.name}" in stdout
+    assert sorted(p.name for p in out.iterdir()) == [files.MANIFEST, "mesh.ply", "render.png", "summary.json",
+                                                     "trajectory.txt"]
 
 
 def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_one(tmp_path, monkeypatch):

@@ -30,7 +30,7 @@ NO_SPACE = os.strerror(errno.ENOSPC)  # "No space left on device"
 
 def _run(out: Path, capsys) -> tuple[int, list[str], list[str]]:
     """`vkfusion run DATA --out out` in-process: exit status, stdout lines, stderr lines."""
-    status = main(["run", DATA, "--out", str(out)])
+    status = main(["run", DATA, "--out", str(out), "--no-picture"])  # the outputs here: trajectory, summary, mesh
     captured = capsys.readouterr()
     return status, captured.out.splitlines(), captured.err.splitlines()
 
@@ -73,7 +73,7 @@ def _errors(err: list[str]) -> list[str]:
 def _check_written(out: Path, names: list[str]) -> dict | None:
     """Exactly `names` are in `out` (no partial or temporary file); the trajectory and the summary
     (returned) parse."""
-    assert sorted(p.name for p in out.iterdir()) == sorted(names)
+    assert sorted(p.name for p in out.iterdir() if p.name != files.MANIFEST) == sorted(names)
     stamps, _ = read_trajectory(out / "trajectory.txt")
     assert len(stamps) == FRAMES
     return json.loads((out / "summary.json").read_text()) if "summary.json" in names else None
@@ -127,7 +127,7 @@ def test_a_disk_full_after_the_trajectory_leaves_the_trajectory(tmp_path, capsys
     assert _errors(err) == [f"vkfusion: error: {name}: not written: {out / name}: {NO_SPACE}"
                             for name in ("summary.json", "mesh.ply")]
     assert not any("Traceback" in e for e in err)
-    assert stdout[1:] == ["mesh: not written", f"trajectory: {out / 'trajectory.txt'}", "summary: not written"]
+    assert stdout[2:] == ["mesh: not written", f"trajectory: {out / 'trajectory.txt'}", "summary: not written"]
 
 
 def test_a_disk_full_for_the_final_summary_keeps_the_first(tmp_path, capsys, monkeypatch):
@@ -173,7 +173,8 @@ def test_a_file_size_limit_in_a_real_process_is_one_error_line(tmp_path):
     def small_files():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
 
-    done = subprocess.run([sys.executable, "-m", "vkfusion", "run", DATA, "--out", str(out)], capture_output=True,
+    done = subprocess.run([sys.executable, "-m", "vkfusion", "run", DATA, "--out", str(out), "--no-picture"],
+                          capture_output=True,
                           text=True, timeout=300, preexec_fn=small_files)
     assert done.returncode == OUTPUT_FAILED_EXIT, done.stderr
     line = f"mesh.ply: not written: {out / 'mesh.ply'}: {os.strerror(errno.EFBIG)}"  # "File too large"

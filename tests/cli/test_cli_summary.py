@@ -12,6 +12,7 @@ from fake_data import seven_scenes_folder, tum_folder
 
 from vkfusion.cli import main
 from vkfusion.checks import loss_kind, lost_frames_warning
+from vkfusion.cli_fusion import POOR_RESULT_EXIT
 
 K_SMALL = "30,30,15.5,11.5"
 
@@ -44,10 +45,11 @@ def test_validation_messages_is_null_when_validation_is_off(tmp_path):
 def test_wrong_depth_scale_is_named_on_stderr_and_in_the_summary(tmp_path):
     folder = tum_folder(tmp_path, n=4)  # depth about 1 m at TUM's 5000 units per metre
     done, s = _run(tmp_path, folder, "--intrinsics", K_SMALL, "--depth-scale", "1000")
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == POOR_RESULT_EXIT, done.stderr  # nothing fused: a result not to use
     assert s["data"] == str(folder) and s["format"] == "tum" and s["depth_scale"] == 1000.0
     assert s["intrinsics"]["source"] == "intrinsics override"
-    depth, lost, empty = s["warnings"]
+    scale, depth, lost, empty = s["warnings"]
+    assert scale.startswith("--depth-scale 1000 differs from the 5000 raw units per metre that the tum format")
     assert depth.startswith("100% of the depth measurements lie outside the depth range 0.2..4 m (median depth 5.")
     assert "--depth-scale" in depth and "--depth-max" in depth
     assert lost.startswith("3 of 4 frames were lost") and "--depth-scale" in lost
@@ -61,7 +63,7 @@ def test_wrong_depth_scale_is_named_on_stderr_and_in_the_summary(tmp_path):
 def test_tum_with_millimetre_depth_scale_warns(tmp_path):
     """The issue's case: --depth-scale 1000 on TUM (5000 per metre) loses 15 of 16 frames silently."""
     done, s = _run(tmp_path, dataset("tum-fr3-long-office-household-16"), "--depth-scale", "1000")
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == POOR_RESULT_EXIT, done.stderr  # most frames lost: a result not to use
     assert s["lost"] >= 8 and len(s["lost_frames"]) == s["lost"]
     assert any("outside the depth range" in w and "--depth-scale" in w for w in s["warnings"]), s["warnings"]
     assert any(w.startswith(f"{s['lost']} of 16 frames were lost") for w in s["warnings"]), s["warnings"]
@@ -102,7 +104,7 @@ def test_run_writes_colour_only_when_frames_carry_it(tmp_path, capsys):
     assert "no vertex colours" not in capsys.readouterr().out
     assert "property uchar red" in _ply_header(colour / "mesh.ply")
     assert json.loads((colour / "summary.json").read_text())["color_frames"] == 3
-    assert main(["run", str(seven_scenes_folder(tmp_path, n=3)), "--out", str(plain)]) == 0
+    assert main(["run", str(seven_scenes_folder(tmp_path, n=3)), "--out", str(plain)]) in (0, POOR_RESULT_EXIT)
     assert "mesh.ply (no vertex colours: no frame had registered colour)" in capsys.readouterr().out
     header = _ply_header(plain / "mesh.ply")
     assert "element vertex 0" not in header and "red" not in header

@@ -9,6 +9,7 @@ from data_paths import dataset
 from fake_data import icl_folder, redwood_folder, replica_folder, seven_scenes_folder, sun3d_folder, tum_folder
 
 from vkfusion.cli import main
+from vkfusion.cli_fusion import POOR_RESULT_EXIT
 
 K_SMALL = "30,30,15.5,11.5"
 FAKE = {  # folder maker, extra run flags
@@ -22,8 +23,10 @@ FAKE = {  # folder maker, extra run flags
 
 
 def run_then_eval(capsys, folder, out, *flags) -> tuple[dict, dict]:
-    """(summary.json of `vkfusion run FOLDER`, JSON of `vkfusion eval --gt FOLDER trajectory.txt`)."""
-    assert main(["run", str(folder), "--out", str(out), *flags]) == 0
+    """(summary.json of `vkfusion run FOLDER --all-poses`, JSON of `vkfusion eval --gt FOLDER
+    trajectory.txt`): every frame's pose is written, so both see the same poses, tracked or not
+    (tiny fake frames and ICL-NUIM's frames far apart lose frames: exit 4, a poor result)."""
+    assert main(["run", str(folder), "--out", str(out), "--all-poses", *flags]) in (0, POOR_RESULT_EXIT)
     capsys.readouterr()
     assert main(["eval", "--gt", str(folder), str(out / "trajectory.txt")]) == 0
     return json.loads((out / "summary.json").read_text()), json.loads(capsys.readouterr().out)

@@ -110,7 +110,7 @@ def test_cli_view_headless_with_fusion_flags(tmp_path):
                "--voxel-size", "0.05", "--size", "96x72")
     assert out.returncode == 0, out.stderr
     for folder in (tmp_path, tmp_path / "sparse"):
-        names = sorted(p.name for p in folder.iterdir() if p.name != "sparse")
+        names = sorted(p.name for p in folder.iterdir() if p.name not in ("sparse", ".vkfusion-outputs"))
         assert names == ["frame_00000.png", "frame_00001.png", "mesh.ply", "trajectory.txt"]
 
 
@@ -127,3 +127,25 @@ def test_offscreen_context_failure_is_one_clear_error():
     with pytest.raises(GLUnavailable, match="OpenGL 3.3 core") as info:
         offscreen_context(backend="no-such-backend")
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("command", ["view", "ar"])
+def test_ctrl_c_in_headless_view_and_ar_writes_the_mesh_and_trajectory(tmp_path, command):
+    import signal
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "vkfusion", command, "synthetic:frames=2000,width=96,height=72",
+                             "--headless", "--save", str(tmp_path), "--voxel-size", "0.05"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(tmp_path.glob("frame_*.png"))) < 5 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "(interrupted by SIGINT)" in stdout and "Traceback" not in stderr
+    assert (tmp_path / "mesh.ply").stat().st_size > 1000 and (tmp_path / "trajectory.txt").is_file()
+    assert 5 <= len(list(tmp_path.glob("frame_*.png"))) < 2000

@@ -78,12 +78,13 @@ def ate(gt: TrajectoryLike, est: TrajectoryLike, max_difference: float = 0.02) -
     """Absolute trajectory error in metres after SE(3) Umeyama alignment of est onto gt.
 
     gt, est: trajectory files/folders (any read_trajectory format) or (timestamps, poses).
-    Returns rmse, mean, median, std, min, max (metres) and pairs (number of matched poses);
-    equals `evo_ape tum GT EST --align` with the same max_difference.
+    Returns rmse, mean, median, std, min, max (metres), pairs (number of matched poses) and poses
+    (number of estimated poses); equals `evo_ape tum GT EST --align` with the same max_difference.
     """
     _, x_gt, x_est = aligned(gt, est, max_difference)
     out: Dict[str, float] = stats(np.linalg.norm(x_gt - x_est, axis=1))
     out["pairs"] = len(x_gt)
+    out["poses"] = len(load(est)[0])
     return out
 
 
@@ -105,7 +106,7 @@ def rpe(gt: TrajectoryLike, est: TrajectoryLike, delta_s: float = 1.0,
     j = np.searchsorted(t, t + delta_s - 1e-9, side="left")
     keep = j < len(t)
     if not keep.any():
-        raise DataError(None, f"trajectory spans {t[-1] - t[0]:g}, shorter than the RPE step delta={delta_s:g}")
+        raise DataError(None, f"trajectory spans {t[-1] - t[0]:.3g} s, shorter than the RPE step of {delta_s:g} s")
     i, j = i[keep], j[keep]
     E = np.linalg.inv(_relative(p_gt, i, j)) @ _relative(p_est, i, j)
     cos = np.clip((np.trace(E[:, :3, :3], axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)

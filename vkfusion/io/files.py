@@ -42,12 +42,47 @@ def atomic_output(path: PathLike) -> Iterator[Path]:
         raise
 
 
+MANIFEST = ".vkfusion-outputs"  # in an output folder: the names of the files vkfusion wrote there
+
+
 def output_folder(path: PathLike) -> Path:
     """`path` as an existing folder (created with its parents); NotADirectoryError naming it when
-    it, or a parent, is a file."""
+    it, or a parent, is a file; an OSError naming the folder when it cannot be created."""
     folder = Path(path)
     for p in (folder, *folder.parents):
         if p.exists() and not p.is_dir():
             raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(p))
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise type(exc)(exc.errno, f"cannot create the output folder: {exc.strerror}", str(folder)) from None
     return folder
+
+
+def clear_earlier_outputs(folder: Path, names=()) -> list[str]:
+    """Remove what vkfusion wrote into `folder` before (the files its MANIFEST names, and `names`),
+    so that no stale file of an earlier run sits beside the new ones; files vkfusion did not write
+    stay. Returns the names removed. A file that cannot be removed is left (its step's write
+    reports it)."""
+    manifest = folder / MANIFEST
+    earlier = set(names)
+    if manifest.is_file():
+        earlier |= {n for n in manifest.read_text().split("\n") if n and "/" not in n and n not in (".", "..")}
+    removed = []
+    for name in sorted(earlier):
+        path = folder / name
+        if path.is_file() or path.is_symlink():
+            try:
+                path.unlink()
+                removed.append(name)
+            except OSError:
+                pass
+    manifest.unlink(missing_ok=True)
+    return removed
+
+
+def record_output(path: PathLike) -> None:
+    """Add `path`'s name to its folder's MANIFEST (what clear_earlier_outputs removes next time)."""
+    path = Path(path)
+    with open(path.parent / MANIFEST, "a") as f:
+        f.write(path.name + "\n")

@@ -7,6 +7,7 @@ from pathlib import Path
 from .files import atomic_output
 
 _FORMATS = {".ply": "ply", ".obj": "obj", ".glb": "glb"}
+MESH_FORMATS = tuple(_FORMATS.values())  # `run --mesh-format`: ply streams any size, obj and glb are held whole
 
 
 def save_mesh(mesh: "trimesh.Trimesh", path: "str | os.PathLike[str]") -> Path:
@@ -44,3 +45,22 @@ def ply_vertex_count(path: "str | os.PathLike[str]") -> int:
             if words == [b"end_header"]:
                 break
     raise ValueError(f"{path}: no vertex element in the PLY header")
+
+
+def save_point_cloud(path: "str | os.PathLike[str]", points, normals, colors=None) -> Path:
+    """Write points (N, 3) with unit normals (N, 3) and optional RGB colours (N, 3) uint8 as a binary
+    little-endian PLY point cloud (no faces), atomically; return the path."""
+    import numpy as np
+
+    from .ply_stream import PlyStream
+
+    points = np.asarray(points, np.float32).reshape(-1, 3)
+    normals = np.asarray(normals, np.float32).reshape(-1, 3)
+    packed = None
+    if colors is not None:
+        rgba = np.full((len(points), 4), 255, np.uint8)
+        rgba[:, :3] = np.asarray(colors, np.uint8).reshape(-1, 3)
+        packed = rgba.view(np.uint32).ravel()
+    with PlyStream(path, color=colors is not None) as ply:
+        ply.add(points, normals, packed, np.zeros((0, 3), np.int32))
+    return Path(path)

@@ -118,6 +118,7 @@ class DataLoader(ABC):
         self._depth_scale_override = depth_scale
         self._intrinsics_override = intrinsics
         self._depth_scale = float("nan")
+        self._format_depth_scale: Optional[float] = None
         self._intrinsics: Optional[Intrinsics] = None
         self._closed = False
         self.ground_truth_source: Optional[Path] = None  # the data set's ground-truth file or folder
@@ -192,7 +193,14 @@ class DataLoader(ABC):
         indices = range(self.start, stop, self.stride)
         return indices if self.max_frames is None else indices[:self.max_frames]
 
+    @property
+    def format_depth_scale(self) -> Optional[float]:
+        """The depth scale this data's format (or sensor) defines, whatever depth_scale= asked for
+        (None before the loader has read it)."""
+        return self._format_depth_scale
+
     def _resolve_depth_scale(self, default: float, source: Optional[str]) -> float:
+        self._format_depth_scale = float(default)
         scale = float(default if self._depth_scale_override is None else self._depth_scale_override)
         if not np.isfinite(scale) or scale <= 0:
             raise DataError(source, f"depth scale must be a positive number of raw units per metre, got {scale!r}")

@@ -10,7 +10,7 @@ from .base import DataLoader
 from .frame_folder import has_frame_files
 
 LOOKED_FOR = ("rgb.txt/depth.txt (TUM)", "frame-NNNNNN.depth.png (7-Scenes; SUN3D when the folder or its parent "
-              "is named *sun3d*)", "depth/ + pose.txt (ICL-NUIM)",
+              "is named *sun3d*; --format sun3d otherwise)", "depth/ + pose.txt (ICL-NUIM)",
               "depth/ + color/ (Redwood)", "results/ or cam_params.json (Replica)", ".bag/.db3 (RealSense)",
               "'synthetic[:key=value,...]'", "'realsense' (live camera)")
 
@@ -69,6 +69,9 @@ def _is_realsense_recording(path: Path) -> bool:
     return path.is_dir() and any(path.glob("*.db3"))
 
 
+FORMATS = ("tum", "7scenes", "sun3d", "icl-nuim", "redwood", "replica", "realsense")
+
+
 def _format_of(path: Path) -> Optional[str]:
     """Format name of an existing folder or recording, None when none fits."""
     if _is_realsense_recording(path):
@@ -107,13 +110,17 @@ def detect_format(path: Path) -> str:
     raise DataError(path, f"unknown format (looked for {'; '.join(LOOKED_FOR)})")
 
 
-def open(path: Union[str, "os.PathLike[str]"], **overrides: Any) -> DataLoader:  # noqa: A001
+def open(path: Union[str, "os.PathLike[str]"], format: Optional[str] = None,  # noqa: A001, A002
+         **overrides: Any) -> DataLoader:
     """The loader for `path`, constructed with `overrides` (loader options, e.g. max_frames=10).
 
     `path`: a data set folder, a RealSense .bag/.db3 recording, 'realsense' for a live camera,
-    or 'synthetic' / 'synthetic:seed=3,frames=40' for SyntheticLoader. DataError when the path
-    is missing or its format unknown (the message lists what was looked for).
+    or 'synthetic' / 'synthetic:seed=3,frames=40' for SyntheticLoader. format: one of FORMATS to
+    read `path` as, instead of detecting it. DataError when the path is missing or its format
+    unknown (the message lists what was looked for); ValueError for a format not in FORMATS.
     """
+    if format is not None and format not in FORMATS:
+        raise ValueError(f"unknown format {format!r}; known: {', '.join(FORMATS)}")
     text = os.fspath(path)
     if text == "synthetic" or text.startswith("synthetic:"):
         from .synthetic import SyntheticLoader
@@ -126,7 +133,7 @@ def open(path: Union[str, "os.PathLike[str]"], **overrides: Any) -> DataLoader: 
     p = Path(text)
     if not p.exists():
         raise DataError(p, "no such file or folder")
-    return _construct(detect_format(p), p, overrides)
+    return _construct(format or detect_format(p), p, overrides)
 
 
 def _construct(fmt: str, path: Path, overrides: Dict[str, Any]) -> DataLoader:

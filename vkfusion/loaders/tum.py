@@ -92,7 +92,12 @@ class TUMLoader(DataLoader):
             self._pair_color(max_difference)
         self._poses = self._ground_truth()
         self._resolve_depth_scale(DEPTH_SCALE, str(self.root))
-        self._setup_camera(preset_for(self.root.resolve().name), self._first_frame(self.root))
+        preset = preset_for(self.root.resolve().name)
+        self._setup_camera(preset, self._first_frame(self.root))
+        if preset is PRESETS["default"] and self.intrinsics_source == preset.source:
+            log.warning("%s: the folder name names no freiburg1/2/3 camera, so TUM's default intrinsics (fx fy cx cy "
+                        "%g %g %g %g) are used; give --intrinsics, or keep 'freiburgN' in the folder name",
+                        self.root.name, preset.fx, preset.fy, preset.cx, preset.cy)
 
     def _pair_color(self, max_difference: float) -> None:
         try:

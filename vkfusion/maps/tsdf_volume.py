@@ -15,6 +15,7 @@ import numpy as np
 from .. import _native
 from ..checks import check_positive
 from ..config import DEFAULT_MAX_WEIGHT, default_truncation_m
+from ..io.files import atomic_output
 from ..voxel_grid import EMPTY_VOXEL, to_grid, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap, check_resolution, vec3
 
@@ -157,13 +158,15 @@ class TSDFVolume(TSDFMap):
         return unpack_voxels(self._packed_region(origin_m, shape), self.max_weight)[1]
 
     def save(self, path: PathLike) -> None:
-        """Write an .npz with all metadata and the packed voxels (GPU linear order)."""
+        """Write an .npz with all metadata and the packed voxels (GPU linear order) to `path`
+        exactly (no ".npz" appended), atomically."""
         arrays = dict(map=self.kind, resolution=np.array(self.resolution), voxel_size_m=self.voxel_size_m,
                       origin_m=np.array(self.origin_m), truncation_m=self.truncation_m,
                       max_weight=self.max_weight, color=self.has_color, tsdf_packed=self.grid.download_tsdf())
         if self.has_color:
             arrays["color_packed"] = self.grid.download_color()
-        np.savez_compressed(path, **arrays)
+        with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: no ".npz" appended
+            np.savez_compressed(f, **arrays)
 
     @classmethod
     def load(cls, path: PathLike, device=None) -> "TSDFVolume":

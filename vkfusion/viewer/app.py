@@ -4,6 +4,8 @@ Fusion runs on the worker thread; this loop never waits for it (frame pacing by 
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import glfw
 
 from .gl import open_window
@@ -38,15 +40,16 @@ def _install_callbacks(window, controls: Controls) -> None:
     glfw.set_scroll_callback(window, lambda win, dx, dy: controls.scroll(dy))
 
 
-def run_window(scene) -> int:
-    """Open the window, start the worker, loop until quit; 1 if the fusion worker failed."""
+def run_window(scene, should_stop: Callable[[], bool] = lambda: False) -> int:
+    """Open the window, start the worker, loop until quit or should_stop() (a signal asked to
+    stop); RuntimeError if the fusion worker failed."""
     window, ctx = open_window(*scene.window_size, scene.title)
     controls = Controls(scene)
     _install_callbacks(window, controls)
     painter = Painter(ctx)
     scene.worker.start()
     try:
-        while not controls.quit and not glfw.window_should_close(window):
+        while not controls.quit and not glfw.window_should_close(window) and not should_stop():
             glfw.poll_events()
             fb_w, fb_h = glfw.get_framebuffer_size(window)
             canvas = Canvas(ctx, fb_w, fb_h, ctx.detect_framebuffer())

@@ -10,7 +10,7 @@ from typing import Callable, Optional
 import numpy as np
 from PIL import Image
 
-from ..io.files import atomic_output
+from ..io.files import atomic_output, clear_earlier_outputs, output_folder, record_output
 from .gl import offscreen_context
 from .renderer import Canvas, Painter
 
@@ -40,23 +40,25 @@ class Mp4Writer:
 
 
 def run_headless(scene, save_dir: Optional[Path], mp4: bool = False,
-                 on_image: Optional[Callable[[int, np.ndarray], None]] = None) -> list[Path]:
+                 on_image: Optional[Callable[[int, np.ndarray], None]] = None,
+                 should_stop: Callable[[], bool] = lambda: False) -> list[Path]:
     """Fuse every frame of the scene's worker, draw it offscreen, save frame_NNNNN.png in save_dir.
 
-    on_image(i, rgb) is called with each drawn (H, W, 3) uint8 image. Returns the written paths
-    (PNGs, then view.mp4 when mp4).
+    on_image(i, rgb) is called with each drawn (H, W, 3) uint8 image. should_stop: checked before
+    each frame (a signal asked to stop). Returns the written paths (PNGs, then view.mp4 when mp4).
     """
     if mp4 and save_dir is None:
         raise ValueError("--mp4 needs --save DIR")
-    writer = Mp4Writer(save_dir / "view.mp4") if mp4 else None
     if save_dir is not None:
-        save_dir.mkdir(parents=True, exist_ok=True)
+        output_folder(save_dir)
+        clear_earlier_outputs(save_dir, ("mesh.ply", "trajectory.txt", "view.mp4"))  # no stale frames stay
+    writer = Mp4Writer(save_dir / "view.mp4") if mp4 else None
     ctx = offscreen_context()
     painter, canvas = Painter(ctx), Canvas(ctx, *scene.window_size)
     paths: list[Path] = []
     try:
         i = 0
-        while scene.worker.step_once():
+        while not should_stop() and scene.worker.step_once():
             scene.worker.run_tasks()
             scene.draw(canvas, painter, scene.worker.latest())
             rgb = canvas.read()
@@ -66,6 +68,7 @@ def run_headless(scene, save_dir: Optional[Path], mp4: bool = False,
                 paths.append(save_dir / f"frame_{i:05d}.png")
                 with atomic_output(paths[-1]) as tmp:
                     Image.fromarray(rgb).save(tmp)
+                record_output(paths[-1])
             if writer is not None:
                 writer.write(rgb)
             i += 1
