@@ -179,7 +179,7 @@ def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Pa
     lo, hi = bounds
     centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.5)
     direction = np.array([0.0, -0.6, -1.0]) / np.linalg.norm([0.0, -0.6, -1.0])  # behind (-z) and above (-y)
-    eye = centre + 1.6 * radius * direction
+    eye = centre + 1.15 * radius * direction
     mode = "color" if fusion.volume.has_color and fusion.color_frames else "shaded"
     image, _ = fusion.volume.render(eye, centre, up=(0.0, -1.0, 0.0), fov_y_deg=60.0, width=width, height=height,
                                     near_m=0.05, far_m=4.0 * radius + 1.0, mode=mode)

@@ -299,3 +299,31 @@ def test_known_poses_fuse_without_tracking(tmp_path, capsys):
         == 2
     err = capsys.readouterr().err
     assert "--poses gt:" in err and "has no ground truth" in err, err
+
+
+def test_output_choices_mesh_format_point_cloud_picture_and_frame_log(tmp_path):
+    import csv
+
+    import trimesh
+    from PIL import Image
+
+    out, log = tmp_path / "out", tmp_path / "frames.csv"
+    data = "synthetic:frames=4,width=96,height=72,seed=2"
+    assert main(["run", data, "--out", str(out), "--voxel-size", "0.03", "--mesh-format", "obj", "--point-cloud",
+                 "--log", str(log)]) == 0
+    s = _summary(out)
+    assert s["outputs"] == {"trajectory.txt": "written", "mesh.obj": "written", "points.ply": "written",
+                            "render.png": "written", "frames.csv": "written"}
+    mesh = trimesh.load(out / "mesh.obj", process=False)
+    points = trimesh.load(out / "points.ply")
+    assert len(mesh.vertices) > 1000 and len(points.vertices) == len(mesh.vertices)
+    assert "nx" in (out / "points.ply").read_bytes()[:400].decode("ascii", "replace")
+    picture = np.asarray(Image.open(out / "render.png"))
+    assert picture.shape == (600, 800, 3) and (picture.max(axis=2) > 0).mean() > 0.15  # measured 0.21
+    with log.open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["state"] for r in rows] == ["initialised", "tracked", "tracked", "tracked"]
+    assert float(rows[1]["ms_tsdf_integrate"]) > 0 and rows[0]["ms_icp"] == "" and int(rows[1]["inliers"]) > 300
+    bare = tmp_path / "bare"
+    assert main(["run", data, "--out", str(bare), "--voxel-size", "0.03", "--no-mesh", "--no-picture"]) == 0
+    assert sorted(p.name for p in bare.iterdir() if not p.name.startswith(".")) == ["summary.json", "trajectory.txt"]
