@@ -147,7 +147,7 @@ def add_fusion_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--on-bad-frame", choices=("skip", "stop"), default="skip",
                    help="what to do with an unreadable frame (default skip)")
     p.add_argument("--format", choices=FORMATS, default=None,
-                   help="read DATA as this format (default: detected from the folder's contents)")
+                   help="read DATA as this format (default: detected from the folder's files and names)")
 
 
 def file_fields(args: argparse.Namespace) -> dict[str, Any]:

@@ -34,14 +34,15 @@ def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int
     """
     from .io.files import record_output
     from .loaders import SyntheticLoader
-    from .run import run_sequence
+    from .run import OutputChoices, run_sequence
 
     if int(frames) != frames or frames < 2:
         raise ValueError(f"--frames must be an integer >= 2, got {frames!r}")
     out = Path(out_dir)
     loader = SyntheticLoader(n_frames=int(frames), width=width, height=height, seed=0)
     config = FusionConfig()
-    result = run_sequence(loader, config, out, device=device, keep_fusion=True)
+    result = run_sequence(loader, config, out, device=device, keep_fusion=True,
+                          choices=OutputChoices(picture=False))  # the demo renders its own view of the room
     picture = render_overview(result.fusion, loader.sequence, out / "render.png")
     record_output(picture)
     return {"mesh": result.mesh_path, "trajectory": result.trajectory_path, "summary": result.summary_path,
