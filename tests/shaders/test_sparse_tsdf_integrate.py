@@ -111,7 +111,13 @@ def test_a_pool_of_several_pages(ctx):
     vol.integrate(depth, intr, np.eye(4))
     keys = vol.block_keys()
     assert len(keys) > 65536 and vol.native.map.page_count == 2
-    block = keys[65536 + (len(keys) - 65536) // 2]  # a block of the second page, the box around it
+    # a block of the second page, the box around it: the one farthest inside the image (allocation
+    # order, and so which blocks land on the second page, varies from run to run)
+    second = keys[65536:]
+    centre = (second + 0.5) * 8 * 0.002
+    u = 200.0 * centre[:, 0] / centre[:, 2] + (W - 1) / 2
+    v = 200.0 * centre[:, 1] / centre[:, 2] + (H - 1) / 2
+    block = second[np.argmax(np.minimum.reduce([u, W - 1 - u, v, H - 1 - v]))]
     corner = ((block - 4) * 8) * 0.002
     dense = TSDFVolume((64, 64, 64), 0.002, tuple(corner), 0.01)
     dense.integrate(depth, intr, np.eye(4))
