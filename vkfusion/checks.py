@@ -16,7 +16,8 @@ from typing import Optional
 import numpy as np
 
 from .camera import Intrinsics
-from .frame import Frame
+from .frame import Frame, raw_depth_to_m
+from .tracking_health import rotation_angle_deg
 
 
 def check_positive(name: str, value: float) -> float:
@@ -46,8 +47,13 @@ def sampled_depth_m(frame: Frame, step: int = DEPTH_SAMPLE_STEP) -> np.ndarray:
 
 def sampled_points_m(frame: Frame, intr: Intrinsics, depth_min_m: float, depth_max_m: float,
                      step: int = DEPTH_SAMPLE_STEP) -> np.ndarray:
-    """(N, 3) camera-frame points of every `step`-th row and column with depth in the range."""
-    depth = frame.depth_m[::step, ::step].astype(np.float64)
+    """(N, 3) camera-frame points of every `step`-th row and column with depth in the range; a
+    frame with a 16-bit image converts only those pixels (the GPU converts the whole frame)."""
+    if frame.depth_raw is not None:
+        depth = raw_depth_to_m(frame.depth_raw[::step, ::step], frame.depth_scale, frame.depth_raw_max,
+                               frame.depth_range_m).astype(np.float64)
+    else:
+        depth = frame.depth_m[::step, ::step].astype(np.float64)
     v, u = np.mgrid[0:depth.shape[0], 0:depth.shape[1]] * step
     ok = np.isfinite(depth) & (depth >= depth_min_m) & (depth <= depth_max_m) & (depth > 0)
     z = depth[ok]
@@ -139,11 +145,11 @@ def loss_kind(reason: str) -> str:
 
 
 ICP_REACH_DEG, ICP_REACH_M = 10.0, 0.15  # frame-to-frame motion beyond which projective ICP rarely converges
+TOO_LITTLE_MATCHED = ("too little of the frame matched the model: the camera moved too far between frames (fast "
+                      "motion, a large --stride) or the depth is wrong (--depth-scale, --intrinsics)")
 LOSS_ADVICE = {  # what each kind of loss says about the data, when the ground truth does not say more
-    "too few inliers": "too little of the frame matched the model: the camera moved too far between frames (fast "
-                       "motion, a large --stride) or the depth is wrong (--depth-scale, --intrinsics)",
-    "inlier ratio": "too little of the frame matched the model: the camera moved too far between frames (fast "
-                    "motion, a large --stride) or the depth is wrong (--depth-scale, --intrinsics)",
+    "too few inliers": TOO_LITTLE_MATCHED,
+    "inlier ratio": TOO_LITTLE_MATCHED,
     "residual": "the frame did not align with the model: moving objects, or depth that disagrees with the model "
                 "(--depth-scale, --intrinsics)",
     "ill-conditioned": "the view constrains the pose poorly (a flat wall, a corridor): ICP cannot fix the pose "
@@ -158,8 +164,7 @@ def frame_step(T_prev: Optional[np.ndarray], T: Optional[np.ndarray]) -> Optiona
     if T_prev is None or T is None:
         return None
     step = np.linalg.inv(T_prev) @ T
-    cos = np.clip((np.trace(step[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)
-    return float(np.degrees(np.arccos(cos))), float(np.linalg.norm(step[:3, 3]))
+    return rotation_angle_deg(step[:3, :3]), float(np.linalg.norm(step[:3, 3]))
 
 
 def lost_frames_warning(lost_frames: list[dict], frames: int, depth: Optional[DepthStats] = None) -> Optional[str]:

@@ -37,8 +37,7 @@ class Progress:
         return self.done / elapsed if elapsed > 0 else 0.0
 
     def text(self, state: str, lost: int) -> str:
-        elapsed = self.now() - self.start
-        fps = self.done / elapsed if elapsed > 0 else 0.0
+        elapsed, fps = self.now() - self.start, self.fps()
         line = f"{self.done}{'/' + str(self.total) if self.total else ''} frames  {fps:5.1f} fps  {clock(elapsed)}"
         if self.total and fps > 0:
             line += f"  {clock((self.total - self.done) / fps)} left"
