@@ -10,7 +10,8 @@ pose, after it was fused), per pyramid level the inliers / valid live pixels and
 point-to-plane residual of the level's first and last iteration, the error against ground truth
 (when the data has it; the estimated trajectory aligned to it) and the reason of a lost frame.
 Writes DIR/track_report.json (every figure) and, with ground truth, DIR/track_report.png (error,
-inlier ratios, residuals and coverage over the frames, lost frames marked).
+inlier ratios, residuals and coverage over the frames, lost frames in red, degenerate ones in orange).
+A degenerate frame's line gives the number of directions ICP left at the motion prior ("weak N").
 """
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ def run(data: str, frames, config, intrinsics) -> tuple[list[dict], bool]:
             has_gt = has_gt or frame.T_world_cam_gt is not None
             coverage = fusion.prediction_coverage()
             rows.append({"index": frame.index, "state": r.state, "reason": r.reason, "iterations": r.icp_iterations,
+                         "weak_directions": np.round(r.weak_directions, 4).tolist(),
                          "coverage": None if np.isnan(coverage) else round(coverage, 4),
                          "levels": level_figures(r.icp_steps),
                          "T_world_cam": r.T_world_cam.tolist(),
@@ -81,7 +83,8 @@ def line(row: dict) -> str:
     error = f" err {row['error_cm']:.2f}cm" if row.get("error_cm") is not None else ""
     reason = f"  ({row['reason']})" if row["reason"] else ""
     coverage = "  n/a" if row["coverage"] is None else f"{row['coverage']:.3f}"
-    return (f"{row['index']:5d} {row['state']:<11} it {row['iterations']:2d} cov {coverage} "
+    weak = f" weak {len(row['weak_directions'])}" if row["weak_directions"] else ""
+    return (f"{row['index']:5d} {row['state']:<11}{weak} it {row['iterations']:2d} cov {coverage} "
             f"{'  '.join(levels)}{error}{reason}")
 
 
@@ -93,6 +96,7 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
 
     idx = np.array([r["index"] for r in rows])
     lost = np.array([r["state"] == "lost" for r in rows])
+    degenerate = np.array([r["state"] == "degenerate" for r in rows])
     fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
     axes[0].plot(idx, [np.nan if r["error_cm"] is None else r["error_cm"] for r in rows], color="k")
     axes[0].set_ylabel("error vs ground truth (cm)")
@@ -111,6 +115,8 @@ def plot(rows: list[dict], path: Path, title: str) -> None:
     for ax in axes:
         for i in idx[lost]:
             ax.axvspan(i - 0.5, i + 0.5, color="tab:red", alpha=0.2, lw=0)
+        for i in idx[degenerate]:
+            ax.axvspan(i - 0.5, i + 0.5, color="tab:orange", alpha=0.2, lw=0)
     if levels:
         axes[1].legend(loc="lower left")
     axes[0].set_title(title)
@@ -139,12 +145,14 @@ def main() -> int:
     lost = [r["index"] for r in rows if r["state"] == "lost"]
     summary = {"data": args.data, "frames": len(rows), "lost": len(lost), "lost_frames": lost,
                "relocalised": [r["index"] for r in rows if r["state"] == "relocalised"],
+               "degenerate_frames": [r["index"] for r in rows if r["state"] == "degenerate"],
                "ate_cm": None if ate_cm is None else round(ate_cm, 3)}
     print(json.dumps(summary))
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "track_report.json").write_text(json.dumps({**summary, "rows": rows}, indent=1))
     if has_gt:
-        plot(rows, args.out / "track_report.png", f"{Path(args.data).name}: ATE {ate_cm:.2f} cm, {len(lost)} lost")
+        plot(rows, args.out / "track_report.png", f"{Path(args.data).name}: ATE {ate_cm:.2f} cm, {len(lost)} lost (red), "
+             f"{len(summary['degenerate_frames'])} degenerate (orange)")
     return 0
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .camera import Intrinsics
 from .frame import Frame, raw_depth_to_m
-from .tracking_health import rotation_angle_deg
+from .tracking.health import rotation_angle_deg
 
 
 def check_positive(name: str, value: float) -> float:
@@ -152,8 +152,9 @@ LOSS_ADVICE = {  # what each kind of loss says about the data, when the ground t
     "inlier ratio": TOO_LITTLE_MATCHED,
     "residual": "the frame did not align with the model: moving objects, or depth that disagrees with the model "
                 "(--depth-scale, --intrinsics)",
-    "ill-conditioned": "the view constrains the pose poorly (a flat wall, a corridor): ICP cannot fix the pose "
-                       "along it",
+    "unconstrained geometry": "the view constrains the pose in too few directions (a bare floor or wall, a "
+                              "view into the distance): ICP cannot fix the pose along the others",
+    "singular solve": "nothing of the frame matched the model, or its depth is empty",
     "translation jump": "ICP moved the camera implausibly far in one frame: fast motion or too little overlap",
     "rotation jump": "ICP turned the camera implausibly far in one frame: fast motion or too little overlap",
 }

@@ -83,7 +83,7 @@ class HealthThresholds:
     min_inlier_ratio: float = 0.15  # inliers / valid live pixels at the finest level
     min_inliers: int = 300  # absolute number of inlier correspondences at the finest level
     max_rms_residual_m: float = 0.03  # RMS point-to-plane residual of the last iteration
-    max_condition_number: float = 1e5  # of J^T J; a single plane (3 DoF free) is far above this
+    max_free_directions: int = 3  # more directions unconstrained by the geometry (a plane: 3) and the frame is lost
     max_translation_step_m: float = 0.15  # jump between consecutive tracked poses
     max_rotation_step_deg: float = 20.0
     # a frame re-acquired or relocalised after lost ones needs this share of the inlier ratio of
@@ -93,7 +93,7 @@ class HealthThresholds:
 
 @dataclass(frozen=True)
 class RelocalisationConfig:
-    """Keyframes for finding the camera again after tracking is lost (vkfusion.relocalisation)."""
+    """Keyframes for finding the camera again after tracking is lost (vkfusion.tracking.relocalisation)."""
 
     enabled: bool = True  # keep keyframes while tracking holds and try their poses when it is lost
     keyframe_translation_m: float = 0.15  # a tracked frame this far from every keyframe ...
@@ -118,6 +118,33 @@ class RelocalisationConfig:
         need(1 <= self.fern_bits <= 16, f"fern_bits must be 1..16, got {self.fern_bits}")
         need(0.0 <= self.min_valid_fraction <= 1.0 and 0.0 <= self.max_dissimilarity <= 1.0,
              "min_valid_fraction and max_dissimilarity must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class LoopClosureConfig:
+    """Closing loops over the relocalisation keyframes and re-fusing the map (vkfusion.tracking.loop_closure)."""
+
+    enabled: bool = True  # look for revisits at new keyframes (needs relocalisation's keyframes)
+    min_keyframes_apart: int = 30  # a match must be at least this many keyframes older than the new one
+    max_dissimilarity: float = 0.35  # fern codes at most this far apart are verified with ICP
+    min_frames_between_tries: int = 15  # at most one verification per this many frames
+    min_correction_m: float = 0.02  # a verified match that moves the camera less than both of these ...
+    min_correction_deg: float = 1.0  # ... changes nothing: tracking already agrees with the old map
+    store_level: int = 1  # pyramid level of the depth (and colour) kept per fused frame for re-fusion
+    # an odometry edge's information is its keyframe's ICP information times this, over the frames
+    # since the previous keyframe: one frame's ICP is far surer of itself than of the drift tracking
+    # accumulates between keyframes, which a loop edge (one ICP against the old map) corrects
+    odometry_information_scale: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1:
+            raise ValueError("LoopClosureConfig: min_keyframes_apart and min_frames_between_tries must be >= 1")
+        if not 0.0 <= self.max_dissimilarity <= 1.0:
+            raise ValueError("LoopClosureConfig: max_dissimilarity must be in [0, 1]")
+        if self.min_correction_m < 0 or self.min_correction_deg < 0 or not 0 <= self.store_level <= 3:
+            raise ValueError("LoopClosureConfig: corrections must be >= 0 and store_level in 0..3")
+        if not 0 < self.odometry_information_scale <= 1:
+            raise ValueError("LoopClosureConfig: odometry_information_scale must be in (0, 1]")
 
 
 @dataclass(frozen=True)
@@ -155,6 +182,10 @@ class FusionConfig:
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these
     icp_min_translation_m: float = 1e-4
+    # directions of ICP's unit-free normal matrix whose eigenvalue share is below this are held at the
+    # motion prior, below the second reported weak (state "degenerate"; vkfusion.tracking.degeneracy)
+    icp_degeneracy_ratio: float = 3e-4
+    icp_weak_ratio: float = 0.003
     icp_noise_weights: bool = True  # weight correspondences by 1 / variance of their residual under depth noise; False = the paper
     icp_downsample_max_spread_m: float = 0.05  # model pyramid: a 2x2 block spread wider than this is invalid
     prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
@@ -163,6 +194,7 @@ class FusionConfig:
     health: HealthThresholds = field(default_factory=HealthThresholds)
     reacquire_threshold_scale: float = 2.0  # ICP thresholds are widened by this while re-acquiring
     relocalisation: RelocalisationConfig = field(default_factory=RelocalisationConfig)
+    loop_closure: LoopClosureConfig = field(default_factory=LoopClosureConfig)
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -229,6 +261,8 @@ class FusionConfig:
         need(self.icp_min_rotation_rad > 0 and self.icp_min_translation_m > 0,
              "icp_min_rotation_rad and icp_min_translation_m must be positive")
         need(self.icp_downsample_max_spread_m > 0, "icp_downsample_max_spread_m must be positive")
+        need(0 <= self.icp_degeneracy_ratio < 1 and 0 <= self.icp_weak_ratio < 1,
+             "icp_degeneracy_ratio and icp_weak_ratio must be in [0, 1)")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 

@@ -1,7 +1,7 @@
 """KinectFusion: measure -> track -> integrate -> predict, the paper's four stages, on the GPU."""
 from __future__ import annotations
 
-import dataclasses
+import time
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -13,11 +13,13 @@ from .camera import Intrinsics
 from .config import FusionConfig
 from .engine import Buffer, CommandStream, default_context
 from .frame import Frame
-from .icp import ICP, IcpResult
+from .icp import ICP
 from .surface_measurement import SurfaceMeasurement
-from .tracking_health import assess
 from .maps import make_map
-from .relocalisation import KeyframeDatabase
+from .tracking.loop_closure import ClosedLoop, LoopClosure
+from .tracking.pose_graph import icp_information
+from .tracking.relocalisation import KeyframeDatabase
+from .tracking.tracker import Tracker
 from .se3 import check_rigid
 from .voxel_grid import pack_colors
 
@@ -30,13 +32,17 @@ class TrackingResult:
         when the frame was lost. tracked: the pose was estimated (not lost). integrated: the frame
         was fused into the volume (a re-acquired or relocalised frame only moves the model
         prediction to its pose; the next frame, tracked against that prediction, is integrated).
-    state: "initialised" (first frame), "tracked", "reacquired" (tracked again from the last good
-        pose after lost frames), "relocalised" (found again from a keyframe's pose), "lost", or
-        "known" (the pose was given: `process(frame, T_world_cam)`).
+    state: "initialised" (first frame), "tracked", "degenerate" (tracked, but the geometry left
+        the directions in weak_directions unconstrained: the pose follows the motion prior there;
+        integrated), "reacquired" (tracked again from the last good pose after lost frames),
+        "relocalised" (found again from a keyframe's pose), "lost", or "known" (the pose was given:
+        `process(frame, T_world_cam)`).
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
     condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
     first frame); icp_steps: every ICP reduction (vkfusion.icp.IcpStep). stage_ms: GPU
-    milliseconds per stage.
+    milliseconds per stage. weak_directions: (k, 6) unit directions (wx, wy, wz in rad times the
+    lever arm IcpResult.length_scale_m, tx, ty, tz in m; world frame, about the model camera centre)
+    that ICP's last iteration left at the motion prior; (0, 6) unless state is "degenerate".
     """
 
     frame_index: int
@@ -54,6 +60,10 @@ class TrackingResult:
     icp_iterations: int = 0
     icp_steps: tuple = ()
     stage_ms: dict[str, float] = field(default_factory=dict)
+    weak_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+
+
+INTEGRATED_STATES = ("initialised", "tracked", "degenerate", "known")  # the others only move the prediction
 
 
 class KinectFusion:
@@ -65,7 +75,7 @@ class KinectFusion:
     first camera as `config` says) is built from `config`. Lost frames are reported, not
     integrated, and re-acquired against the model from the last good pose with widened ICP
     thresholds, else relocalised from the poses of the keyframes (`keyframes`, a
-    vkfusion.relocalisation.KeyframeDatabase kept while tracking holds) whose codes are nearest
+    vkfusion.tracking.relocalisation.KeyframeDatabase kept while tracking holds) whose codes are nearest
     the frame's.
     """
 
@@ -94,7 +104,8 @@ class KinectFusion:
                                            device=self.context)
         self._icp = ICP(intrinsics, c.pyramid_levels, c.icp_iterations, c.icp_distance_threshold_m,
                         c.icp_angle_threshold_deg, min_rotation_rad=c.icp_min_rotation_rad,
-                        min_translation_m=c.icp_min_translation_m, max_condition_number=c.health.max_condition_number,
+                        min_translation_m=c.icp_min_translation_m, degeneracy_ratio=c.icp_degeneracy_ratio,
+                        weak_ratio=c.icp_weak_ratio,
                         downsample_max_spread_m=c.icp_downsample_max_spread_m, device=self.context,
                         noise_weights=c.icp_noise_weights, model_level=self._pred_level)
         w, h = intrinsics.width, intrinsics.height
@@ -112,24 +123,29 @@ class KinectFusion:
         # search only there (at level > 0 the measurement is that level of the filtered pyramid).
         self._hint_window_m = 1.5 * c.effective_truncation_m
         r = c.relocalisation
-        self.keyframes = KeyframeDatabase(intrinsics, r, c.depth_min_m, c.depth_max_m) if r.enabled else None
-        self._candidate_model = _native.RaycastTargets(self.context, pred.width, pred.height) if r.enabled else None
+        keyframes = KeyframeDatabase(intrinsics, r, c.depth_min_m, c.depth_max_m) if r.enabled else None
+        candidate_model = _native.RaycastTargets(self.context, pred.width, pred.height) if r.enabled else None
+        self.tracker = Tracker(c, self._icp, self._live_maps, self._model, (self._prev_v, self._prev_n),
+                               self._predict, keyframes, candidate_model)
+        self.loop_closure = LoopClosure(c.loop_closure, intrinsics) if r.enabled and c.loop_closure.enabled else None
         self.reset()
 
     @property
     def device_name(self) -> str:
         return self.context.selected["name"]
 
+    @property
+    def keyframes(self) -> Optional[KeyframeDatabase]:
+        """The relocalisation keyframes (None when config.relocalisation is off)."""
+        return self.tracker.keyframes
+
     def reset(self) -> None:
         """Forget the trajectory and empty the volume; the next frame starts a new world."""
         self.volume.reset()
-        if self.keyframes is not None:
-            self.keyframes.reset()
+        self.tracker.reset()
+        if self.loop_closure is not None:
+            self.loop_closure.reset()
         self.trajectory: list[tuple[float, np.ndarray]] = []
-        self._T_good: Optional[np.ndarray] = None
-        self._velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
-        self._since_good = 0
-        self._last_inlier_ratio = 0.0  # of the last tracked frame, for re-acquisitions
         self.color_frames = 0  # integrated frames that carried colour
 
     # -- the four stages --------------------------------------------------------------------
@@ -166,6 +182,10 @@ class KinectFusion:
             return
         self._measure.upload_depth_raw(frame.depth_raw, frame.depth_scale, lo, hi)
 
+    def _live_maps(self) -> tuple[list, list]:
+        native, levels = self._measure.native, self.config.pyramid_levels
+        return [native.vertex_map(l) for l in range(levels)], [native.normal_map(l) for l in range(levels)]
+
     def _measure_frame(self) -> dict[str, float]:
         s = self._stream
         s.begin()
@@ -173,59 +193,6 @@ class KinectFusion:
         s.submit()
         s.wait()
         return dict(s.stage_ms)
-
-    def _track(self, wide: bool, T_init: Optional[np.ndarray] = None, model=None,
-               T_model: Optional[np.ndarray] = None) -> IcpResult:
-        """ICP of the live maps against the tracking reference (the prediction from the last good
-        pose, or the previous frame's maps), or against `model` (RaycastTargets raycast from T_model)."""
-        icp, c = self._icp, self.config
-        scale = c.reacquire_threshold_scale if wide else 1.0
-        icp.distance_threshold_m = c.icp_distance_threshold_m * scale
-        icp.angle_threshold_deg = min(89.0, c.icp_angle_threshold_deg * scale)
-        native = self._measure.native
-        live_v = [native.vertex_map(l) for l in range(c.pyramid_levels)]
-        live_n = [native.normal_map(l) for l in range(c.pyramid_levels)]
-        if T_init is None:
-            moving = c.constant_velocity and self._since_good == 1
-            T_init = self._T_good @ self._velocity if moving else self._T_good
-        if model is not None:
-            return icp.track(live_v, live_n, model.vertex_w, model.normal_w, T_init, T_model)
-        if c.tracking == "model":
-            return icp.track(live_v, live_n, self._model.vertex_w, self._model.normal_w, T_init, self._T_good)
-        return icp.track_frame_to_frame(live_v, live_n, self._prev_v, self._prev_n, self._T_good, T_init)
-
-    def _reacquire(self, T_from: np.ndarray, model=None, frames_since: int = 1) -> tuple[IcpResult, Optional[str]]:
-        """Wide-threshold ICP from T_from, refined with the normal thresholds; with the health
-        verdict (None = passed) against T_from, which also asks for min_reacquire_inlier_share of the
-        last tracked frame's inlier ratio. model: as `_track` (None: the tracking reference)."""
-        health = self.config.health
-        wide = self._track(wide=True, T_init=T_from, model=model, T_model=T_from)
-        reason = assess(wide, T_from, health, frames_since)
-        if reason is not None:
-            return wide, reason
-        fine = self._track(wide=False, T_init=wide.T_world_cam, model=model, T_model=T_from)
-        fine = dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
-                                   iterations=fine.iterations + wide.iterations, steps=wide.steps + fine.steps)
-        reason = assess(fine, T_from, health, frames_since)
-        floor = health.min_reacquire_inlier_share * self._last_inlier_ratio
-        if reason is None and fine.inlier_ratio < floor:
-            reason = (f"re-acquisition inlier ratio {fine.inlier_ratio:.2f} < {health.min_reacquire_inlier_share} x "
-                      f"the last tracked frame's {self._last_inlier_ratio:.2f}")
-        return fine, reason
-
-    def _relocalise(self, frame: Frame) -> tuple[list[IcpResult], float]:
-        """(the passing ICP results from the candidate keyframes' poses, GPU ms spent): each
-        candidate's model is raycast from its pose, then re-acquired against as from a good pose."""
-        found, spent_ms = [], 0.0
-        if self.keyframes is None:
-            return found, spent_ms
-        for T_key, _ in self.keyframes.candidates(frame.depth_m):
-            spent_ms += self._predict(self._candidate_model, T_key)
-            icp, reason = self._reacquire(T_key, self._candidate_model)
-            spent_ms += icp.stage_ms
-            if reason is None:
-                found.append(icp)
-        return found, spent_ms
 
     def _predict(self, targets, T: np.ndarray) -> float:
         """Raycasts the model from T into targets (no depth hint); GPU ms."""
@@ -283,23 +250,6 @@ class KinectFusion:
         s.wait()
         return dict(s.stage_ms)
 
-    def _track_or_find(self, frame: Frame, stage_ms: dict[str, float]) -> tuple[IcpResult, Optional[str], str]:
-        """(ICP result, loss reason or None, state): tracking after a good frame; after lost ones,
-        re-acquisition from the last good pose and relocalisation from the keyframes (its ms in
-        stage_ms), of which the passing result with the most inliers wins: a wide search from the
-        last good pose may settle on a wrong wall of a room the camera was carried across."""
-        if self._since_good == 1:
-            icp = self._track(wide=False)
-            return icp, assess(icp, self._T_good, self.config.health), "tracked"
-        icp, reason = self._reacquire(self._T_good, frames_since=self._since_good)
-        found, spent_ms = self._relocalise(frame)
-        if self.keyframes is not None:
-            stage_ms["relocalise"] = spent_ms
-        best = max(found, key=lambda r: r.inliers, default=None)
-        if best is not None and (reason is not None or best.inliers > icp.inliers):
-            return best, None, "relocalised"
-        return (icp, None, "reacquired") if reason is None else (icp, reason, "lost")
-
     def process(self, frame: Frame, T_world_cam: Optional[np.ndarray] = None) -> TrackingResult:
         """Fuse one frame: measure, track (except on the first frame), integrate, predict.
         T_world_cam: the frame's known (4, 4) camera-to-world pose, in any world frame: no tracking,
@@ -315,44 +265,107 @@ class KinectFusion:
             T_world_cam = check_rigid("T_world_cam", T_world_cam, tol=1e-3)
         self._upload_depth(frame)
         has_color = self._upload_color(frame)
-        stage_ms = self._measure_frame()
-        if T_world_cam is not None:
-            T = np.array(T_world_cam, dtype=np.float64)
-            result = TrackingResult(frame.index, frame.timestamp_s, T, True, "known")
-        elif self._T_good is None:
-            T = np.eye(4)
-            result = TrackingResult(frame.index, frame.timestamp_s, T, True, "initialised")
-        else:
-            icp, reason, state = self._track_or_find(frame, stage_ms)
-            stage_ms["icp"] = icp.stage_ms
-            tracked = reason is None
-            T = icp.T_world_cam if tracked else self._T_good.copy()
-            state = state if tracked else "lost"
-            result = TrackingResult(frame.index, frame.timestamp_s, T, tracked, state, reason,
-                                    inliers=icp.inliers, inlier_ratio=icp.inlier_ratio,
-                                    rms_residual_m=icp.rms_residual_m, condition_number=icp.condition_number,
-                                    update_norm=icp.update_norm, icp_iterations=icp.iterations,
-                                    icp_steps=icp.steps)
+        stage_ms = self._measure_frame()                                    # 1. surface measurement
+        result = self._pose(frame, T_world_cam, stage_ms)                   # 2. pose estimation
         if result.tracked:
-            consecutive = self._T_good is not None and self._since_good == 1
-            self._velocity = np.linalg.inv(self._T_good) @ T if consecutive else np.eye(4)
-            result.integrated = result.state in ("initialised", "tracked", "known")
+            if result.state in ("tracked", "degenerate"):
+                result.T_world_cam = self._close_loop(frame, result.T_world_cam, stage_ms)  # may re-fuse the map
+            T = result.T_world_cam
+            self.tracker.accept(T, result.state, result.inlier_ratio)
+            result.integrated = result.state in INTEGRATED_STATES
             stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m,
                                                      lambda: frame.depth_m))
-            for k, v in self._integrate_and_predict(T, has_color, result.integrated).items():
+            for k, v in self._integrate_and_predict(T, has_color, result.integrated).items():  # 3. and 4.
                 stage_ms[k] = stage_ms.get(k, 0.0) + v
             self.color_frames += int(has_color and result.integrated)
-            if result.integrated and self.keyframes is not None and self.keyframes.is_novel(T):
-                self.keyframes.offer(frame.depth_m, T)  # the depth is read (and encoded) only here
-            self._T_good = T
-            self._since_good = 1
-            if result.state not in ("initialised", "known"):
-                self._last_inlier_ratio = result.inlier_ratio
+            if result.integrated:
+                self._keep(frame, T, has_color)
         else:
-            self._since_good += 1
+            self.tracker.reject()
         result.stage_ms = stage_ms
         self.trajectory.append((frame.timestamp_s, result.T_world_cam))
         return result
+
+    def _keep(self, frame: Frame, T: np.ndarray, has_color: bool) -> None:
+        """A fused frame: a keyframe when it is novel (a pose graph node), and kept for re-fusion."""
+        keyframes, loops = self.tracker.keyframes, self.loop_closure
+        if keyframes is not None and keyframes.is_novel(T):
+            if keyframes.offer(frame.depth_m, T) and loops is not None:  # the depth is read only here
+                loops.keyframe_added(T, self._information(self.tracker.last_icp))
+        if loops is not None:
+            loops.frame_fused(len(self.trajectory), frame, (self.config.depth_min_m, self.config.depth_max_m),
+                              has_color, T)
+
+    def _information(self, icp) -> Optional[np.ndarray]:
+        if icp is None or not icp.inliers:
+            return None
+        return icp_information(icp.normal_matrix, icp.rms_residual_m, icp.T_world_cam, icp.centre_w)
+
+    def _close_loop(self, frame: Frame, T: np.ndarray, stage_ms: dict[str, float]) -> np.ndarray:
+        """The frame's pose after looking for a loop (vkfusion.tracking.loop_closure): at a new
+        keyframe whose code matches an old one, the frame is verified against the map from the old
+        keyframe's pose; a match that moves it becomes a loop edge, the pose graph is optimised and
+        the map re-fused at the corrected poses. Returns T, or the corrected pose."""
+        loops, keyframes = self.loop_closure, self.tracker.keyframes
+        number = len(self.trajectory)
+        if loops is None or not keyframes.is_novel(T) or not loops.may_try(number, len(keyframes)):
+            return T
+        c = loops.config
+        matches = keyframes.matches(frame.depth_m, len(keyframes) - c.min_keyframes_apart, c.max_dissimilarity)
+        if not matches:
+            return T
+        loops.tried(number)
+        k, d = matches[0]
+        T_key = keyframes.pose(k)
+        icp, reason, spent_ms = self.tracker.verify(T_key)
+        stage_ms["loop_verify"] = spent_ms
+        closes, dt, dr = loops.is_correction(T, icp.T_world_cam)
+        if reason is not None or not closes or not keyframes.offer(frame.depth_m, T):
+            return T
+        j = loops.keyframe_added(T, self._information(self.tracker.last_icp))
+        start = time.perf_counter()
+        nodes = loops.close(k, j, np.linalg.inv(T_key) @ icp.T_world_cam, self._information(icp))
+        optimise_ms = 1000.0 * (time.perf_counter() - start)
+        keyframes.set_poses(np.stack(nodes))
+        refused, refuse_ms = self._refuse()
+        stage_ms["loop_optimise"], stage_ms["refuse"] = optimise_ms, refuse_ms
+        loops.loops.append(ClosedLoop(frame.index, j, k, d, dt, dr, refused, optimise_ms, refuse_ms))
+        return nodes[j]
+
+    def _refuse(self) -> tuple[int, float]:
+        """Empties the map and fuses every stored frame again at its corrected pose, correcting the
+        trajectory and the last good pose with them; (frames, wall ms)."""
+        loops, c = self.loop_closure, self.config
+        start = time.perf_counter()
+        corrected = loops.corrected_poses()
+        self.volume.reset()
+        for f, (i, T) in zip(loops.store.frames, corrected):
+            self.volume.integrate(loops.store.depth_m(f), loops.store.intrinsics, T, f.color, c.weighting)
+            self.trajectory[i] = (self.trajectory[i][0], T)
+        if corrected and corrected[-1][0] == len(self.trajectory) - 1:
+            self.tracker.correct(corrected[-1][1])
+        return len(corrected), 1000.0 * (time.perf_counter() - start)
+
+    @property
+    def loops_closed(self) -> list[ClosedLoop]:
+        """The loops closed so far (empty without loop closure)."""
+        return [] if self.loop_closure is None else list(self.loop_closure.loops)
+
+    def _pose(self, frame: Frame, T_world_cam: Optional[np.ndarray], stage_ms: dict[str, float]) -> TrackingResult:
+        """The frame's pose: given, the first (identity), or estimated by the tracker."""
+        if T_world_cam is not None:
+            return TrackingResult(frame.index, frame.timestamp_s, np.array(T_world_cam, np.float64), True, "known")
+        if not self.tracker.has_pose:
+            return TrackingResult(frame.index, frame.timestamp_s, np.eye(4), True, "initialised")
+        est = self.tracker.estimate(frame.depth_m, stage_ms)
+        icp, tracked = est.icp, est.reason is None
+        stage_ms["icp"] = icp.stage_ms
+        T = icp.T_world_cam if tracked else self.tracker.T_good.copy()
+        return TrackingResult(frame.index, frame.timestamp_s, T, tracked, est.state, est.reason,
+                              inliers=icp.inliers, inlier_ratio=icp.inlier_ratio, rms_residual_m=icp.rms_residual_m,
+                              condition_number=icp.condition_number, update_norm=icp.update_norm,
+                              icp_iterations=icp.iterations, icp_steps=icp.steps,
+                              weak_directions=icp.weak_directions if tracked else np.zeros((0, 6)))
 
     def prediction_coverage(self) -> float:
         """Share of the last frame's valid depth pixels at the prediction level (the filtered pyramid)
@@ -386,9 +399,10 @@ class KinectFusion:
         to one .npz file (SparseTSDFVolume.save's format plus fusion_* fields); `load_map` reads it."""
         if self.volume.kind != "sparse":
             raise ValueError("save_map needs the sparse map (config.map 'sparse')")
-        T_last = np.eye(4) if self._T_good is None else self._T_good
-        self.volume.save(path, fusion_T_world_cam=T_last, fusion_velocity=self._velocity,
-                         fusion_has_pose=self._T_good is not None, fusion_color_frames=self.color_frames)
+        tr = self.tracker
+        T_last = np.eye(4) if tr.T_good is None else tr.T_good
+        self.volume.save(path, fusion_T_world_cam=T_last, fusion_velocity=tr.velocity,
+                         fusion_has_pose=tr.has_pose, fusion_color_frames=self.color_frames)
 
     def load_map(self, path) -> None:
         """Replace the map with one written by `save_map` (its voxel size, truncation and weight cap
@@ -411,8 +425,7 @@ class KinectFusion:
             velocity = np.asarray(f["fusion_velocity"], np.float64) if has_pose else np.eye(4)
             self.color_frames = int(f["fusion_color_frames"]) if "fusion_color_frames" in f.files else 0
         self.volume = vol
-        self._T_good, self._velocity = T, velocity
-        self._since_good = 1
+        self.tracker.restore(T, velocity)
         if T is not None and self.config.tracking == "model":
             self._predict(self._model, T)
 

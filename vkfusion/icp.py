@@ -10,7 +10,7 @@ world origin keeps the float32 sums well scaled wherever the world origin is.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
@@ -19,6 +19,7 @@ from .camera import Intrinsics
 from .checks import check_positive
 from .config import FusionConfig
 from .se3 import check_rigid, exp_so3, orthonormalize
+from .tracking.degeneracy import ConstrainedSolve, solve_constrained
 
 UPPER = np.triu_indices(6)
 ICP_TERMS = 30
@@ -55,12 +56,21 @@ class IcpResult:
     inliers: associated pixels in the last evaluated iteration (the finest level iterated).
     inlier_ratio: inliers / valid live pixels of that level (0 when there are none).
     rms_residual_m: RMS point-to-plane residual of those inliers (0 when there are none).
-    condition_number: 2-norm condition number of J^T J in that iteration (inf when singular).
+    condition_number: largest over smallest eigenvalue of the unit-free J^T J in that iteration
+        (vkfusion.tracking.degeneracy; inf when singular).
     update_norm: Euclidean norm of the last increment (wx, wy, wz, tx, ty, tz) in rad and m.
     iterations: reductions run over all levels.
-    degenerate: a solve was singular, non-finite or worse conditioned than max_condition_number;
+    singular: a solve had fewer than 6 inliers, was non-finite or constrained no direction;
         tracking stopped there and T_world_cam is the estimate before that solve. The health
         fields then come from that (possibly coarser) level.
+    weak_directions: (k, 6) unit directions of the unit-free system that the geometry of the last
+        iteration constrained weakly or not at all (ConstrainedSolve.weak_directions, weakest
+        first); free_directions: how many of them (the first) it did not constrain: along those the
+        pose stayed at T_world_cam_init, the motion prior. degenerate: k > 0.
+    length_scale_m: the lever arm that makes rotations unit-free in that iteration.
+    normal_matrix: (6, 6) J^T J of that iteration (zeros before any); centre_w: (3,) the rotation
+        centre of its increment (the model camera centre, world): with rms_residual_m, the
+        information of the pose (vkfusion.tracking.pose_graph.icp_information).
     stage_ms: GPU milliseconds of the ICP stages (pyramid and reductions) summed over iterations.
     steps: every reduction in order (IcpStep), for reports.
     """
@@ -72,9 +82,18 @@ class IcpResult:
     condition_number: float
     update_norm: float
     iterations: int
-    degenerate: bool
+    singular: bool
     stage_ms: float
     steps: tuple[IcpStep, ...] = ()
+    weak_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    free_directions: int = 0
+    length_scale_m: float = float("nan")
+    normal_matrix: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
+    centre_w: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def degenerate(self) -> bool:
+        return len(self.weak_directions) > 0
 
 
 def rms_residual_m(eq: NormalEquations) -> float:
@@ -93,19 +112,10 @@ def unpack_terms(terms: np.ndarray) -> NormalEquations:
     return NormalEquations(A, t[21:27].copy(), float(t[27]), int(round(t[28])), int(round(t[29])))
 
 
-def solve_increment(eq: NormalEquations, max_condition_number: float) -> tuple[Optional[np.ndarray], float]:
-    """(x, condition number) solving A x = -b in float64; x is None when the system is degenerate
-    (fewer than 6 inliers, non-finite, singular, or condition number above max_condition_number)."""
-    if eq.inliers < 6 or not (np.all(np.isfinite(eq.A)) and np.all(np.isfinite(eq.b))):
-        return None, float("inf")
-    cond = float(np.linalg.cond(eq.A))
-    if not np.isfinite(cond) or cond > max_condition_number:
-        return None, cond
-    try:
-        x = np.linalg.solve(eq.A, -eq.b)
-    except np.linalg.LinAlgError:
-        return None, float("inf")
-    return (x if np.all(np.isfinite(x)) else None), cond
+def solve_increment(eq: NormalEquations, degeneracy_ratio: float, weak_ratio: float = 0.0) -> ConstrainedSolve:
+    """The increment of one reduction, solved in float64 in the directions the geometry
+    constrains (vkfusion.tracking.degeneracy.solve_constrained; x None when singular)."""
+    return solve_constrained(eq.A, eq.b, eq.inliers, degeneracy_ratio, weak_ratio)
 
 
 def exp_se3(x: np.ndarray) -> np.ndarray:
@@ -152,7 +162,7 @@ def pack_map(name: str, points: np.ndarray, shape: tuple[int, int]) -> np.ndarra
 @dataclass
 class _Health:
     eq: Optional[NormalEquations] = None
-    cond: float = float("inf")
+    solve: Optional[ConstrainedSolve] = None
     update_norm: float = 0.0
 
 
@@ -161,13 +171,14 @@ class ICP:
 
     intrinsics: level-0 camera of the live and model maps; level l uses intrinsics.scaled(l) and
         maps of max(1, W >> l) x max(1, H >> l) pixels.
-    Defaults are FusionConfig's (pyramid_levels, icp_*, health.max_condition_number).
+    Defaults are FusionConfig's (pyramid_levels, icp_*).
     iterations: per level, finest first (KinectFusion: (10, 5, 4)); the coarsest level runs first.
     distance_threshold_m / angle_threshold_deg: association rejects |v_w - v_model| above the
         distance or an angle between n_w and n_model above the angle.
     min_rotation_rad / min_translation_m: a level stops once an increment is below both.
-    max_condition_number: solves whose J^T J is worse conditioned are degenerate (a single plane
-        leaves 3 DoF unconstrained and gives > 1e6; well-posed scenes stay far below).
+    degeneracy_ratio: directions of the unit-free J^T J whose eigenvalue is below this share of
+        the largest are left at the start pose (vkfusion.tracking.degeneracy): a single plane
+        leaves 3 of 6 there. weak_ratio: directions below this share are reported weak.
     downsample_max_spread_m: model (and track_arrays live) pyramid rule, see icp_downsample.comp.
     device: index, name, Context or None (vkfusion.engine.default_context).
     use_subgroups: False forces the shared-memory reduction even where subgroups are available.
@@ -187,7 +198,8 @@ class ICP:
                  angle_threshold_deg: float = _DEFAULTS.icp_angle_threshold_deg,
                  min_rotation_rad: float = _DEFAULTS.icp_min_rotation_rad,
                  min_translation_m: float = _DEFAULTS.icp_min_translation_m,
-                 max_condition_number: float = _DEFAULTS.health.max_condition_number,
+                 degeneracy_ratio: float = _DEFAULTS.icp_degeneracy_ratio,
+                 weak_ratio: float = _DEFAULTS.icp_weak_ratio,
                  downsample_max_spread_m: float = _DEFAULTS.icp_downsample_max_spread_m,
                  device=None, use_subgroups: bool = True, noise_weights: bool = _DEFAULTS.icp_noise_weights,
                  model_level: int = 0) -> None:
@@ -214,7 +226,11 @@ class ICP:
         self.angle_threshold_deg = angle
         self.min_rotation_rad = check_positive("min_rotation_rad", min_rotation_rad)
         self.min_translation_m = check_positive("min_translation_m", min_translation_m)
-        self.max_condition_number = check_positive("max_condition_number", max_condition_number)
+        for name, ratio in (("degeneracy_ratio", degeneracy_ratio), ("weak_ratio", weak_ratio)):
+            if not 0.0 <= ratio < 1.0:
+                raise ValueError(f"{name} must be in [0, 1), got {ratio!r}")
+        self.degeneracy_ratio = float(degeneracy_ratio)
+        self.weak_ratio = float(weak_ratio)
         self.downsample_max_spread_m = check_positive("downsample_max_spread_m", downsample_max_spread_m)
         self.context = default_context(device)
         self.noise_weights = bool(noise_weights)
@@ -383,7 +399,7 @@ class ICP:
 
     def _run(self, live_v, live_n, T_init, T_model, prefix) -> IcpResult:
         self._gpu_ms = 0.0
-        T, health, count, degenerate = T_init.copy(), _Health(), 0, False
+        T, health, count, singular = T_init.copy(), _Health(), 0, False
         centre = T_model[:3, 3]
         steps = []
         for level in reversed(range(self.levels)):
@@ -391,20 +407,21 @@ class ICP:
                 eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
                 prefix, count = None, count + 1
                 steps.append(IcpStep(level, eq.inliers, eq.valid_live, rms_residual_m(eq)))
-                x, cond = solve_increment(eq, self.max_condition_number)
-                health = _Health(eq, cond, health.update_norm if x is None else float(np.linalg.norm(x)))
+                solve = solve_increment(eq, self.degeneracy_ratio, self.weak_ratio)
+                x = solve.x
+                health = _Health(eq, solve, health.update_norm if x is None else float(np.linalg.norm(x)))
                 if x is None:
-                    degenerate = True
+                    singular = True
                     break
                 T = apply_increment(T, x, centre)
                 if np.linalg.norm(x[:3]) < self.min_rotation_rad and np.linalg.norm(x[3:]) < self.min_translation_m:
                     break
-            if degenerate:
+            if singular:
                 break
-        return self._result(T, health, count, degenerate, tuple(steps))
+        return self._result(T, health, count, singular, tuple(steps), centre)
 
-    def _result(self, T, health: _Health, count: int, degenerate: bool, steps: tuple) -> IcpResult:
-        eq = health.eq
+    def _result(self, T, health: _Health, count: int, singular: bool, steps: tuple, centre) -> IcpResult:
+        eq, solve = health.eq, health.solve
         inliers = eq.inliers if eq else 0
         valid = eq.valid_live if eq else 0
         return IcpResult(
@@ -412,10 +429,15 @@ class ICP:
             inliers=inliers,
             inlier_ratio=inliers / valid if valid else 0.0,
             rms_residual_m=rms_residual_m(eq) if eq else 0.0,
-            condition_number=health.cond,
+            condition_number=solve.condition_number if solve else float("inf"),
             update_norm=health.update_norm,
             iterations=count,
-            degenerate=degenerate,
+            singular=singular,
             stage_ms=self._gpu_ms,
             steps=steps,
+            weak_directions=solve.weak_directions if solve else np.eye(6),
+            free_directions=solve.free_directions if solve else 6,
+            length_scale_m=solve.length_scale_m if solve else float("nan"),
+            normal_matrix=eq.A if eq else np.zeros((6, 6)),
+            centre_w=np.array(centre, np.float64),
         )

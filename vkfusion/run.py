@@ -189,7 +189,7 @@ def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Pa
 
 
 FRAME_LOG_FIELDS = ("index", "timestamp_s", "state", "reason", "inliers", "inlier_ratio", "rms_residual_m",
-                    "condition_number", "icp_iterations")
+                    "condition_number", "weak_directions", "icp_iterations")
 
 
 def write_frame_log(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -211,8 +211,15 @@ def frame_row(result) -> dict[str, Any]:
     return {"index": result.frame_index, "timestamp_s": result.timestamp_s, "state": result.state,
             "reason": result.reason, "inliers": result.inliers, "inlier_ratio": result.inlier_ratio,
             "rms_residual_m": result.rms_residual_m, "condition_number": result.condition_number,
-            "icp_iterations": result.icp_iterations,
+            "weak_directions": len(result.weak_directions), "icp_iterations": result.icp_iterations,
             "stage_ms": {k: float(v) for k, v in (result.stage_ms or {}).items() if isinstance(v, (int, float))}}
+
+
+def degenerate_entry(result) -> dict[str, Any]:
+    """summary.json's record of a frame tracked with directions the geometry left unconstrained:
+    its index, time and weak directions (TrackingResult.weak_directions, 4 decimals)."""
+    return {"index": result.frame_index, "timestamp_s": result.timestamp_s,
+            "weak_directions": np.round(result.weak_directions, 4).tolist()}
 
 
 def failure_cause(exc: BaseException) -> str:
@@ -356,6 +363,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         total = None
     bar = Progress(total) if progress else None
     stamps, poses, tracked, truth, stage_ms, lost_frames, relocalised, rows = [], [], [], [], [], [], [], []
+    degenerate = []
     box = fusion.volume.bounds_m() if fusion.volume.kind == "dense" else None
     depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics, box)
     bad_frame: Optional[str] = None
@@ -383,6 +391,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
                 T_gt_prev = frame.T_world_cam_gt
                 if result.state == "relocalised":
                     relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
+                if result.state == "degenerate":
+                    degenerate.append(degenerate_entry(result))
                 if bar:
                     bar.update(result.state, len(lost_frames))
                 if stop.requested:
@@ -398,6 +408,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         bar.close()
     if not poses:
         raise ValueError("the sequence yielded no frames")
+    if fusion.loops_closed:  # loop closure moved the frames fused before it
+        poses = [T for _, T in fusion.trajectory]
 
     traj_path, summary_path = out / OUTPUTS[0], out / OUTPUTS[1]
     mesh_path = out / f"mesh.{choices.mesh_format}" if choices.mesh_format else None
@@ -415,6 +427,11 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "lost": len(lost_frames),
         "lost_frames": lost_frames,
         "relocalised_frames": relocalised,
+        "degenerate": len(degenerate),
+        "degenerate_frames": degenerate,
+        "loops_closed": [loop.as_dict() for loop in fusion.loops_closed],
+        "loop_closure_store_mb": (None if fusion.loop_closure is None
+                                  else round(fusion.loop_closure.store.nbytes / 2**20, 1)),
         "keyframes": None if fusion.keyframes is None else len(fusion.keyframes),
         "skipped": len(loader.skipped),
         "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],

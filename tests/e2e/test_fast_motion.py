@@ -109,8 +109,11 @@ def test_walk_close_to_the_walls_tracks_every_frame():
     assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0.36 cm over 100 frames
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP slides (1.4 cm behind "
-                   "after 40 frames) with no frame lost; README, 'Known limit: corridors'")
+@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP lags (ATE 0.66 cm over 40 "
+                   "frames, every frame reported degenerate: the corridor's axis has 0.06-0.24 % of the strongest "
+                   "direction's information); holding that axis at the motion prior made it worse (6.6 cm), as the "
+                   "walk starts at full speed with no prior; 30 finest-level iterations make it 0.30 cm. README, "
+                   "'Known limit: corridors'")
 def test_corridor_walk_tracks_along_the_corridor():
     lost, rmse = track("corridor", SPARSE)
     assert lost == []
@@ -120,8 +123,9 @@ def test_corridor_walk_tracks_along_the_corridor():
 SHAKEN_WALL_WALK = pytest.param(
     "shaken-wall-walk", marks=pytest.mark.xfail(
         strict=True, reason="known limit: facing a wall 0.8 m away, frame-to-model ICP slides 17 cm over frames "
-        "31-35 with inlier ratios of 0.93-0.95 and no frame reported lost (prior on and off); the tracking-at-"
-        "building-scale issue (degeneracy-aware ICP) takes it"))
+        "31-35 with inlier ratios of 0.93-0.95 (prior on and off); the slide is now reported, every frame of it "
+        "degenerate (test_a_slide_along_a_wall_is_reported), but not prevented: the wall and floor leave one "
+        "direction with 0.1-0.25 % of the strongest's information, above what ICP holds at the prior"))
 
 
 @pytest.mark.parametrize("config", [SPARSE, NO_PRIOR], ids=["prior", "no-prior"])
@@ -134,6 +138,27 @@ def test_shaken_motion_the_prior_cannot_predict(name, config):
     lost, rmse = track(name, config)
     assert lost == []
     assert rmse <= ATE_BAR_M, rmse
+
+
+def test_a_slide_along_a_wall_is_reported():
+    """The shaken wall walk slides (the expected failure above): every frame more than 3 cm from the
+    truth is reported degenerate, with the direction it slid along among its weak directions; the
+    frames before the slide are tracked plainly."""
+    seq, frames = frames_of("shaken-wall-walk")
+    fusion = KinectFusion(seq.intrinsics, SPARSE)
+    G0 = np.linalg.inv(frames[0].T_world_cam_gt)
+    off, states = [], []
+    for frame in frames:
+        r = fusion.process(frame)
+        e = r.T_world_cam[:3, 3] - (G0 @ frame.T_world_cam_gt)[:3, 3]
+        states.append(r.state)
+        if np.linalg.norm(e) > 0.03:
+            off.append(frame.index)
+            assert r.state == "degenerate", (frame.index, r.state, np.linalg.norm(e))
+            slid = np.concatenate([np.zeros(3), e / np.linalg.norm(e)])  # a translation along the error
+            assert np.max(np.abs(r.weak_directions @ slid)) > 0.5, r.weak_directions
+    assert len(off) >= 5, off  # measured: frames 32-39, 4.9-20.8 cm off
+    assert "degenerate" not in states[:25], states  # measured: degenerate from frame 31 on
 
 
 def test_one_icp_iteration_passes_the_plain_orbit_and_fails_the_shaken_one():

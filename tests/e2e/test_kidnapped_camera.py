@@ -16,7 +16,7 @@ from vkfusion.eval.metrics import ate
 from vkfusion.synthetic import FailureSpec
 from vkfusion.synthetic.sequence import fast_motion_sequence
 from vkfusion.synthetic.trajectory import fast_orbit
-from vkfusion.tracking_health import rotation_angle_deg
+from vkfusion.tracking.health import rotation_angle_deg
 
 pytestmark = pytest.mark.e2e
 

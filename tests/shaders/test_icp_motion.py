@@ -101,7 +101,7 @@ def test_recovers_known_motion(icp_320, motion):
     result, B = track_motion(icp_320, intrinsics(320), motion)
     dt, dr = pose_error(result.T_world_cam, B)
     assert dt <= 1e-3 and dr <= 0.1  # brief: 1 mm / 0.1 degree
-    assert not result.degenerate
+    assert not result.singular and not result.degenerate
     assert result.inlier_ratio > 0.8 and result.rms_residual_m < 1e-3
     assert result.condition_number < 1e4  # well-posed corner + sphere
     assert 3 < result.iterations <= 19
@@ -132,7 +132,7 @@ def test_recovers_known_motion_against_a_coarser_model(ctx, model_level):
     result = icp.track_arrays(live_v, live_n, model_v, model_n, A, A)
     dt, dr = pose_error(result.T_world_cam, B)
     assert dt <= 1e-3 and dr <= 0.1  # the same 1 mm / 0.1 degree as at full resolution
-    assert not result.degenerate and result.inlier_ratio > 0.8
+    assert not result.singular and not result.degenerate and result.inlier_ratio > 0.8
     with pytest.raises(ValueError, match="model_vertex must have shape"):
         icp.upload_model(*render(intr, A))  # level-0 maps where level-`model_level` ones belong
     with pytest.raises(ValueError, match="model_level"):
@@ -147,16 +147,23 @@ def test_shared_reduction_path_recovers_motion(ctx):
     assert dt <= 1e-3 and dr <= 0.1
 
 
-def test_single_plane_is_degenerate(icp_320):
+def test_a_single_plane_fixes_three_directions_and_leaves_three_at_the_prior(icp_320):
+    """The wall z = 0.8 seen alone, the camera moved 1 cm and turned 1 degree: ICP recovers the
+    distance to the wall and its tilt (tz, wx, wy) and leaves the in-plane motion (tx, ty) and the
+    turn about the wall's normal (wz) at the start pose, reporting those three as weak."""
     intr = intrinsics(320)
-    B = A @ pose((1.0, 0.0, 0.0), (0.01, 0.0, 0.0))
+    B = A @ pose((1.0, 0.5, 0.0), (0.01, 0.0, 0.01))
     model_v, model_n = render(intr, A, planes=WALL, sphere=None)
     live_v, live_n = to_camera(*render(intr, B, planes=WALL, sphere=None), B)
     result = icp_320.track_arrays(live_v, live_n, model_v, model_n, A, A)
-    assert result.condition_number > 1e6  # 3 DoF unconstrained (ICP.max_condition_number)
-    assert result.degenerate
-    assert np.all(np.isfinite(result.T_world_cam))
-    np.testing.assert_allclose(result.T_world_cam, A, atol=1e-12)  # stopped at the first solve
+    assert result.degenerate and not result.singular
+    assert result.weak_directions.shape == (3, 6)
+    assert np.all(np.abs(result.weak_directions[:, [0, 1, 5]]) < 0.05)  # none of wx, wy, tz is weak
+    T = result.T_world_cam
+    assert abs(T[2, 3] - B[2, 3]) < 1e-3  # the distance to the wall, 1 mm
+    np.testing.assert_allclose(T[:3, 2] @ (0, 0, 1), B[:3, 2] @ (0, 0, 1), atol=2e-3)  # the view's tilt
+    np.testing.assert_allclose(T[:2, 3], A[:2, 3], atol=1e-3)  # in-plane: the prior, not B (7 mm away)
+    assert np.linalg.norm(B[:2, 3] - A[:2, 3]) > 5e-3
 
 
 def test_frame_to_frame(ctx, icp_320):
@@ -172,12 +179,12 @@ def test_frame_to_frame(ctx, icp_320):
     assert dt <= 1e-3 and dr <= 0.1
 
 
-def test_all_invalid_live_is_degenerate(icp_320):
+def test_all_invalid_live_is_singular(icp_320):
     intr = intrinsics(320)
     nan = np.full((intr.height, intr.width, 3), np.nan, np.float32)
     model_v, model_n = render(intr, A)
     result = icp_320.track_arrays(nan, nan, model_v, model_n, A, A)
-    assert result.degenerate and result.inliers == 0 and result.inlier_ratio == 0.0
+    assert result.singular and result.inliers == 0 and result.inlier_ratio == 0.0
     np.testing.assert_array_equal(result.T_world_cam, A)
 
 

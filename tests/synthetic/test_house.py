@@ -9,7 +9,7 @@ from vkfusion.synthetic import RoomScene, surface
 from vkfusion.synthetic.house import (DOORWAYS, HOUSE_SIZE_M, ROOMS, house_scene, house_sequence, house_walk,
                                       house_true_mesh)
 from vkfusion.synthetic.render import camera_rays, render
-from vkfusion.tracking_health import rotation_angle_deg
+from vkfusion.tracking.health import rotation_angle_deg
 
 SMALL = Intrinsics(80, 60, 525.0 / 8, 525.0 / 8, 39.5, 29.5)
 

@@ -7,7 +7,7 @@ import pytest
 
 from vkfusion.synthetic.scene import CORRIDOR_SIZE_M, PLAIN_RGB, corridor_scene, wall_room_scene
 from vkfusion.synthetic.trajectory import corridor_walk, fast_orbit, wall_walk
-from vkfusion.tracking_health import rotation_angle_deg
+from vkfusion.tracking.health import rotation_angle_deg
 
 
 def _steps(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,7 @@ def test_icp_defaults_are_fusion_config_defaults():
     assert d["distance_threshold_m"] == c.icp_distance_threshold_m
     assert d["angle_threshold_deg"] == c.icp_angle_threshold_deg
     assert d["min_rotation_rad"] == c.icp_min_rotation_rad and d["min_translation_m"] == c.icp_min_translation_m
-    assert d["max_condition_number"] == c.health.max_condition_number
+    assert d["degeneracy_ratio"] == c.icp_degeneracy_ratio and d["weak_ratio"] == c.icp_weak_ratio
     assert d["downsample_max_spread_m"] == c.icp_downsample_max_spread_m
     assert d["noise_weights"] == c.icp_noise_weights
 

@@ -39,8 +39,9 @@ def test_solve_recovers_small_increment_about_centre(centre):
     centre = np.array(centre)
     x_true = np.array([0.002, -0.001, 0.0015, 0.003, -0.002, 0.001])
     eq, v, v_model = _system(x_true, centre)
-    x, cond = solve_increment(eq, 1e6)
-    assert cond < 1e3
+    solve = solve_increment(eq, 0.003)
+    x, cond = solve.x, solve.condition_number
+    assert cond < 1e3 and len(solve.weak_directions) == 0
     np.testing.assert_allclose(x, x_true, rtol=0, atol=1e-5)  # first-order model, |x| ~ 3e-3
     T = apply_increment(np.eye(4), x, centre)
     assert np.max(np.abs(v @ T[:3, :3].T + T[:3, 3] - v_model)) < 1e-4  # metres
@@ -60,25 +61,20 @@ def test_gauss_newton_iterates_to_exact_motion():
         v_w = v @ T[:3, :3].T + T[:3, 3]
         r = np.sum(n_model * (v_w - v_model), axis=1)
         J = np.concatenate([np.cross(v_w - centre, n_model), n_model], axis=1)
-        x, _ = solve_increment(NormalEquations(J.T @ J, J.T @ r, float(r @ r), 500, 500), 1e6)
+        x = solve_increment(NormalEquations(J.T @ J, J.T @ r, float(r @ r), 500, 500), 0.003).x
         T = apply_increment(T, x, centre)
     np.testing.assert_allclose(T, T_target, rtol=0, atol=1e-9)
     check_rigid("T", T, tol=1e-12)
 
 
-def test_degenerate_systems_give_no_step():
+def test_singular_systems_give_no_step():
     good, _, _ = _system(np.full(6, 1e-3), np.zeros(3))
     few = NormalEquations(good.A, good.b, 0.0, 5, 500)
-    assert solve_increment(few, 1e6) == (None, float("inf"))
+    assert solve_increment(few, 0.003).x is None
     nan_b = NormalEquations(good.A, np.full(6, np.nan), 0.0, 500, 500)
-    assert solve_increment(nan_b, 1e6)[0] is None
+    assert solve_increment(nan_b, 0.003).x is None
     inf_a = NormalEquations(np.full((6, 6), np.inf), good.b, 0.0, 500, 500)
-    assert solve_increment(inf_a, 1e6)[0] is None
-    rank3 = NormalEquations(np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]), np.ones(6), 0.0, 500, 500)
-    x, cond = solve_increment(rank3, 1e6)
-    assert x is None and cond > 1e6
-    x, cond = solve_increment(good, 1e-3)  # a threshold below the actual conditioning
-    assert x is None and np.isfinite(cond)
+    assert solve_increment(inf_a, 0.003).x is None
 
 
 def test_exp_se3_matches_matrix_exponential():

@@ -1,4 +1,4 @@
-"""vkfusion.relocalisation: coarse depth, fern codes, the keyframe database's policy and lookup."""
+"""vkfusion.tracking.relocalisation: coarse depth, fern codes, the keyframe database's policy and lookup."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from vkfusion import Intrinsics
 from vkfusion.config import FusionConfig, RelocalisationConfig
 from vkfusion.reference.surface_measurement import smooth_scene_depth_m
-from vkfusion.relocalisation import FernEncoder, KeyframeDatabase, coarse_depth_m, dissimilarity
+from vkfusion.tracking.relocalisation import FernEncoder, KeyframeDatabase, coarse_depth_m, dissimilarity
 
 INTR = Intrinsics(160, 120, 130.0, 130.0, 79.5, 59.5)
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..se3 import exp_so3, inverse
-from ..tracking_health import rotation_angle_deg
+from ..tracking.health import rotation_angle_deg
 
 UP = np.array([0.0, 0.0, 1.0])
 ORBIT_TARGET_M = np.array([0.0, 0.0, 0.30])

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import Intrinsics
-from .config import RelocalisationConfig
+from ..camera import Intrinsics
+from ..config import RelocalisationConfig
 
 __all__ = ["FernEncoder", "KeyframeDatabase", "coarse_depth_m", "dissimilarity"]
 
@@ -123,3 +123,27 @@ class KeyframeDatabase:
         d = dissimilarity(self._codes[:self._n], code)
         order = np.argsort(d, kind="stable")[:self.config.candidates]
         return [(self._poses[k].copy(), float(d[k])) for k in order if d[k] <= self.config.max_dissimilarity]
+
+    def matches(self, depth_m: np.ndarray, before: int, max_dissimilarity: float) -> list[tuple[int, float]]:
+        """(keyframe index, dissimilarity) of up to `candidates` keyframes among the first `before`
+        whose codes are nearest the frame's and at most max_dissimilarity from it, nearest first
+        (loop closure: `before` leaves the recent keyframes out)."""
+        n = min(before, self._n)
+        if n <= 0:
+            return []
+        code, valid = self.encoder.code(depth_m)
+        if valid < self.config.min_valid_fraction:
+            return []
+        d = dissimilarity(self._codes[:n], code)
+        order = np.argsort(d, kind="stable")[:self.config.candidates]
+        return [(int(k), float(d[k])) for k in order if d[k] <= max_dissimilarity]
+
+    def pose(self, k: int) -> np.ndarray:
+        return self._poses[k].copy()
+
+    def set_poses(self, poses: np.ndarray) -> None:
+        """Moves the keyframes to corrected poses ((K, 4, 4), K = len(self)), e.g. after a loop closed."""
+        poses = np.asarray(poses, np.float64)
+        if poses.shape != (self._n, 4, 4):
+            raise ValueError(f"poses must be ({self._n}, 4, 4), got {poses.shape}")
+        self._poses[:self._n] = poses

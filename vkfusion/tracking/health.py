@@ -6,7 +6,7 @@ from typing import Optional
 
 import numpy as np
 
-from .config import HealthThresholds
+from ..config import HealthThresholds
 
 
 def rotation_angle_deg(R: np.ndarray) -> float:
@@ -22,8 +22,8 @@ def assess(result, T_previous: np.ndarray, thresholds: HealthThresholds, frames_
     after a burst of lost frames may move the camera farther.
     """
     T = result.T_world_cam
-    if result.degenerate:
-        return "degenerate solve"
+    if result.singular:
+        return "singular solve"
     if not np.all(np.isfinite(T)):
         return "non-finite pose"
     if result.inliers < thresholds.min_inliers:
@@ -32,8 +32,8 @@ def assess(result, T_previous: np.ndarray, thresholds: HealthThresholds, frames_
         return f"inlier ratio {result.inlier_ratio:.2f} < {thresholds.min_inlier_ratio}"
     if result.rms_residual_m > thresholds.max_rms_residual_m:
         return f"residual {result.rms_residual_m * 1000:.1f} mm > {thresholds.max_rms_residual_m * 1000:.1f} mm"
-    if not result.condition_number <= thresholds.max_condition_number:
-        return f"ill-conditioned (condition number {result.condition_number:.3g})"
+    if result.free_directions > thresholds.max_free_directions:
+        return f"unconstrained geometry ({result.free_directions} of 6 directions)"
     step = np.linalg.inv(T_previous) @ T
     scale = max(1, frames_since_good)
     if np.linalg.norm(step[:3, 3]) > thresholds.max_translation_step_m * scale:

@@ -1,0 +1,1 @@
+"""Pose estimation's decisions: degeneracy, health, relocalisation (and their orchestration)."""

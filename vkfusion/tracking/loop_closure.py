@@ -1,0 +1,180 @@
+"""Loop closure: revisits found among the keyframes, a pose graph, and the map re-fused.
+
+The relocalisation keyframes (vkfusion.tracking.relocalisation) are the pose graph's nodes
+(vkfusion.tracking.pose_graph), joined in order by odometry edges. When tracking makes a new
+keyframe, the keyframes at least `min_keyframes_apart` older whose fern codes are nearest its
+depth's are candidates; the best is verified by ICP of the live frame against the map raycast
+from that keyframe's pose (as relocalisation does). A verified match that moves the camera by
+more than the minimum correction is a loop: an edge from the old keyframe to the new one, with
+ICP's information; the graph is optimised with GTSAM, and the map is corrected by re-fusing every
+fused frame at its corrected pose from the depth (and colour) kept for it at `store_level` of the
+pyramid (`FrameStore`; BundleFusion's choice over InfiniTAM's submaps, see docs/architecture.md).
+A frame's corrected pose is its anchor keyframe's corrected pose times the frame's pose relative
+to that keyframe when it was fused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..camera import Intrinsics
+from ..config import LoopClosureConfig
+from ..frame import Frame, raw_depth_to_m
+from .health import rotation_angle_deg
+from .pose_graph import PoseGraph
+
+__all__ = ["ClosedLoop", "FrameStore", "LoopClosure", "STORED_DEPTH_UNITS"]
+
+STORED_DEPTH_UNITS = 5000.0  # stored depth: uint16 in 1/5000 m (0.2 mm, up to 13.1 m)
+
+
+@dataclass
+class StoredFrame:
+    trajectory_index: int  # position in KinectFusion.trajectory
+    depth: np.ndarray  # (h, w) uint16, depth_scale per metre, 0 = invalid
+    depth_scale: float
+    depth_range_m: tuple[float, float]  # what was fused of it
+    color: Optional[np.ndarray]  # (h, w, 3) uint8 or None
+    anchor: int  # pose graph node (keyframe) the frame's pose is kept relative to
+    T_anchor_cam: np.ndarray  # (4, 4) the frame's pose in the anchor's frame
+
+
+def downsample(image: np.ndarray, level: int) -> np.ndarray:
+    """Every 2^level-th pixel of every 2^level-th row, (H >> level, W >> level, ...): depth keeps
+    real measurements, with no averages across edges."""
+    step = 1 << level
+    h, w = image.shape[0] >> level, image.shape[1] >> level
+    return np.ascontiguousarray(image[:h * step:step, :w * step:step])
+
+
+def subsampled(intrinsics: Intrinsics, level: int) -> Intrinsics:
+    """Intrinsics of `downsample(image, level)`: pixel (u, v) is pixel (u, v) * 2^level of the image."""
+    s = 1 << level
+    i = intrinsics
+    return Intrinsics(i.width >> level, i.height >> level, i.fx / s, i.fy / s, i.cx / s, i.cy / s)
+
+
+class FrameStore:
+    """The fused frames' depth and colour at a pyramid level, and how to pose each."""
+
+    def __init__(self, intrinsics: Intrinsics, level: int) -> None:
+        self.level = level
+        self.intrinsics = subsampled(intrinsics, level)
+        self.frames: list[StoredFrame] = []
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(f.depth.nbytes + (0 if f.color is None else f.color.nbytes) for f in self.frames)
+
+    def add(self, trajectory_index: int, frame: Frame, depth_range_m: tuple[float, float], color: bool,
+            anchor: int, T_anchor_cam: np.ndarray) -> None:
+        """Keeps `frame` (its 16-bit depth as it is when it has one, else its metres in
+        STORED_DEPTH_UNITS; its colour when `color`) as fused in depth_range_m, posed in `anchor`'s frame."""
+        lo, hi = depth_range_m
+        if frame.depth_raw is not None:
+            depth, scale = downsample(frame.depth_raw, self.level), float(frame.depth_scale)
+            raw_lo, raw_hi = frame.raw_valid_range_m()
+            lo, hi = max(lo, raw_lo), min(hi, raw_hi)
+        else:
+            d = downsample(frame.depth_m, self.level)
+            depth = np.clip(np.rint(np.where(np.isfinite(d), d, 0.0) * STORED_DEPTH_UNITS), 0, 65535).astype(np.uint16)
+            scale = STORED_DEPTH_UNITS
+        c = downsample(frame.color, self.level) if color and frame.color is not None else None
+        self.frames.append(StoredFrame(trajectory_index, depth, scale, (lo, hi), c, anchor,
+                                       np.array(T_anchor_cam, np.float64)))
+
+    @staticmethod
+    def depth_m(f: StoredFrame) -> np.ndarray:
+        """(h, w) float32 metres of a stored frame, 0 where invalid or outside what was fused."""
+        return raw_depth_to_m(f.depth, f.depth_scale, depth_range_m=f.depth_range_m)
+
+
+@dataclass
+class ClosedLoop:
+    """One loop closed: the frame and keyframes it joined, how far it moved the camera, and its cost."""
+
+    frame_index: int
+    keyframe: int
+    matched_keyframe: int
+    dissimilarity: float
+    correction_m: float
+    correction_deg: float
+    refused_frames: int
+    optimise_ms: float
+    refuse_ms: float
+
+    def as_dict(self) -> dict:
+        """summary.json's record (with refuse_ms_per_frame)."""
+        d = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in self.__dict__.items()}
+        d["refuse_ms_per_frame"] = round(self.refuse_ms / max(1, self.refused_frames), 3)
+        return d
+
+
+class LoopClosure:
+    """The pose graph over the keyframes, the frame store, and when to look for a loop."""
+
+    def __init__(self, config: LoopClosureConfig, intrinsics: Intrinsics) -> None:
+        self.config = config
+        self.intrinsics = intrinsics
+        self.reset()
+
+    def reset(self) -> None:
+        self.graph = PoseGraph()
+        self.store = FrameStore(self.intrinsics, self.config.store_level)
+        self.loops: list[ClosedLoop] = []
+        self._last_try = -(1 << 30)
+        self._since_keyframe = 0
+
+    # -- bookkeeping of every fused frame and keyframe ---------------------------------------------
+
+    def keyframe_added(self, T_world_cam: np.ndarray, information: Optional[np.ndarray]) -> int:
+        """A keyframe became a node; information: that of its frame's ICP (None for the first). The
+        odometry edge to the previous node gets it times odometry_information_scale, divided by the
+        frames between them."""
+        scale = self.config.odometry_information_scale / max(1, self._since_keyframe)
+        info = None if information is None else information * scale
+        self._since_keyframe = 0
+        return self.graph.add_keyframe(T_world_cam, info if len(self.graph) else None)
+
+    def frame_fused(self, trajectory_index: int, frame: Frame, depth_range_m: tuple[float, float], color: bool,
+                    T_world_cam: np.ndarray) -> None:
+        """A frame was fused at T_world_cam: kept for re-fusion, anchored to the newest keyframe
+        (frames before the first keyframe are not kept)."""
+        self._since_keyframe += 1
+        anchor = len(self.graph) - 1
+        if anchor >= 0:
+            self.store.add(trajectory_index, frame, depth_range_m, color, anchor,
+                           np.linalg.inv(self.graph.poses[anchor]) @ T_world_cam)
+
+    # -- looking for a loop -----------------------------------------------------------------------
+
+    def may_try(self, frame_number: int, keyframes: int) -> bool:
+        """Whether to look for a loop at this new keyframe (the last try was long enough ago and there
+        are keyframes old enough)."""
+        c = self.config
+        return frame_number - self._last_try >= c.min_frames_between_tries and keyframes > c.min_keyframes_apart
+
+    def tried(self, frame_number: int) -> None:
+        self._last_try = frame_number
+
+    def is_correction(self, T_tracked: np.ndarray, T_matched: np.ndarray) -> tuple[bool, float, float]:
+        """(whether the match moves the camera by more than a minimum correction, metres, degrees)."""
+        step = np.linalg.inv(T_tracked) @ T_matched
+        dt, dr = float(np.linalg.norm(step[:3, 3])), rotation_angle_deg(step[:3, :3])
+        return dt > self.config.min_correction_m or dr > self.config.min_correction_deg, dt, dr
+
+    def close(self, matched: int, new_node: int, T_matched_new: np.ndarray, information: np.ndarray) -> list[np.ndarray]:
+        """Adds the loop edge (node `new_node` seen from node `matched` at T_matched_new) and
+        optimises; returns every node's corrected pose."""
+        self.graph.add_loop(matched, new_node, T_matched_new, information)
+        return self.graph.optimise()
+
+    def corrected_poses(self) -> list[tuple[int, np.ndarray]]:
+        """(trajectory index, corrected T_world_cam) of every stored frame, from the graph's poses."""
+        nodes = self.graph.poses
+        return [(f.trajectory_index, nodes[f.anchor] @ f.T_anchor_cam) for f in self.store.frames]
