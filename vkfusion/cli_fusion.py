@@ -307,8 +307,11 @@ def plural(n: int, word: str) -> str:
 def run_report(s: dict[str, Any]) -> str:
     """The one line `run` prints: frames, tracking, speed, ATE over the frames it covers, and why
     the run stopped early or its result is poor."""
-    line = (f"fused {plural(s['frames'], 'frame')} ({s['tracked']} tracked, {s['lost']} lost, {s['skipped']} "
-            f"skipped) at {s['fps']:.2f} fps")
+    degenerate = f", {s['degenerate']} of them degenerate" if s.get("degenerate") else ""
+    line = (f"fused {plural(s['frames'], 'frame')} ({s['tracked']} tracked{degenerate}, {s['lost']} lost, "
+            f"{s['skipped']} skipped) at {s['fps']:.2f} fps")
+    if s.get("loops_closed"):
+        line += f", {plural(len(s['loops_closed']), 'loop')} closed"
     if s.get("ate_rmse_m") is not None:
         line += f", ATE RMSE {s['ate_rmse_m'] * 100:.2f} cm over {s['ate_frames']} of {plural(s['frames'], 'frame')}"
     if s["interrupted"]:

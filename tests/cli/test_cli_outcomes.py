@@ -86,8 +86,8 @@ def test_lost_frame_advice_follows_the_evidence():
     far = [{"reason": "too few inliers (12 < 300)", "gt_step_deg": 40.0, "gt_step_m": 0.3}] * 4
     text = lost_frames_warning(far, 5)
     assert "the ground truth has the camera move 40 degrees and 30 cm" in text and "--depth-scale" not in text
-    near = [{"reason": "ill-conditioned (condition number 2e+06)", "gt_step_deg": 1.0, "gt_step_m": 0.01}] * 4
-    assert "constrains the pose poorly" in lost_frames_warning(near, 5)
+    near = [{"reason": "unconstrained geometry (4 of 6 directions)", "gt_step_deg": 1.0, "gt_step_m": 0.01}] * 4
+    assert "constrains the pose in too few directions" in lost_frames_warning(near, 5)
     unknown = [{"reason": "too few inliers (12 < 300)"}] * 4
     assert "moved too far between frames" in lost_frames_warning(unknown, 5)
 
