@@ -128,6 +128,7 @@ class LoopClosureConfig:
     min_keyframes_apart: int = 30  # a match must be at least this many keyframes older than the new one
     max_dissimilarity: float = 0.35  # fern codes at most this far apart are verified with ICP
     min_frames_between_tries: int = 15  # at most one verification per this many frames
+    min_frames_between_loops: int = 300  # and none this many frames after a loop closed (a re-fusion of every frame)
     min_correction_m: float = 0.02  # a verified match that moves the camera less than both of these ...
     min_correction_deg: float = 1.0  # ... changes nothing: tracking already agrees with the old map
     store_level: int = 1  # pyramid level of the depth (and colour) kept per fused frame for re-fusion
@@ -137,8 +138,8 @@ class LoopClosureConfig:
     odometry_information_scale: float = 1e-3
 
     def __post_init__(self) -> None:
-        if self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1:
-            raise ValueError("LoopClosureConfig: min_keyframes_apart and min_frames_between_tries must be >= 1")
+        if self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1 or self.min_frames_between_loops < 1:
+            raise ValueError("LoopClosureConfig: min_keyframes_apart and the frames between tries and loops must be >= 1")
         if not 0.0 <= self.max_dissimilarity <= 1.0:
             raise ValueError("LoopClosureConfig: max_dissimilarity must be in [0, 1]")
         if self.min_correction_m < 0 or self.min_correction_deg < 0 or not 0 <= self.store_level <= 3:

@@ -17,7 +17,7 @@ from .icp import ICP
 from .surface_measurement import SurfaceMeasurement
 from .maps import make_map
 from .tracking.loop_closure import ClosedLoop, LoopClosure
-from .tracking.pose_graph import icp_information
+from .tracking.pose_graph import information_of
 from .tracking.relocalisation import KeyframeDatabase
 from .tracking.tracker import Tracker
 from .se3 import check_rigid
@@ -32,9 +32,9 @@ class TrackingResult:
         when the frame was lost. tracked: the pose was estimated (not lost). integrated: the frame
         was fused into the volume (a re-acquired or relocalised frame only moves the model
         prediction to its pose; the next frame, tracked against that prediction, is integrated).
-    state: "initialised" (first frame), "tracked", "degenerate" (tracked, but the geometry left
-        the directions in weak_directions unconstrained: the pose follows the motion prior there;
-        integrated), "reacquired" (tracked again from the last good pose after lost frames),
+    state: "initialised" (first frame), "tracked", "degenerate" (tracked, but the geometry
+        constrained the directions in weak_directions weakly or not at all; along the free ones the
+        pose follows the motion prior; integrated), "reacquired" (tracked again from the last good pose after lost frames),
         "relocalised" (found again from a keyframe's pose), "lost", or "known" (the pose was given:
         `process(frame, T_world_cam)`).
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
@@ -42,7 +42,9 @@ class TrackingResult:
     first frame); icp_steps: every ICP reduction (vkfusion.icp.IcpStep). stage_ms: GPU
     milliseconds per stage. weak_directions: (k, 6) unit directions (wx, wy, wz in rad times the
     lever arm IcpResult.length_scale_m, tx, ty, tz in m; world frame, about the model camera centre)
-    that ICP's last iteration left at the motion prior; (0, 6) unless state is "degenerate".
+    whose information in ICP's last iteration was below icp_weak_ratio of the strongest's, weakest
+    first (those below icp_degeneracy_ratio were held at the motion prior); (0, 6) unless state is
+    "degenerate".
     """
 
     frame_index: int
@@ -291,46 +293,17 @@ class KinectFusion:
         keyframes, loops = self.tracker.keyframes, self.loop_closure
         if keyframes is not None and keyframes.is_novel(T):
             if keyframes.offer(frame.depth_m, T) and loops is not None:  # the depth is read only here
-                loops.keyframe_added(T, self._information(self.tracker.last_icp))
+                loops.keyframe_added(T, information_of(self.tracker.last_icp))
         if loops is not None:
             loops.frame_fused(len(self.trajectory), frame, (self.config.depth_min_m, self.config.depth_max_m),
                               has_color, T)
 
-    def _information(self, icp) -> Optional[np.ndarray]:
-        if icp is None or not icp.inliers:
-            return None
-        return icp_information(icp.normal_matrix, icp.rms_residual_m, icp.T_world_cam, icp.centre_w)
-
     def _close_loop(self, frame: Frame, T: np.ndarray, stage_ms: dict[str, float]) -> np.ndarray:
-        """The frame's pose after looking for a loop (vkfusion.tracking.loop_closure): at a new
-        keyframe whose code matches an old one, the frame is verified against the map from the old
-        keyframe's pose; a match that moves it becomes a loop edge, the pose graph is optimised and
-        the map re-fused at the corrected poses. Returns T, or the corrected pose."""
-        loops, keyframes = self.loop_closure, self.tracker.keyframes
-        number = len(self.trajectory)
-        if loops is None or not keyframes.is_novel(T) or not loops.may_try(number, len(keyframes)):
+        """The frame's pose after loop closure looked at it (LoopClosure.look): T, or the corrected
+        pose when a loop closed (the map is then re-fused)."""
+        if self.loop_closure is None:
             return T
-        c = loops.config
-        matches = keyframes.matches(frame.depth_m, len(keyframes) - c.min_keyframes_apart, c.max_dissimilarity)
-        if not matches:
-            return T
-        loops.tried(number)
-        k, d = matches[0]
-        T_key = keyframes.pose(k)
-        icp, reason, spent_ms = self.tracker.verify(T_key)
-        stage_ms["loop_verify"] = spent_ms
-        closes, dt, dr = loops.is_correction(T, icp.T_world_cam)
-        if reason is not None or not closes or not keyframes.offer(frame.depth_m, T):
-            return T
-        j = loops.keyframe_added(T, self._information(self.tracker.last_icp))
-        start = time.perf_counter()
-        nodes = loops.close(k, j, np.linalg.inv(T_key) @ icp.T_world_cam, self._information(icp))
-        optimise_ms = 1000.0 * (time.perf_counter() - start)
-        keyframes.set_poses(np.stack(nodes))
-        refused, refuse_ms = self._refuse()
-        stage_ms["loop_optimise"], stage_ms["refuse"] = optimise_ms, refuse_ms
-        loops.loops.append(ClosedLoop(frame.index, j, k, d, dt, dr, refused, optimise_ms, refuse_ms))
-        return nodes[j]
+        return self.loop_closure.look(len(self.trajectory), frame, T, self.tracker, self._refuse, stage_ms)
 
     def _refuse(self) -> tuple[int, float]:
         """Empties the map and fuses every stored frame again at its corrected pose, correcting the

@@ -393,6 +393,11 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
                     relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
                 if result.state == "degenerate":
                     degenerate.append(degenerate_entry(result))
+                if "refuse" in result.stage_ms:
+                    loop = fusion.loops_closed[-1]
+                    log.warning("closed a loop at frame %d (the camera moved %.2f m, %.1f deg): re-fused %d frames "
+                                "in %.1f s", loop.frame_index, loop.correction_m, loop.correction_deg,
+                                loop.refused_frames, loop.refuse_ms / 1000.0)
                 if bar:
                     bar.update(result.state, len(lost_frames))
                 if stop.requested:

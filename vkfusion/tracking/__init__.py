@@ -1,1 +1,2 @@
-"""Pose estimation's decisions: degeneracy, health, relocalisation (and their orchestration)."""
+"""Pose estimation's decisions: the tracker, degeneracy, health, relocalisation, the pose graph and
+loop closure (docs/architecture.md, "Tracking's decisions")."""

@@ -14,8 +14,9 @@ to that keyframe when it was fused.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from ..camera import Intrinsics
 from ..config import LoopClosureConfig
 from ..frame import Frame, raw_depth_to_m
 from .health import rotation_angle_deg
-from .pose_graph import PoseGraph
+from .pose_graph import PoseGraph, information_of
 
 __all__ = ["ClosedLoop", "FrameStore", "LoopClosure", "STORED_DEPTH_UNITS"]
 
@@ -127,7 +128,7 @@ class LoopClosure:
         self.graph = PoseGraph()
         self.store = FrameStore(self.intrinsics, self.config.store_level)
         self.loops: list[ClosedLoop] = []
-        self._last_try = -(1 << 30)
+        self._last_try = self._last_loop = -(1 << 30)
         self._since_keyframe = 0
 
     # -- bookkeeping of every fused frame and keyframe ---------------------------------------------
@@ -154,10 +155,11 @@ class LoopClosure:
     # -- looking for a loop -----------------------------------------------------------------------
 
     def may_try(self, frame_number: int, keyframes: int) -> bool:
-        """Whether to look for a loop at this new keyframe (the last try was long enough ago and there
-        are keyframes old enough)."""
+        """Whether to look for a loop at this new keyframe: the last try and the last loop were long
+        enough ago (a loop re-fuses every frame), and there are keyframes old enough."""
         c = self.config
-        return frame_number - self._last_try >= c.min_frames_between_tries and keyframes > c.min_keyframes_apart
+        return (frame_number - self._last_try >= c.min_frames_between_tries and keyframes > c.min_keyframes_apart
+                and frame_number - self._last_loop >= c.min_frames_between_loops)
 
     def tried(self, frame_number: int) -> None:
         self._last_try = frame_number
@@ -168,10 +170,42 @@ class LoopClosure:
         dt, dr = float(np.linalg.norm(step[:3, 3])), rotation_angle_deg(step[:3, :3])
         return dt > self.config.min_correction_m or dr > self.config.min_correction_deg, dt, dr
 
+    def look(self, frame_number: int, frame: Frame, T: np.ndarray, tracker, refuse: Callable,
+             stage_ms: dict[str, float]) -> np.ndarray:
+        """The frame's pose after looking for a loop at it (frame_number: its place in the run; T:
+        its tracked pose; tracker: the vkfusion.tracking.tracker.Tracker, for its keyframes and its
+        verification; refuse(): re-fuses the map at `corrected_poses`, returning (frames, ms)). At a
+        new keyframe whose code matches an old one, the frame is verified against the map from the
+        old keyframe's pose; a match that moves it becomes a loop edge, the pose graph is
+        optimised, the keyframes move, the map is re-fused. Returns T, or the corrected pose."""
+        keyframes, c = tracker.keyframes, self.config
+        if not keyframes.is_novel(T) or not self.may_try(frame_number, len(keyframes)):
+            return T
+        matches = keyframes.matches(frame.depth_m, len(keyframes) - c.min_keyframes_apart, c.max_dissimilarity)
+        if not matches:
+            return T
+        self.tried(frame_number)
+        k, d = matches[0]
+        T_key = keyframes.pose(k)
+        icp, reason, stage_ms["loop_verify"] = tracker.verify(T_key)
+        closes, dt, dr = self.is_correction(T, icp.T_world_cam)
+        if reason is not None or not closes or not keyframes.offer(frame.depth_m, T):
+            return T
+        j = self.keyframe_added(T, information_of(tracker.last_icp))
+        start = time.perf_counter()
+        nodes = self.close(k, j, np.linalg.inv(T_key) @ icp.T_world_cam, information_of(icp))
+        optimise_ms = 1000.0 * (time.perf_counter() - start)
+        keyframes.set_poses(np.stack(nodes))
+        refused, refuse_ms = refuse()
+        stage_ms["loop_optimise"], stage_ms["refuse"] = optimise_ms, refuse_ms
+        self.loops.append(ClosedLoop(frame.index, j, k, d, dt, dr, refused, optimise_ms, refuse_ms))
+        return nodes[j]
+
     def close(self, matched: int, new_node: int, T_matched_new: np.ndarray, information: np.ndarray) -> list[np.ndarray]:
         """Adds the loop edge (node `new_node` seen from node `matched` at T_matched_new) and
         optimises; returns every node's corrected pose."""
         self.graph.add_loop(matched, new_node, T_matched_new, information)
+        self._last_loop = self._last_try
         return self.graph.optimise()
 
     def corrected_poses(self) -> list[tuple[int, np.ndarray]]:

@@ -14,7 +14,7 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["PoseGraph", "icp_information"]
+__all__ = ["PoseGraph", "icp_information", "information_of"]
 
 INFORMATION_FLOOR = 1e-6  # share of the largest eigenvalue below which information is clamped (positive definite)
 
@@ -36,6 +36,13 @@ def icp_information(A: np.ndarray, rms_residual_m: float, T_world_cam: np.ndarra
     w, V = np.linalg.eigh(info)
     w = np.maximum(w, INFORMATION_FLOOR * max(w[-1], 1e-12))
     return (V * w) @ V.T
+
+
+def information_of(icp) -> Optional[np.ndarray]:
+    """`icp_information` of an IcpResult's last iteration (None without one or without inliers)."""
+    if icp is None or not icp.inliers:
+        return None
+    return icp_information(icp.normal_matrix, icp.rms_residual_m, icp.T_world_cam, icp.centre_w)
 
 
 class PoseGraph:
