@@ -179,7 +179,7 @@ class LoopClosure:
         old keyframe's pose; a match that moves it becomes a loop edge, the pose graph is
         optimised, the keyframes move, the map is re-fused. Returns T, or the corrected pose."""
         keyframes, c = tracker.keyframes, self.config
-        if not keyframes.is_novel(T) or not self.may_try(frame_number, len(keyframes)):
+        if not self.may_try(frame_number, len(keyframes)) or not keyframes.is_novel(T):
             return T
         matches = keyframes.matches(frame.depth_m, len(keyframes) - c.min_keyframes_apart, c.max_dissimilarity)
         if not matches:

@@ -115,14 +115,8 @@ class KeyframeDatabase:
         """Up to `candidates` (T_world_cam, dissimilarity) of the keyframes nearest the frame's code,
         nearest first, each with dissimilarity <= max_dissimilarity; none when too little of the
         frame's coarse depth is valid."""
-        if self._n == 0:
-            return []
-        code, valid = self.encoder.code(depth_m)
-        if valid < self.config.min_valid_fraction:
-            return []
-        d = dissimilarity(self._codes[:self._n], code)
-        order = np.argsort(d, kind="stable")[:self.config.candidates]
-        return [(self._poses[k].copy(), float(d[k])) for k in order if d[k] <= self.config.max_dissimilarity]
+        found = self.matches(depth_m, self._n, self.config.max_dissimilarity)
+        return [(self._poses[k].copy(), d) for k, d in found]
 
     def matches(self, depth_m: np.ndarray, before: int, max_dissimilarity: float) -> list[tuple[int, float]]:
         """(keyframe index, dissimilarity) of up to `candidates` keyframes among the first `before`
