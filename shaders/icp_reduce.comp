@@ -1,13 +1,15 @@
 // icp_reduce: first pass of the ICP reduction (subgroup path). Each invocation sums the
 // point-to-plane terms of its pixels (grid-stride), subgroupAdd folds each subgroup, one barrier,
-// then invocations 0..29 add the subgroup sums and write this workgroup's partial row.
+// then invocations 0..31 add the subgroup sums and write this workgroup's partial row.
 // Bindings: 0 live vertex (vec4[], camera frame), 1 live normal (vec4[], camera frame),
 //           2 model vertex (vec4[], world), 3 model normal (vec4[], world; both ICP_MODEL_SHIFT
 //           levels coarser than the live maps),
-//           4 partial (float[groups * 30], written).
+//           4 partial (float[groups * 32], written), 5 live intensity (float[], this level),
+//           6 reference intensity (vec4[], this level; both read only when ICP_PHOTOMETRIC).
 // Push constants: vec4 cam_to_world[3]; vec4 world_to_model[3]; vec4 intr; uvec2 size;
 //                 float max_distance_m; float min_cos_angle (128 bytes).
-// Specialisation: 0 ICP_NOISE_WEIGHTS, 1 ICP_MODEL_SHIFT (shaders/include/icp_terms.glsl).
+// Specialisation: 0 ICP_NOISE_WEIGHTS, 1 ICP_MODEL_SHIFT, 2 ICP_PHOTOMETRIC, 3 ICP_PHOTOMETRIC_WEIGHT,
+//                 4 ICP_MAX_INTENSITY_DIFF (shaders/include/icp_terms.glsl).
 // Local size: 64 x 1 x 1; any number of workgroups (grid-stride loop).
 // Term layout: shaders/include/icp_terms.glsl.
 // Reference: vkfusion.reference.icp.icp_reduce

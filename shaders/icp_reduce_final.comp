@@ -1,13 +1,13 @@
-// icp_reduce_final: second pass of the ICP reduction. Invocation k < 30 adds term k of every
+// icp_reduce_final: second pass of the ICP reduction. Invocation k < 32 adds term k of every
 // workgroup's partial row with Kahan compensation and writes result[k].
-// Bindings: 0 partial (float[groups * 30], read), 1 result (float[30], written; host-readable).
+// Bindings: 0 partial (float[groups * 32], read), 1 result (float[32], written; host-readable).
 // Push constants: uint groups (4 bytes).
 // Local size: 32 x 1 x 1; one workgroup.
 // Term layout: shaders/include/icp_terms.glsl.
 // Reference: vkfusion.reference.icp.icp_reduce
 #version 450
 
-#define ICP_TERMS 30
+#define ICP_TERMS 32
 
 layout(local_size_x = 32) in;
 

@@ -1,6 +1,6 @@
 // icp_reduce_shared: first pass of the ICP reduction without subgroup arithmetic (fallback for
 // devices that lack it). Each invocation sums its pixels' terms (grid-stride), stores them in
-// shared memory, one barrier, then invocations 0..29 add the 64 rows and write the partial row.
+// shared memory, one barrier, then invocations 0..31 add the 64 rows and write the partial row.
 // Bindings: as icp_reduce.comp (declared in shaders/include/icp_terms.glsl).
 // Push constants: as icp_reduce.comp (128 bytes).
 // Specialisation: as icp_reduce.comp. Term layout: shaders/include/icp_terms.glsl.

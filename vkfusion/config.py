@@ -189,6 +189,12 @@ class FusionConfig:
     icp_weak_ratio: float = 0.003
     icp_noise_weights: bool = True  # weight correspondences by 1 / variance of their residual under depth noise; False = the paper
     icp_downsample_max_spread_m: float = 0.05  # model pyramid: a 2x2 block spread wider than this is invalid
+    # intensity residuals against the previous frame beside the point-to-plane ones on frames with
+    # colour (vkfusion.icp, shaders/include/icp_terms.glsl); the weight is the point-to-plane residual
+    # (m) that an intensity difference of 1 (black to white) counts as; larger differences are left out
+    icp_photometric: bool = True
+    icp_photometric_weight_m: float = 0.05
+    icp_max_intensity_difference: float = 0.2
     prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
@@ -264,6 +270,8 @@ class FusionConfig:
         need(self.icp_downsample_max_spread_m > 0, "icp_downsample_max_spread_m must be positive")
         need(0 <= self.icp_degeneracy_ratio < 1 and 0 <= self.icp_weak_ratio < 1,
              "icp_degeneracy_ratio and icp_weak_ratio must be in [0, 1)")
+        need(self.icp_photometric_weight_m > 0, "icp_photometric_weight_m must be positive")
+        need(0 < self.icp_max_intensity_difference <= 1, "icp_max_intensity_difference must be in (0, 1]")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 

@@ -44,7 +44,8 @@ class TrackingResult:
     lever arm IcpResult.length_scale_m, tx, ty, tz in m; world frame, about the model camera centre)
     whose information in ICP's last iteration was below icp_weak_ratio of the strongest's, weakest
     first (those below icp_degeneracy_ratio were held at the motion prior); (0, 6) unless state is
-    "degenerate".
+    "degenerate". photometric_pixels: pixels of the photometric term in ICP's last iteration (0
+    without it: config.icp_photometric off, no colour, or no reference from a tracked previous frame).
     """
 
     frame_index: int
@@ -63,6 +64,7 @@ class TrackingResult:
     icp_steps: tuple = ()
     stage_ms: dict[str, float] = field(default_factory=dict)
     weak_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    photometric_pixels: int = 0
 
 
 INTEGRATED_STATES = ("initialised", "tracked", "degenerate", "known")  # the others only move the prediction
@@ -109,10 +111,13 @@ class KinectFusion:
                         min_translation_m=c.icp_min_translation_m, degeneracy_ratio=c.icp_degeneracy_ratio,
                         weak_ratio=c.icp_weak_ratio,
                         downsample_max_spread_m=c.icp_downsample_max_spread_m, device=self.context,
-                        noise_weights=c.icp_noise_weights, model_level=self._pred_level)
+                        noise_weights=c.icp_noise_weights, model_level=self._pred_level,
+                        photometric=c.icp_photometric, photometric_weight_m=c.icp_photometric_weight_m,
+                        max_intensity_difference=c.icp_max_intensity_difference)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
-        self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if c.color else None
+        uses_color = c.color or c.icp_photometric
+        self._color = Buffer(self.context, w * h * 4, "upload", "frame colour") if uses_color else None
         self._intr = intrinsics.as_array()
         # Tracking predicts the model at pyramid level _pred_level (its intrinsics and size).
         pred = intrinsics.scaled(self._pred_level)
@@ -188,10 +193,14 @@ class KinectFusion:
         native, levels = self._measure.native, self.config.pyramid_levels
         return [native.vertex_map(l) for l in range(levels)], [native.normal_map(l) for l in range(levels)]
 
-    def _measure_frame(self) -> dict[str, float]:
-        s = self._stream
+    def _measure_frame(self, has_color: bool) -> dict[str, float]:
+        """Surface measurement, and the intensity of the photometric term (the previous frame's,
+        when it was tracked, kept as the reference at its pose)."""
+        s, tracker = self._stream, self.tracker
         s.begin()
         self._measure.record(s, self._map_levels)
+        T_previous = tracker.T_good if tracker.since_good == 1 else None
+        self._icp.record_intensity(s, self._color if has_color else None, T_previous)
         s.submit()
         s.wait()
         return dict(s.stage_ms)
@@ -267,7 +276,8 @@ class KinectFusion:
             T_world_cam = check_rigid("T_world_cam", T_world_cam, tol=1e-3)
         self._upload_depth(frame)
         has_color = self._upload_color(frame)
-        stage_ms = self._measure_frame()                                    # 1. surface measurement
+        stage_ms = self._measure_frame(has_color)                           # 1. surface measurement
+        fuse_color = has_color and self.config.color
         result = self._pose(frame, T_world_cam, stage_ms)                   # 2. pose estimation
         if result.tracked:
             if result.state in ("tracked", "degenerate"):
@@ -277,11 +287,11 @@ class KinectFusion:
             result.integrated = result.state in INTEGRATED_STATES
             stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m,
                                                      lambda: frame.depth_m))
-            for k, v in self._integrate_and_predict(T, has_color, result.integrated).items():  # 3. and 4.
+            for k, v in self._integrate_and_predict(T, fuse_color, result.integrated).items():  # 3. and 4.
                 stage_ms[k] = stage_ms.get(k, 0.0) + v
-            self.color_frames += int(has_color and result.integrated)
+            self.color_frames += int(fuse_color and result.integrated)
             if result.integrated:
-                self._keep(frame, T, has_color)
+                self._keep(frame, T, fuse_color)
         else:
             self.tracker.reject()
         result.stage_ms = stage_ms
@@ -338,7 +348,8 @@ class KinectFusion:
                               inliers=icp.inliers, inlier_ratio=icp.inlier_ratio, rms_residual_m=icp.rms_residual_m,
                               condition_number=icp.condition_number, update_norm=icp.update_norm,
                               icp_iterations=icp.iterations, icp_steps=icp.steps,
-                              weak_directions=icp.weak_directions if tracked else np.zeros((0, 6)))
+                              weak_directions=icp.weak_directions if tracked else np.zeros((0, 6)),
+                              photometric_pixels=icp.photometric_pixels)
 
     def prediction_coverage(self) -> float:
         """Share of the last frame's valid depth pixels at the prediction level (the filtered pyramid)

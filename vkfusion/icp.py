@@ -7,6 +7,11 @@ Conventions: the increment x = (wx, wy, wz, tx, ty, tz) (rad, m) is taken about 
 centre c (world): T_new = Tr(c) exp(x) Tr(-c) T_est, with r = n_model . (v_w - v_model),
 J = [((v_w - c) x n_model), n_model] and (J^T J) x = -(J^T r). Rotating about c rather than the
 world origin keeps the float32 sums well scaled wherever the world origin is.
+
+With the photometric term (photometric=True and a reference kept by `record_intensity`), each
+inlier also adds the intensity residual r_I = I_ref(q) - I_live against the previous frame's
+intensity seen from the model camera, weighted by photometric_weight_m^2 (shaders/include/
+icp_terms.glsl): ElasticFusion's joint geometric and photometric cost, in one reduction.
 """
 from __future__ import annotations
 
@@ -22,30 +27,35 @@ from .se3 import check_rigid, exp_so3, orthonormalize
 from .tracking.degeneracy import ConstrainedSolve, solve_constrained
 
 UPPER = np.triu_indices(6)
-ICP_TERMS = 30
+ICP_TERMS = 32
 _DEFAULTS = FusionConfig()  # the constructor's defaults are FusionConfig's
 
 
 @dataclass(frozen=True)
 class NormalEquations:
-    """One reduction: A = J^T J (6, 6), b = J^T r (6,), float64; sum_r2 in m^2; counts of pixels."""
+    """One reduction: A = J^T J (6, 6), b = J^T r (6,), float64 (photometric term included); sum_r2
+    in m^2 (point-to-plane); counts of pixels; photometric_r2 (intensity^2) over photometric_pixels."""
 
     A: np.ndarray
     b: np.ndarray
     sum_r2: float
     inliers: int
     valid_live: int
+    photometric_r2: float = 0.0
+    photometric_pixels: int = 0
 
 
 @dataclass(frozen=True)
 class IcpStep:
-    """One ICP reduction: its pyramid level, the inliers and valid live pixels it associated, and
-    their RMS point-to-plane residual in metres (before that iteration's increment)."""
+    """One ICP reduction: its pyramid level, the inliers and valid live pixels it associated,
+    their RMS point-to-plane residual in metres (before that iteration's increment), and the pixels
+    of its photometric term (0 without one)."""
 
     level: int
     inliers: int
     valid_live: int
     rms_residual_m: float
+    photometric_pixels: int = 0
 
 
 @dataclass(frozen=True)
@@ -73,6 +83,7 @@ class IcpResult:
         information of the pose (vkfusion.tracking.pose_graph.icp_information).
     stage_ms: GPU milliseconds of the ICP stages (pyramid and reductions) summed over iterations.
     steps: every reduction in order (IcpStep), for reports.
+    photometric_pixels: pixels of the photometric term in that iteration (0 when it was off).
     """
 
     T_world_cam: np.ndarray
@@ -90,6 +101,7 @@ class IcpResult:
     length_scale_m: float = float("nan")
     normal_matrix: np.ndarray = field(default_factory=lambda: np.zeros((6, 6)))
     centre_w: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    photometric_pixels: int = 0
 
     @property
     def degenerate(self) -> bool:
@@ -102,14 +114,15 @@ def rms_residual_m(eq: NormalEquations) -> float:
 
 
 def unpack_terms(terms: np.ndarray) -> NormalEquations:
-    """Normal equations from the 30-float reduction result (layout in shaders/include/icp_terms.glsl)."""
+    """Normal equations from the 32-float reduction result (layout in shaders/include/icp_terms.glsl)."""
     t = np.asarray(terms, np.float64)
     if t.shape != (ICP_TERMS,):
         raise ValueError(f"terms must have shape ({ICP_TERMS},), got {t.shape}")
     A = np.zeros((6, 6))
     A[UPPER] = t[:21]
     A = A + np.triu(A, 1).T
-    return NormalEquations(A, t[21:27].copy(), float(t[27]), int(round(t[28])), int(round(t[29])))
+    return NormalEquations(A, t[21:27].copy(), float(t[27]), int(round(t[28])), int(round(t[29])), float(t[30]),
+                           int(round(t[31])))
 
 
 def solve_increment(eq: NormalEquations, degeneracy_ratio: float, weak_ratio: float = 0.0) -> ConstrainedSolve:
@@ -190,6 +203,10 @@ class ICP:
         live levels associate each pixel with the model pixel it falls in (p >> (model_level - l));
         coarser model levels are downsampled from it. A half-resolution prediction (1) costs a
         quarter of the raycast.
+    photometric: add the photometric term where `record_intensity` kept a reference intensity at
+        the model maps' pose and gave the live one; photometric_weight_m: the point-to-plane
+        residual (m) an intensity difference of 1 counts as; max_intensity_difference: larger
+        intensity residuals are left out.
     """
 
     def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
@@ -202,7 +219,9 @@ class ICP:
                  weak_ratio: float = _DEFAULTS.icp_weak_ratio,
                  downsample_max_spread_m: float = _DEFAULTS.icp_downsample_max_spread_m,
                  device=None, use_subgroups: bool = True, noise_weights: bool = _DEFAULTS.icp_noise_weights,
-                 model_level: int = 0) -> None:
+                 model_level: int = 0, photometric: bool = _DEFAULTS.icp_photometric,
+                 photometric_weight_m: float = _DEFAULTS.icp_photometric_weight_m,
+                 max_intensity_difference: float = _DEFAULTS.icp_max_intensity_difference) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 
@@ -234,8 +253,17 @@ class ICP:
         self.downsample_max_spread_m = check_positive("downsample_max_spread_m", downsample_max_spread_m)
         self.context = default_context(device)
         self.noise_weights = bool(noise_weights)
+        self.photometric = bool(photometric)
+        self.photometric_weight_m = check_positive("photometric_weight_m", photometric_weight_m)
+        self.max_intensity_difference = check_positive("max_intensity_difference", max_intensity_difference)
+        if self.max_intensity_difference > 1.0:
+            raise ValueError(f"max_intensity_difference must be <= 1, got {max_intensity_difference!r}")
         self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,
-                                   self.noise_weights, self.model_level)
+                                   self.noise_weights, self.model_level,
+                                   self.photometric_weight_m if self.photometric else 0.0,
+                                   self.max_intensity_difference)
+        self._has_live_intensity = False
+        self._T_reference: Optional[np.ndarray] = None  # pose of the reference intensity, None = none
         self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
         self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
         self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]
@@ -341,6 +369,55 @@ class ICP:
         self._upload(self._model_n, "model_normal", model_normal, self.model_level)
         return self._model_v, self._model_n
 
+    # -- the photometric term's intensity ---------------------------------------------------------------
+
+    @property
+    def T_world_cam_reference(self) -> Optional[np.ndarray]:
+        """The pose the reference intensity was seen from (None: no reference)."""
+        return self._T_reference
+
+    def record_intensity(self, stream, colour, T_world_cam_previous: Optional[np.ndarray]) -> None:
+        """Record the intensity maps of a new frame into `stream` (nothing without the photometric term).
+
+        T_world_cam_previous: the pose of the frame whose intensity the live maps hold, or None
+            when there is none to keep (the previous frame was not tracked): with it, those maps
+            become the reference, seen from that pose. colour: a Buffer of the new frame's packed
+            RGBA8 colour (W x H uint32), or None when it has none (no photometric term this frame).
+        """
+        if not self.photometric:
+            return
+        keep = self._has_live_intensity and T_world_cam_previous is not None
+        self._T_reference = check_rigid("T_world_cam_previous", T_world_cam_previous).copy() if keep else None
+        if keep:
+            self._native.record_reference(stream)
+        self._has_live_intensity = colour is not None
+        if colour is not None:
+            stream.barrier()
+            self._native.record_intensity(stream, colour)
+
+    def set_intensity(self, live_rgb: Optional[np.ndarray], reference_rgb: Optional[np.ndarray] = None,
+                      T_world_cam_reference: Optional[np.ndarray] = None) -> None:
+        """Upload the intensity of numpy images for `track`: reference_rgb seen from
+        T_world_cam_reference, then live_rgb ((H, W, 3) uint8 RGB of the level-0 size each, or None)."""
+        from .engine import Buffer
+        from .voxel_grid import pack_colors
+
+        if not self.photometric:
+            raise ValueError("set_intensity needs photometric=True")
+        w, h = self._sizes[0]
+        buf = Buffer(self.context, w * h * 4, "upload", "ICP test colour")
+        for rgb, T in ((reference_rgb, None), (live_rgb, T_world_cam_reference)):
+            if rgb is not None:
+                rgb = np.asarray(rgb)
+                if rgb.shape != (h, w, 3) or rgb.dtype != np.uint8:
+                    raise ValueError(f"colour images must be ({h}, {w}, 3) uint8, got {rgb.dtype} {rgb.shape}")
+                buf.upload(pack_colors(rgb))
+            s = self._stream
+            s.begin()
+            self.record_intensity(s, buf if rgb is not None else None, T)
+            s.submit()
+            s.wait()
+
     # -- validation and uploads ---------------------------------------------------------------------
 
     def _check_buffers(self, live_v, live_n, model_v, model_n) -> None:
@@ -391,11 +468,17 @@ class ICP:
             prefix(s)
             s.barrier()
         self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, self._level_intr[level].as_array(),
-                                   self.distance_threshold_m, self.angle_threshold_deg)
+                                   self.distance_threshold_m, self.angle_threshold_deg, self._photometric_with(T_model))
         s.submit()
         s.wait()
         self._gpu_ms += sum(s.stage_ms.values())
         return unpack_terms(self._native.read_result())
+
+    def _photometric_with(self, T_model: np.ndarray) -> bool:
+        """The photometric term applies: a live intensity, and a reference seen from T_model."""
+        T_ref = self._T_reference
+        return (self.photometric and self._has_live_intensity and T_ref is not None
+                and np.allclose(T_ref, T_model, rtol=0.0, atol=1e-9))
 
     def _run(self, live_v, live_n, T_init, T_model, prefix) -> IcpResult:
         self._gpu_ms = 0.0
@@ -406,7 +489,7 @@ class ICP:
             for _ in range(self.iterations[level]):
                 eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
                 prefix, count = None, count + 1
-                steps.append(IcpStep(level, eq.inliers, eq.valid_live, rms_residual_m(eq)))
+                steps.append(IcpStep(level, eq.inliers, eq.valid_live, rms_residual_m(eq), eq.photometric_pixels))
                 solve = solve_increment(eq, self.degeneracy_ratio, self.weak_ratio)
                 x = solve.x
                 health = _Health(eq, solve, health.update_norm if x is None else float(np.linalg.norm(x)))
@@ -440,4 +523,5 @@ class ICP:
             length_scale_m=solve.length_scale_m if solve else float("nan"),
             normal_matrix=eq.A if eq else np.zeros((6, 6)),
             centre_w=np.array(centre, np.float64),
+            photometric_pixels=eq.photometric_pixels if eq else 0,
         )

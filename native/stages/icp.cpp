@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 #include <string>
 
@@ -35,6 +36,23 @@ struct FinalPush {
     uint32_t groups;
 };
 static_assert(sizeof(FinalPush) == 4, "FinalPush must match icp_reduce_final.comp");
+
+struct CountPush {
+    uint32_t count;
+};
+static_assert(sizeof(CountPush) == 4, "CountPush must match intensity_convert.comp");
+
+struct SizePush {
+    uint32_t width;
+    uint32_t height;
+};
+static_assert(sizeof(SizePush) == 8, "SizePush must match intensity_downsample.comp and intensity_gradient.comp");
+
+uint32_t float_bits(float value) {
+    uint32_t bits;
+    std::memcpy(&bits, &value, sizeof(bits));
+    return bits;
+}
 
 void rows_3x4(const std::array<double, 16>& T, float* out) {
     for (int i = 0; i < 12; ++i) out[i] = static_cast<float>(T[i]);
@@ -81,7 +99,7 @@ IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) 
 }
 
 Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups,
-         bool noise_weights, uint32_t model_level)
+         bool noise_weights, uint32_t model_level, float photometric_weight_m, float max_intensity_difference)
     : context_(std::move(context)), model_level_(model_level) {
     if (width == 0 || height == 0) throw std::invalid_argument("Icp: width and height must be > 0");
     if (levels == 0 || levels > 16) throw std::invalid_argument("Icp: levels must be in 1..16");
@@ -89,16 +107,41 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
         throw std::invalid_argument("Icp: model_level " + std::to_string(model_level) + " must be < levels " +
                                     std::to_string(levels));
     for (uint32_t l = 0; l < levels; ++l) sizes_.push_back({std::max(1u, width >> l), std::max(1u, height >> l)});
+    if (!(photometric_weight_m >= 0.0f) || !std::isfinite(photometric_weight_m))
+        throw std::invalid_argument("Icp: photometric_weight_m must be finite and >= 0");
+    bool photometric = photometric_weight_m > 0.0f;
+    if (photometric && !(max_intensity_difference > 0.0f && max_intensity_difference <= 1.0f))
+        throw std::invalid_argument("Icp: max_intensity_difference must be in (0, 1]");
     uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
-    for (uint32_t shift = 0; shift <= model_level; ++shift)
-        reduce_.push_back(load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared",
-                                      sizeof(IcpPush), {noise_weights ? 1u : 0u, shift}));
+    const char* reduce = uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared";
+    uint32_t weights = noise_weights ? 1u : 0u;
+    for (uint32_t shift = 0; shift <= model_level; ++shift) {
+        reduce_.push_back(load_kernel(context_, reduce, sizeof(IcpPush), {weights, shift, 0u, 0u, 0u}));
+        if (photometric)
+            reduce_photometric_.push_back(load_kernel(context_, reduce, sizeof(IcpPush),
+                                                      {weights, shift, 1u, float_bits(photometric_weight_m),
+                                                       float_bits(max_intensity_difference)}));
+    }
     reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
     downsample_ = load_kernel(context_, "icp_downsample", sizeof(DownsamplePush));
     transform_ = load_kernel(context_, "icp_transform", sizeof(TransformPush));
     partial_ = std::make_shared<Buffer>(context_, uint64_t(kIcpGroups) * kIcpTerms * 4, MemoryKind::Device,
                                         "icp partial sums");
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
+    no_intensity_ = std::make_shared<Buffer>(context_, kVec4Bytes, MemoryKind::Device, "icp no intensity");
+    if (photometric) {
+        intensity_convert_ = load_kernel(context_, "intensity_convert", sizeof(CountPush));
+        intensity_downsample_ = load_kernel(context_, "intensity_downsample", sizeof(SizePush));
+        intensity_gradient_ = load_kernel(context_, "intensity_gradient", sizeof(SizePush));
+        for (uint32_t l = 0; l < levels; ++l) {
+            std::string tag = " level " + std::to_string(l);
+            uint64_t pixels = uint64_t(sizes_[l][0]) * sizes_[l][1];
+            live_intensity_.push_back(
+                std::make_shared<Buffer>(context_, pixels * 4, MemoryKind::Device, "icp live intensity" + tag));
+            reference_.push_back(std::make_shared<Buffer>(context_, pixels * kVec4Bytes, MemoryKind::Device,
+                                                          "icp reference intensity" + tag));
+        }
+    }
     model_vertex_.resize(levels);
     model_normal_.resize(levels);
     for (uint32_t l = model_level + 1; l < levels; ++l) {
@@ -142,11 +185,17 @@ void Icp::record_reduce(CommandStream& stream, uint32_t level, const Buffer& liv
     uint32_t model = std::max(level, model_level_);
     require_bytes(live_vertex, map_bytes(level), "live vertex");
     require_bytes(live_normal, map_bytes(level), "live normal");
+    if (params.photometric && !has_photometric())
+        throw std::invalid_argument("Icp: the photometric term needs photometric_weight_m > 0 at construction");
     IcpPush push = make_icp_push(params, s[0], s[1]);
     FinalPush final_push{reduce_groups(s[0] * s[1])};
+    const Kernel& kernel = params.photometric ? *reduce_photometric_[model - level] : *reduce_[model - level];
+    const Buffer* live_i = params.photometric ? live_intensity_[level].get() : no_intensity_.get();
+    const Buffer* reference = params.photometric ? reference_[level].get() : no_intensity_.get();
     stream.begin_stage("icp");
-    stream.dispatch(*reduce_[model - level],
-                    {&live_vertex, &live_normal, model_vertex_[model].get(), model_normal_[model].get(), partial_.get()},
+    stream.dispatch(kernel,
+                    {&live_vertex, &live_normal, model_vertex_[model].get(), model_normal_[model].get(), partial_.get(),
+                     live_i, reference},
                     &push, sizeof(push), final_push.groups);
     stream.barrier();
     stream.dispatch(*reduce_final_, {partial_.get(), result_.get()}, &final_push, sizeof(final_push), 1);
@@ -157,6 +206,46 @@ std::array<float, kIcpTerms> Icp::read_result() const {
     std::array<float, kIcpTerms> out{};
     result_->download(out.data(), sizeof(out));
     return out;
+}
+
+void Icp::record_intensity(CommandStream& stream, const Buffer& colour) const {
+    if (!has_photometric()) throw std::invalid_argument("Icp: record_intensity without the photometric term");
+    uint64_t pixels = uint64_t(sizes_[0][0]) * sizes_[0][1];
+    require_bytes(colour, pixels * 4, "colour");
+    CountPush count{static_cast<uint32_t>(pixels)};
+    stream.begin_stage("icp_intensity");
+    stream.dispatch_threads(*intensity_convert_, {&colour, live_intensity_[0].get()}, &count, sizeof(count),
+                            count.count);
+    for (uint32_t l = 1; l < levels(); ++l) {
+        stream.barrier();
+        SizePush size{sizes_[l - 1][0], sizes_[l - 1][1]};
+        stream.dispatch_threads(*intensity_downsample_, {live_intensity_[l - 1].get(), live_intensity_[l].get()},
+                                &size, sizeof(size), sizes_[l][0], sizes_[l][1]);
+    }
+    stream.end_stage();
+}
+
+void Icp::record_reference(CommandStream& stream) const {
+    if (!has_photometric()) throw std::invalid_argument("Icp: record_reference without the photometric term");
+    stream.begin_stage("icp_intensity");
+    for (uint32_t l = 0; l < levels(); ++l) {
+        SizePush size{sizes_[l][0], sizes_[l][1]};
+        stream.dispatch_threads(*intensity_gradient_, {live_intensity_[l].get(), reference_[l].get()}, &size,
+                                sizeof(size), size.width, size.height);
+    }
+    stream.end_stage();
+}
+
+std::shared_ptr<Buffer> Icp::live_intensity(uint32_t level) const {
+    if (!has_photometric()) throw std::invalid_argument("Icp: no intensity maps without the photometric term");
+    level_size(level);
+    return live_intensity_[level];
+}
+
+std::shared_ptr<Buffer> Icp::reference_intensity(uint32_t level) const {
+    if (!has_photometric()) throw std::invalid_argument("Icp: no intensity maps without the photometric term");
+    level_size(level);
+    return reference_[level];
 }
 
 void Icp::record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,

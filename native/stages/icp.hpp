@@ -4,11 +4,14 @@
 // The host (vkfusion.icp) solves the 6x6 system and drives the iterations.
 //
 // Result layout (kIcpTerms floats, see shaders/include/icp_terms.glsl): 0..20 upper triangle of
-// J^T J row by row, 21..26 J^T r, 27 sum r^2, 28 inlier count, 29 valid live pixels. The rotation
+// J^T J row by row, 21..26 J^T r, 27 sum r^2, 28 inlier count, 29 valid live pixels, 30 sum of
+// squared intensity residuals, 31 photometric pixels. The rotation
 // part of J is taken about the model camera centre c (world): the increment x = (w, t) solves
 // (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
 //
-// Also records the model pyramid (icp_downsample) and rigid map transforms (icp_transform).
+// Also records the model pyramid (icp_downsample), rigid map transforms (icp_transform) and, for
+// the photometric term, the live intensity pyramid (intensity_convert, intensity_downsample) and
+// the reference maps made from it (intensity_gradient).
 #pragma once
 
 #include <array>
@@ -23,7 +26,7 @@ class CommandStream;
 class Context;
 class Kernel;
 
-constexpr uint32_t kIcpTerms = 30;
+constexpr uint32_t kIcpTerms = 32;
 constexpr uint32_t kIcpGroups = 128;  // most workgroups of the first pass (64 and 128 are equally fast on lavapipe)
 constexpr uint32_t kIcpPixelsPerGroup = 1024;  // fewer groups for small levels: 16 pixels per invocation
 
@@ -40,6 +43,7 @@ struct IcpParams {
     std::array<float, 4> intrinsics{};           // fx, fy, cx, cy of the level (pixels)
     float distance_threshold_m = 0.0f;           // > 0
     float angle_threshold_deg = 0.0f;            // in (0, 180]
+    bool photometric = false;                    // add the photometric term (needs photometric_weight_m > 0)
 };
 
 // Mirrors the push block of shaders/include/icp_terms.glsl.
@@ -63,13 +67,18 @@ public:
     // noise_weights: weight correspondences by the depth noise model (shaders/include/icp_terms.glsl).
     // model_level: pyramid level of the caller's model maps (< levels); live levels finer than it
     // associate against it (ICP_MODEL_SHIFT), coarser levels are downsampled from it.
+    // photometric_weight_m: metres of point-to-plane residual one unit of intensity weighs as in the
+    // photometric term (0: no photometric term, and no intensity maps are allocated);
+    // max_intensity_difference: photometric residuals above it (intensity in [0, 1]) are left out.
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
-        bool use_subgroups, bool noise_weights, uint32_t model_level);
+        bool use_subgroups, bool noise_weights, uint32_t model_level, float photometric_weight_m,
+        float max_intensity_difference);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     uint32_t model_level() const { return model_level_; }
     std::array<uint32_t, 2> level_size(uint32_t level) const;
     bool uses_subgroups() const { return uses_subgroups_; }
+    bool has_photometric() const { return !live_intensity_.empty(); }
 
     // Keeps the model maps of level model_level (world frame) and records their downsampling
     // into the coarser levels (max_spread_m: as record_downsample).
@@ -79,6 +88,18 @@ public:
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);
     std::array<float, kIcpTerms> read_result() const;
+
+    // The live intensity pyramid from a packed RGBA8 colour image of the level-0 size (stage
+    // "icp_intensity"): intensity_convert, then intensity_downsample level by level.
+    void record_intensity(CommandStream& stream, const Buffer& colour) const;
+    // The reference maps (intensity and gradient, intensity_gradient) of every level from the live
+    // intensity pyramid as it stands (stage "icp_intensity"): record it before the next frame's
+    // record_intensity to keep that frame as the reference.
+    void record_reference(CommandStream& stream) const;
+    // Level `level` of the live intensity (float) and reference (vec4) maps; throws without the
+    // photometric term.
+    std::shared_ptr<Buffer> live_intensity(uint32_t level) const;
+    std::shared_ptr<Buffer> reference_intensity(uint32_t level) const;
 
     // Halves a vertex/normal map pair of src_width x src_height into dst (icp_downsample).
     void record_downsample(CommandStream& stream, const Buffer& src_vertex, const Buffer& src_normal,
@@ -95,6 +116,13 @@ private:
     bool uses_subgroups_ = false;
     uint32_t model_level_ = 0;
     std::vector<std::shared_ptr<Kernel>> reduce_;  // by model shift 0..model_level
+    std::vector<std::shared_ptr<Kernel>> reduce_photometric_;  // the same with ICP_PHOTOMETRIC = 1
+    std::shared_ptr<Kernel> intensity_convert_;
+    std::shared_ptr<Kernel> intensity_downsample_;
+    std::shared_ptr<Kernel> intensity_gradient_;
+    std::vector<std::shared_ptr<Buffer>> live_intensity_;  // per level (float); empty without the term
+    std::vector<std::shared_ptr<Buffer>> reference_;       // per level (vec4)
+    std::shared_ptr<Buffer> no_intensity_;  // bound for the unused intensity bindings without the term
     std::shared_ptr<Kernel> reduce_final_;
     std::shared_ptr<Kernel> downsample_;
     std::shared_ptr<Kernel> transform_;

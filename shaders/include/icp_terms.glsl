@@ -1,21 +1,35 @@
 // Shared body of icp_reduce.comp and icp_reduce_shared.comp: bindings, push constants and the
-// per-invocation accumulation of the point-to-plane normal equations (KinectFusion §3.5).
+// per-invocation accumulation of the point-to-plane normal equations (KinectFusion §3.5), with
+// the photometric term beside them when ICP_PHOTOMETRIC is 1.
 //
-// Terms (ICP_TERMS = 30 floats per partial sum, the same layout as the final result):
+// Terms (ICP_TERMS = 32 floats per partial sum, the same layout as the final result):
 //   0..20  J^T J, upper triangle row by row (00 01 02 03 04 05 11 12 .. 55)
 //   21..26 J^T r
-//   27     sum r^2 (m^2)
+//   27     sum r^2 (m^2, point-to-plane only)
 //   28     inlier count
 //   29     valid live pixels (vertex and normal valid)
+//   30     sum r_I^2 of the photometric pixels (intensity^2, unweighted)
+//   31     photometric pixels
 // with r = n_model . (v_w - v_model) and J = [((v_w - c) x n_model)^T, n_model^T], c the model
 // camera centre in world (-R^T t of world_to_model). The host solves (J^T J) x = -(J^T r).
+//
+// Photometric term (ICP_PHOTOMETRIC, constant_id 2): an inlier whose world point projects into the
+// model camera at pixel coordinates q inside the reference map (bilinear support in the image)
+// adds r_I = I_ref(q) - I_live(i) with J_I = [((v_w - c) x a)^T, a^T],
+// a = R_model^T (J_pi(p)^T grad I_ref(q)), p the point in the model camera and J_pi the 2x3
+// Jacobian of the projection: the same form as the point-to-plane term with a for n. Both terms
+// share the sums, r_I weighted by ICP_PHOTOMETRIC_WEIGHT^2 (constant_id 3, metres of
+// point-to-plane residual per unit intensity), and pixels with |r_I| above ICP_MAX_INTENSITY_DIFF
+// (constant_id 4) are left out (occlusion, specular highlights, exposure change). The reference
+// map is the previous frame's intensity seen from T_model (intensity_gradient.comp), the live
+// intensity this frame's, both at the live level's size.
 #ifndef VKF_ICP_TERMS_GLSL
 #define VKF_ICP_TERMS_GLSL
 
 #include "camera.glsl"
 #include "maps.glsl"
 
-#define ICP_TERMS 30
+#define ICP_TERMS 32
 #define ICP_LOCAL_SIZE 64
 
 layout(local_size_x = ICP_LOCAL_SIZE) in;
@@ -25,6 +39,8 @@ layout(std430, binding = 1) readonly buffer LiveNormal { vec4 live_normal[]; };
 layout(std430, binding = 2) readonly buffer ModelVertex { vec4 model_vertex[]; };
 layout(std430, binding = 3) readonly buffer ModelNormal { vec4 model_normal[]; };
 layout(std430, binding = 4) writeonly buffer Partial { float partial[]; };
+layout(std430, binding = 5) readonly buffer LiveIntensity { float live_intensity[]; };
+layout(std430, binding = 6) readonly buffer ReferenceIntensity { vec4 reference_intensity[]; };
 
 layout(push_constant) uniform Push {
     vec4 cam_to_world[3];    // rows of T_est (live camera -> world)
@@ -102,7 +118,45 @@ struct Sums {
     vec3 br;
     vec3 bt;
     vec3 r2_inliers_valid;
+    vec2 photometric_r2_count;
 };
+
+layout(constant_id = 2) const uint ICP_PHOTOMETRIC = 0u;
+layout(constant_id = 3) const float ICP_PHOTOMETRIC_WEIGHT = 0.0;
+layout(constant_id = 4) const float ICP_MAX_INTENSITY_DIFF = 0.0;
+
+// Adds w J^T J and w J^T r for J = [jr, a], residual r.
+void add_term(inout Sums s, vec3 jr, vec3 a, float r, float w) {
+    vec3 wjr = w * jr, wa = w * a;
+    s.rr += outerProduct(wjr, jr);
+    s.rt += outerProduct(wjr, a);
+    s.tt += outerProduct(wa, a);
+    s.br += wjr * r;
+    s.bt += wa * r;
+}
+
+// The photometric term of live pixel i (world point v_w, a point-to-plane inlier when ok).
+void add_photometric(inout Sums s, uint i, vec3 v_w, vec3 centre, bool ok) {
+    vec3 p = affine(pc.world_to_model, v_w);
+    vec2 q = project(pc.intr, p);
+    vec2 q0 = floor(q);
+    bool inside = ok && p.z > 0.0 && q0.x >= 0.0 && q0.y >= 0.0 && q0.x + 1.0 < float(pc.size.x) &&
+                  q0.y + 1.0 < float(pc.size.y);
+    uint k = inside ? uint(q0.y) * pc.size.x + uint(q0.x) : 0u;
+    vec2 f = q - q0;
+    vec4 ref = mix(mix(reference_intensity[k], reference_intensity[k + (inside ? 1u : 0u)], f.x),
+                   mix(reference_intensity[k + (inside ? pc.size.x : 0u)],
+                       reference_intensity[k + (inside ? pc.size.x + 1u : 0u)], f.x), f.y);
+    float r = ref.x - live_intensity[i];
+    bool use = inside && abs(r) <= ICP_MAX_INTENSITY_DIFF;
+    float z = use ? p.z : 1.0;
+    vec3 jp = vec3(pc.intr.x * ref.y / z, pc.intr.y * ref.z / z,
+                   -(pc.intr.x * ref.y * p.x + pc.intr.y * ref.z * p.y) / (z * z));
+    vec3 a = use ? linear_transposed(pc.world_to_model, jp) : vec3(0.0);
+    r = use ? r : 0.0;
+    add_term(s, cross(v_w - centre, a), a, r, ICP_PHOTOMETRIC_WEIGHT * ICP_PHOTOMETRIC_WEIGHT);
+    s.photometric_r2_count += vec2(r * r, use ? 1.0 : 0.0);
+}
 
 // Branch-free: every lane computes the terms, rejected lanes add zeros (SIMD-friendly on CPUs).
 void add_pixel(inout Sums s, uint i, vec3 centre) {
@@ -121,19 +175,15 @@ void add_pixel(inout Sums s, uint i, vec3 centre) {
     vec3 jr = ok ? cross(v_w - centre, n) : vec3(0.0);
     float r = ok ? dot(n, d) : 0.0;
     float w = ok ? noise_weight(vc.xyz, linear_transposed(pc.cam_to_world, n)) : 0.0;
-    vec3 wjr = w * jr, wn = w * n;
-    s.rr += outerProduct(wjr, jr);
-    s.rt += outerProduct(wjr, n);
-    s.tt += outerProduct(wn, n);
-    s.br += wjr * r;
-    s.bt += wn * r;
+    add_term(s, jr, n, r, w);
     s.r2_inliers_valid += vec3(r * r, ok ? 1.0 : 0.0, live_ok ? 1.0 : 0.0);
+    if (ICP_PHOTOMETRIC != 0u) add_photometric(s, i, v_w, centre, ok);
 }
 
 // This invocation's sums over pixels gid, gid + stride, ... (grid-stride over the whole map),
 // packed in the term layout above.
 void accumulate_invocation(out float acc[ICP_TERMS]) {
-    Sums s = Sums(mat3(0.0), mat3(0.0), mat3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
+    Sums s = Sums(mat3(0.0), mat3(0.0), mat3(0.0), vec3(0.0), vec3(0.0), vec3(0.0), vec2(0.0));
     vec3 centre = model_centre();
     uint n = pc.size.x * pc.size.y;
     uint stride = gl_NumWorkGroups.x * ICP_LOCAL_SIZE;
@@ -147,7 +197,8 @@ void accumulate_invocation(out float acc[ICP_TERMS]) {
         s.tt[1][1], s.tt[2][1],
         s.tt[2][2],
         s.br.x, s.br.y, s.br.z, s.bt.x, s.bt.y, s.bt.z,
-        s.r2_inliers_valid.x, s.r2_inliers_valid.y, s.r2_inliers_valid.z);
+        s.r2_inliers_valid.x, s.r2_inliers_valid.y, s.r2_inliers_valid.z,
+        s.photometric_r2_count.x, s.photometric_r2_count.y);
 }
 
 #endif

@@ -31,6 +31,7 @@ pytestmark = pytest.mark.e2e
 
 SPARSE = FusionConfig(depth_max_m=5.0)
 NO_PRIOR = FusionConfig(depth_max_m=5.0, constant_velocity=False)
+DEPTH_ONLY = FusionConfig(depth_max_m=5.0, icp_photometric=False)
 ATE_BAR_M = 0.005  # the issue's bar, 0.5 cm
 PRIOR_MISS_M, PRIOR_MISS_DEG = 0.01, 0.5  # a frame the prior misses: by this much or more
 PRIOR_MISS_SHARE = 0.8  # ... on at least this share of the frames (measured 0.97-1.0)
@@ -120,16 +121,8 @@ def test_corridor_walk_tracks_along_the_corridor():
     assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 1.4 cm over 40 frames, 0.91 cm over 100
 
 
-SHAKEN_WALL_WALK = pytest.param(
-    "shaken-wall-walk", marks=pytest.mark.xfail(
-        strict=True, reason="known limit: facing a wall 0.8 m away, frame-to-model ICP slides 17 cm over frames "
-        "31-35 with inlier ratios of 0.93-0.95 (prior on and off); the slide is now reported, every frame of it "
-        "degenerate (test_a_slide_along_a_wall_is_reported), but not prevented: the wall and floor leave one "
-        "direction with 0.1-0.25 % of the strongest's information, above what ICP holds at the prior"))
-
-
 @pytest.mark.parametrize("config", [SPARSE, NO_PRIOR], ids=["prior", "no-prior"])
-@pytest.mark.parametrize("name", ["shaken-orbit", SHAKEN_WALL_WALK])
+@pytest.mark.parametrize("name", ["shaken-orbit", "shaken-wall-walk"])
 def test_shaken_motion_the_prior_cannot_predict(name, config):
     seq, _ = frames_of(name)
     miss_m, miss_deg = prior_miss(seq.poses)
@@ -137,15 +130,23 @@ def test_shaken_motion_the_prior_cannot_predict(name, config):
     assert missed.mean() >= PRIOR_MISS_SHARE, (miss_m, miss_deg)
     lost, rmse = track(name, config)
     assert lost == []
-    assert rmse <= ATE_BAR_M, rmse
+    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-21, shaken wall walk: 0.01 cm (prior), 0.06 cm (none)
+
+
+def test_depth_alone_slides_along_the_wall():
+    """Without the photometric term the shaken wall walk slides: facing a wall 0.8 m away, the wall
+    and floor leave one direction with 0.1-0.25 % of the strongest's information (measured: 5.22 cm
+    with the prior, 8.68 cm without; 0.01 and 0.06 cm with the term)."""
+    lost, rmse = track("shaken-wall-walk", DEPTH_ONLY)
+    assert lost == [] and rmse > 2 * ATE_BAR_M, rmse
 
 
 def test_a_slide_along_a_wall_is_reported():
-    """The shaken wall walk slides (the expected failure above): every frame more than 3 cm from the
-    truth is reported degenerate, with the direction it slid along among its weak directions; the
-    frames before the slide are tracked plainly."""
+    """Depth alone, the shaken wall walk slides (test_depth_alone_slides_along_the_wall): every frame
+    more than 3 cm from the truth is reported degenerate, with the direction it slid along among its
+    weak directions; the frames before the slide are tracked plainly."""
     seq, frames = frames_of("shaken-wall-walk")
-    fusion = KinectFusion(seq.intrinsics, SPARSE)
+    fusion = KinectFusion(seq.intrinsics, DEPTH_ONLY)
     G0 = np.linalg.inv(frames[0].T_world_cam_gt)
     off, states = [], []
     for frame in frames:

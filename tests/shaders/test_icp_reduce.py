@@ -8,6 +8,7 @@ from vkfusion import _native
 from vkfusion.config import FusionConfig
 from vkfusion.engine import Buffer, CommandStream
 from vkfusion.reference.icp import SIGMA_LATERAL_RAD, associate, icp_reduce, noise_weight
+from vkfusion.reference.intensity import intensity_gradient
 from vkfusion.se3 import exp_so3
 
 SIZES = [(1, 1), (7, 5), (33, 17), (160, 120), (640, 480)]
@@ -82,11 +83,17 @@ def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5, model_shift=0):
     maps[0][near.reshape(maps[0].shape[:2])] = 0.0
 
 
-def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True, model_shift=0):
-    """One level-0 reduction on the GPU (model maps `model_shift` levels coarser); returns the 30
-    result floats (as float64) and the stream."""
+def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True, model_shift=0,
+               intensity=None, weight_m=0.0, max_difference=0.0):
+    """One level-0 reduction on the GPU (model maps `model_shift` levels coarser; intensity: (live
+    (H, W), reference (H, W, 4)) for the photometric term); returns the 32 result floats (as
+    float64) and the stream."""
     h, w = maps[0].shape[:2]
-    icp = _native.Icp(ctx, w, h, model_shift + 1, use_subgroups, noise_weights, model_shift)
+    icp = _native.Icp(ctx, w, h, model_shift + 1, use_subgroups, noise_weights, model_shift, weight_m,
+                      max_difference)
+    if intensity is not None:
+        icp.live_intensity(0).upload(np.ascontiguousarray(intensity[0], np.float32))
+        icp.reference_intensity(0).upload(np.ascontiguousarray(intensity[1], np.float32))
     assert icp.uses_subgroups == (use_subgroups and ctx.selected["subgroup_arithmetic"])
     bufs = []
     for m in maps:
@@ -96,7 +103,7 @@ def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weight
     stream = CommandStream(ctx)
     stream.begin()
     icp.record_model_pyramid(stream, bufs[2], bufs[3], SPREAD_M)
-    icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, intr, 0.1, 20.0)
+    icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, intr, 0.1, 20.0, intensity is not None)
     stream.submit()
     stream.wait()
     return icp.read_result().astype(np.float64), stream
@@ -123,6 +130,96 @@ def test_reduce_matches_reference(ctx, size, use_subgroups, noise_weights):
     assert _rel(gpu[21:27], ref[21:27]) <= 1e-4  # J^T r
     assert _rel(gpu[27:28], ref[27:28]) <= 1e-4  # sum r^2
     assert stream.stage_ms["icp"] > 0.0
+
+
+def random_intensity(maps, T_est, T_model, intr, max_difference, seed):
+    """A smooth random texture as the reference (seen from T_model) and the live intensity of the
+    same surface points sampled from it, plus noise and 10 % of pixels off by 0.3..0.6 (beyond
+    max_difference, left out). Live pixels whose projection lies within 1e-3 px of the bilinear
+    support's edge, or whose residual lies within 1e-4 of max_difference, are invalidated (float32
+    and float64 would decide them differently)."""
+    rng = np.random.default_rng(seed)
+    h, w = maps[0].shape[:2]
+    u, v = np.meshgrid(np.arange(w), np.arange(h))
+    f = rng.uniform(0.05, 0.4, 4)
+    grey = 0.5 + 0.2 * np.sin(f[0] * u + f[1] * v) + 0.15 * np.cos(f[2] * u - f[3] * v)
+    reference = intensity_gradient(grey.astype(np.float32))
+    vc = maps[0].reshape(-1, 4).astype(np.float64)
+    v_w = vc[:, :3] @ T_est[:3, :3].T + T_est[:3, 3]
+    p = (v_w - T_model[:3, 3]) @ T_model[:3, :3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.stack([intr[0] * p[:, 0] / p[:, 2] + intr[2], intr[1] * p[:, 1] / p[:, 2] + intr[3]], axis=1)
+    qc = np.clip(np.nan_to_num(q), 0, [w - 1, h - 1])
+    sample = grey[np.round(qc[:, 1]).astype(int), np.round(qc[:, 0]).astype(int)]
+    live = sample + rng.normal(0.0, 0.01, len(sample)) + (rng.random(len(sample)) < 0.1) * rng.uniform(0.3, 0.6)
+    near_edge = np.any((np.abs(q) < 1e-3) | (np.abs(q - [w - 1, h - 1]) < 1e-3), axis=1)
+    from vkfusion.reference.icp import photometric_terms
+    use, r, _ = photometric_terms(v_w, np.ones(len(v_w), bool), live.reshape(h, w), reference, T_model, intr, 10.0)
+    near_cut = np.zeros(len(v_w), bool)
+    near_cut[use] = np.abs(np.abs(r) - max_difference) < 1e-4
+    maps[0].reshape(-1, 4)[near_edge | near_cut] = 0.0
+    return live.reshape(h, w).astype(np.float32), reference
+
+
+PHOTOMETRIC_SIZES = [(1, 1), (2, 2), (7, 5), (33, 17), (160, 120)]
+
+
+@pytest.mark.parametrize("size", PHOTOMETRIC_SIZES, ids=[f"{w}x{h}" for w, h in PHOTOMETRIC_SIZES])
+@pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
+def test_reduce_with_photometric_term_matches_reference(ctx, size, use_subgroups):
+    """The photometric term (weight 0.05 m, differences above 0.2 left out) beside the
+    point-to-plane one; tolerances as test_reduce_matches_reference, the photometric pixel count exact."""
+    w, h = size
+    maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h + 5)
+    intensity = random_intensity(maps, T_est, T_model, intr, 0.2, seed=w + h)
+    gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups, intensity=intensity, weight_m=0.05,
+                        max_difference=0.2)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, live_intensity=intensity[0], reference=intensity[1],
+                     photometric_weight_m=0.05, max_intensity_difference=0.2)
+    plain = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    assert gpu[29] == ref[29] and gpu[28] == ref[28] and gpu[31] == ref[31]
+    if w * h >= 160 * 120:  # the term is there, leaves some pixels out, and changes the system
+        assert 0.5 * ref[28] < ref[31] < 0.95 * ref[28]
+        assert _rel(ref[:21], plain[:21]) > 0.01
+    if ref[28] == 0:
+        assert np.all(gpu[:29] == 0.0) and np.all(gpu[30:] == 0.0)
+        return
+    assert _rel(gpu[:21], ref[:21]) <= 1e-4
+    assert _rel(gpu[21:27], ref[21:27]) <= 1e-4
+    assert _rel(gpu[27:28], ref[27:28]) <= 1e-4
+    if ref[31] > 0:
+        assert _rel(gpu[30:31], ref[30:31]) <= 1e-4
+        assert np.all(plain[30:] == 0.0)
+
+
+def test_photometric_jacobian_is_the_derivative_of_the_residual():
+    """J_I of the reference against central differences of r_I over the increment
+    T = Tr(c) exp(x) Tr(-c) T_est, on an intensity ramp, where the bilinear image and its central
+    differences are exact (to 1e-4 relative of the largest: the projection is smooth at the 1e-5 step)."""
+    from vkfusion.icp import apply_increment
+    from vkfusion.reference.icp import photometric_terms
+
+    maps, T_est, T_model, intr = random_pair(33, 17, seed=11)
+    u, v = np.meshgrid(np.arange(33), np.arange(17))
+    reference = intensity_gradient((0.3 + 0.004 * u + 0.007 * v).astype(np.float32))
+    live = np.full((17, 33), 0.4, np.float32)
+    vc = maps[0].reshape(-1, 4).astype(np.float64)[:, :3]
+    c = T_model[:3, 3]
+
+    def residuals(T):
+        v_w = vc @ T[:3, :3].T + T[:3, 3]
+        return photometric_terms(v_w, np.ones(len(v_w), bool), live, reference, T_model, intr, 1.0)
+
+    use, _, J = residuals(T_est)
+    for k in range(6):
+        x = np.zeros(6)
+        x[k] = 1e-5
+        up, r_up, _ = residuals(apply_increment(T_est, x, c))
+        down, r_down, _ = residuals(apply_increment(T_est, -x, c))
+        both = up & down & use
+        numeric = (r_up[both[up]] - r_down[both[down]]) / 2e-5
+        assert both.sum() > 100
+        np.testing.assert_allclose(J[both[use], k], numeric, rtol=0, atol=1e-4 * np.abs(numeric).max())
 
 
 COARSE_SIZES = [(1, 1), (7, 5), (33, 17), (160, 120)]
@@ -222,19 +319,19 @@ def test_invalid_model_only_counts_live(ctx):
 
 
 def test_reduce_rejects_small_buffers(ctx):
-    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0)
+    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0)
     small = Buffer(ctx, 16 * 63)
     good = Buffer(ctx, 16 * 64)
     stream = CommandStream(ctx)
     stream.begin()
     with pytest.raises(RuntimeError, match="before record_model_pyramid"):
-        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     with pytest.raises(ValueError, match="needs 1024"):
         icp.record_model_pyramid(stream, small, good, SPREAD_M)
     icp.record_model_pyramid(stream, good, good, SPREAD_M)
     with pytest.raises(ValueError, match="live vertex"):
-        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     with pytest.raises(ValueError, match="out of range"):
-        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0)
+        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     stream.submit()
     stream.wait()

@@ -24,14 +24,15 @@ def _system(x_true: np.ndarray, centre: np.ndarray, seed: int = 0):
 
 
 def test_unpack_terms_builds_symmetric_system():
-    terms = np.arange(30, dtype=np.float32)
+    terms = np.arange(32, dtype=np.float32)
     eq = unpack_terms(terms)
     assert np.array_equal(eq.A, eq.A.T)
     assert eq.A[0, 0] == 0 and eq.A[0, 5] == 5 and eq.A[1, 1] == 6 and eq.A[5, 5] == 20 and eq.A[3, 1] == 8
     np.testing.assert_array_equal(eq.b, np.arange(21, 27))
     assert (eq.sum_r2, eq.inliers, eq.valid_live) == (27.0, 28, 29)
+    assert (eq.photometric_r2, eq.photometric_pixels) == (30.0, 31)
     with pytest.raises(ValueError, match="terms must have shape"):
-        unpack_terms(np.zeros(29))
+        unpack_terms(np.zeros(30))
 
 
 @pytest.mark.parametrize("centre", [(0.0, 0.0, 0.0), (1.5, -2.0, 3.0)])

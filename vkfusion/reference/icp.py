@@ -1,4 +1,5 @@
-"""References for the ICP kernels (shaders/icp_reduce*.comp, icp_downsample.comp, icp_transform.comp).
+"""References for the ICP kernels (shaders/icp_reduce*.comp, icp_downsample.comp, icp_transform.comp);
+the intensity maps of the photometric term are in vkfusion.reference.intensity.
 
 Maps are (H, W, 4) float32 in the GPU layout: xyz plus w = 1 valid, w = 0 (and xyz = 0) invalid.
 Sums are computed in float64; the term layout is that of shaders/include/icp_terms.glsl.
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-ICP_TERMS = 30
+ICP_TERMS = 32
 UPPER = np.triu_indices(6)
 
 
@@ -79,16 +80,56 @@ def noise_weight(p_cam: np.ndarray, n_cam: np.ndarray) -> np.ndarray:
     return 0.001884**2 / np.maximum(var, 1e-12)
 
 
+def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_model, intrinsics,
+                      max_intensity_difference):
+    """The photometric term of the inliers (shaders/include/icp_terms.glsl): (use (N,) bool,
+    r_I (M,), J_I (M, 6)) for the M used pixels, float64.
+
+    v_w: (N, 3) live points in world; inlier: (N,) point-to-plane inliers; live_intensity: (H, W)
+    intensity of the live level; reference: (H, W, 4) (I, dI/du, dI/dv, 1) of the same size
+    (intensity_gradient), seen from T_world_cam_model. A used pixel projects into the model camera
+    at q with floor(q) in [0, W - 2] x [0, H - 2]; r_I = bilinear I_ref(q) - I_live and
+    |r_I| <= max_intensity_difference. J_I = [(v_w - c) x a, a], a = R_model^T J_pi(p)^T grad I_ref(q).
+    """
+    h, w = live_intensity.shape
+    T_model = np.asarray(T_world_cam_model, np.float64)
+    p = (v_w - T_model[:3, 3]) @ T_model[:3, :3]
+    fx, fy, cx, cy = (float(x) for x in intrinsics)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qx, qy = fx * p[:, 0] / p[:, 2] + cx, fy * p[:, 1] / p[:, 2] + cy
+        x0, y0 = np.floor(qx), np.floor(qy)
+        use = inlier & (p[:, 2] > 0) & (x0 >= 0) & (y0 >= 0) & (x0 + 1 < w) & (y0 + 1 < h)
+    x0, y0 = x0[use].astype(np.int64), y0[use].astype(np.int64)
+    fu, fv = (qx[use] - x0)[:, None], (qy[use] - y0)[:, None]
+    ref = np.asarray(reference, np.float64)
+    top = ref[y0, x0] * (1 - fu) + ref[y0, x0 + 1] * fu
+    bottom = ref[y0 + 1, x0] * (1 - fu) + ref[y0 + 1, x0 + 1] * fu
+    sample = top * (1 - fv) + bottom * fv
+    r = sample[:, 0] - np.asarray(live_intensity, np.float64).reshape(-1)[use]
+    keep = np.abs(r) <= max_intensity_difference
+    idx = np.flatnonzero(use)
+    use[idx[~keep]] = False
+    r, sample, pu = r[keep], sample[keep], p[use]
+    gu, gv, z = sample[:, 1], sample[:, 2], pu[:, 2]
+    jp = np.stack([fx * gu / z, fy * gv / z, -(fx * gu * pu[:, 0] + fy * gv * pu[:, 1]) / z**2], axis=1)
+    a = jp @ T_model[:3, :3].T
+    J = np.concatenate([np.cross(v_w[use] - T_model[:3, 3], a), a], axis=1)
+    return use, r, J
+
+
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
                intrinsics, distance_threshold_m, angle_threshold_deg, noise_weights=True,
-               model_shift=0) -> np.ndarray:
-    """The 30 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
-    (unweighted), inliers, valid live.
+               model_shift=0, live_intensity=None, reference=None, photometric_weight_m=0.0,
+               max_intensity_difference=1.0) -> np.ndarray:
+    """The 32 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
+    (unweighted), inliers, valid live, sum r_I^2, photometric pixels.
 
     live_*: (H, W, 4) camera frame; model_*: world frame, (H, W, 4) or `model_shift` levels
     coarser (see associate); poses (4, 4); intrinsics (fx, fy, cx, cy) of the live level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
     with c the model camera centre (world); W = noise_weight(live camera point, model normal in the
-    live camera frame) or 1 without noise_weights.
+    live camera frame) or 1 without noise_weights. With live_intensity and reference (see
+    photometric_terms) the photometric term adds photometric_weight_m^2 J_I^T J_I and
+    photometric_weight_m^2 J_I^T r_I.
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
@@ -100,8 +141,16 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     J = np.concatenate([np.cross(v_w - c, nm), nm], axis=1)
     w = noise_weight(p_cam, nm @ np.asarray(T_world_cam_est, np.float64)[:3, :3]) if noise_weights else np.ones(len(r))
     out = np.zeros(ICP_TERMS)
-    out[:21] = (J.T @ (w[:, None] * J))[UPPER]
-    out[21:27] = J.T @ (w * r)
+    A, b = J.T @ (w[:, None] * J), J.T @ (w * r)
+    if live_intensity is not None:
+        v_all = _apply(T_world_cam_est, np.asarray(live_vertex, np.float64).reshape(-1, 4)[:, :3], 1.0)
+        _, r_i, J_i = photometric_terms(v_all, ok, live_intensity, reference, T_world_cam_model, intrinsics,
+                                        max_intensity_difference)
+        A = A + photometric_weight_m**2 * (J_i.T @ J_i)
+        b = b + photometric_weight_m**2 * (J_i.T @ r_i)
+        out[30], out[31] = r_i @ r_i, len(r_i)
+    out[:21] = A[UPPER]
+    out[21:27] = b
     out[27] = r @ r
     out[28] = ok.sum()
     out[29] = valid_live.sum()

@@ -1,0 +1,109 @@
+"""intensity_convert / intensity_downsample / intensity_gradient (ICP's photometric term, via
+vkf::Icp::record_intensity and record_reference) against vkfusion.reference.intensity."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vkfusion import _native
+from vkfusion.engine import Buffer, CommandStream
+from vkfusion.reference.intensity import intensity_convert, intensity_gradient, intensity_pyramid
+from vkfusion.voxel_grid import pack_colors
+
+SIZES = [(1, 1), (2, 1), (1, 7), (7, 5), (33, 17), (161, 121)]
+LEVELS = 3
+# float32 on both sides; the GPU's unpackUnorm4x8 and dot may round differently from numpy's
+# float64 then float32: 2e-6 on intensities in [0, 1], and 4e-6 on their differences
+TOL = 2e-6
+
+
+def random_rgb(w: int, h: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+
+
+def run_intensity(ctx, rgb: np.ndarray, reference: bool):
+    """The live intensity pyramid of rgb and, when asked, the reference maps made from it."""
+    h, w = rgb.shape[:2]
+    icp = _native.Icp(ctx, w, h, LEVELS, True, True, 0, 0.05, 0.2)
+    colour = Buffer(ctx, w * h * 4, "upload", "test colour")
+    colour.upload(pack_colors(rgb))
+    stream = CommandStream(ctx)
+    stream.begin()
+    icp.record_intensity(stream, colour)
+    if reference:
+        stream.barrier()
+        icp.record_reference(stream)
+    stream.submit()
+    stream.wait()
+    live, refs = [], []
+    for l in range(LEVELS):
+        lw, lh = icp.level_size(l)
+        live.append(np.frombuffer(icp.live_intensity(l).download(lw * lh * 4), np.float32).reshape(lh, lw))
+        if reference:
+            refs.append(np.frombuffer(icp.reference_intensity(l).download(lw * lh * 16), np.float32).reshape(lh, lw, 4))
+    return live, refs, stream
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_intensity_pyramid_matches_reference(ctx, size):
+    w, h = size
+    rgb = random_rgb(w, h, seed=w * 100 + h)
+    live, _, stream = run_intensity(ctx, rgb, reference=False)
+    expected = intensity_pyramid(intensity_convert(rgb), LEVELS)
+    for l in range(LEVELS):
+        assert live[l].shape == expected[l].shape
+        np.testing.assert_allclose(live[l], expected[l], rtol=0, atol=TOL)
+    assert stream.stage_ms["icp_intensity"] > 0.0
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_reference_maps_match_reference(ctx, size):
+    w, h = size
+    rgb = random_rgb(w, h, seed=w * 100 + h + 1)
+    live, refs, _ = run_intensity(ctx, rgb, reference=True)
+    for l in range(LEVELS):
+        expected = intensity_gradient(live[l])
+        np.testing.assert_allclose(refs[l], expected, rtol=0, atol=2 * TOL)
+
+
+def test_reference_gradient_of_a_ramp():
+    """Exact by hand: a ramp of 0.01 per pixel along u and 0.02 along v, one-sided at the border
+    (the same slope), and 0 across a 1-pixel-wide image."""
+    u, v = np.meshgrid(np.arange(5), np.arange(4))
+    ref = intensity_gradient((0.01 * u + 0.02 * v).astype(np.float32))
+    np.testing.assert_allclose(ref[..., 1], 0.01, atol=1e-7)
+    np.testing.assert_allclose(ref[..., 2], 0.02, atol=1e-7)
+    assert np.all(ref[..., 3] == 1.0)
+    flat = intensity_gradient(np.full((1, 3), 0.5, np.float32))
+    assert np.all(flat[..., 1:3] == 0.0)
+
+
+def test_grey_weights_and_black_and_white():
+    rgb = np.array([[[0, 0, 0], [255, 255, 255], [255, 0, 0], [0, 255, 0], [0, 0, 255]]], np.uint8)
+    np.testing.assert_allclose(intensity_convert(rgb)[0], [0.0, 1.0, 0.299, 0.587, 0.114], atol=1e-6)
+    with pytest.raises(ValueError, match="uint8"):
+        intensity_convert(rgb.astype(np.float32))
+
+
+def test_intensity_needs_the_photometric_term(ctx):
+    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0)
+    assert not icp.has_photometric
+    stream = CommandStream(ctx)
+    stream.begin()
+    with pytest.raises(ValueError, match="without the photometric term"):
+        icp.record_intensity(stream, Buffer(ctx, 256))
+    with pytest.raises(ValueError, match="needs photometric_weight_m > 0"):
+        icp.record_model_pyramid(stream, Buffer(ctx, 1024), Buffer(ctx, 1024), 0.05)
+        icp.record_reduce(stream, 0, Buffer(ctx, 1024), Buffer(ctx, 1024), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1,
+                          20.0, True)
+    stream.submit()
+    stream.wait()
+    with pytest.raises(ValueError, match="max_intensity_difference"):
+        _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.05, 0.0)
+    small = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.05, 0.2)
+    stream.begin()
+    with pytest.raises(ValueError, match="colour"):
+        small.record_intensity(stream, Buffer(ctx, 255))
+    stream.submit()
+    stream.wait()
