@@ -131,6 +131,9 @@ class LoopClosureConfig:
     min_frames_between_loops: int = 300  # and none this many frames after a loop closed (a re-fusion of every frame)
     min_correction_m: float = 0.02  # a verified match that moves the camera less than both of these ...
     min_correction_deg: float = 1.0  # ... changes nothing: tracking already agrees with the old map
+    # a match that would move the camera by more than this share of the path since the matched
+    # keyframe (metres walked, degrees turned) is not a drift to correct: a look-alike place
+    max_drift_share: float = 0.1
     store_level: int = 1  # pyramid level of the depth (and colour) kept per fused frame for re-fusion
     # an odometry edge's information is its keyframe's ICP information times this, over the frames
     # since the previous keyframe: one frame's ICP is far surer of itself than of the drift tracking
@@ -144,6 +147,8 @@ class LoopClosureConfig:
             raise ValueError("LoopClosureConfig: max_dissimilarity must be in [0, 1]")
         if self.min_correction_m < 0 or self.min_correction_deg < 0 or not 0 <= self.store_level <= 3:
             raise ValueError("LoopClosureConfig: corrections must be >= 0 and store_level in 0..3")
+        if not 0 < self.max_drift_share <= 1:
+            raise ValueError("LoopClosureConfig: max_drift_share must be in (0, 1]")
         if not 0 < self.odometry_information_scale <= 1:
             raise ValueError("LoopClosureConfig: odometry_information_scale must be in (0, 1]")
 
@@ -178,7 +183,7 @@ class FusionConfig:
     bilateral_sigma_space_px: float = 4.5
     bilateral_sigma_depth_m: float = 0.03
     pyramid_levels: int = 3
-    icp_iterations: tuple[int, ...] = (0, 5, 4)  # per level, finest first (the paper: 10, 5, 4; see README)
+    icp_iterations: tuple[int, ...] = (0, 15, 4)  # most per level, finest first (the paper: 10, 5, 4; see docs/architecture.md)
     icp_distance_threshold_m: float = 0.1  # correspondence rejection distance
     icp_angle_threshold_deg: float = 20.0  # correspondence rejection normal angle
     icp_min_rotation_rad: float = 1e-4  # a level stops once an increment is below both of these

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 import trimesh
@@ -135,6 +135,8 @@ class KinectFusion:
         self.tracker = Tracker(c, self._icp, self._live_maps, self._model, (self._prev_v, self._prev_n),
                                self._predict, keyframes, candidate_model)
         self.loop_closure = LoopClosure(c.loop_closure, intrinsics) if r.enabled and c.loop_closure.enabled else None
+        # called with (frames re-fused, frames to re-fuse) after each frame re-fused after a loop closure
+        self.on_refuse: Optional[Callable[[int, int], None]] = None
         self.reset()
 
     @property
@@ -322,9 +324,11 @@ class KinectFusion:
         start = time.perf_counter()
         corrected = loops.corrected_poses()
         self.volume.reset()
-        for f, (i, T) in zip(loops.store.frames, corrected):
+        for done, (f, (i, T)) in enumerate(zip(loops.store.frames, corrected), 1):
             self.volume.integrate(loops.store.depth_m(f), loops.store.intrinsics, T, f.color, c.weighting)
             self.trajectory[i] = (self.trajectory[i][0], T)
+            if self.on_refuse is not None:
+                self.on_refuse(done, len(corrected))
         if corrected and corrected[-1][0] == len(self.trajectory) - 1:
             self.tracker.correct(corrected[-1][1])
         return len(corrected), 1000.0 * (time.perf_counter() - start)

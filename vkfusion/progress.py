@@ -60,6 +60,19 @@ class Progress:
             self.stream.write(text + "\n")
             self.stream.flush()
 
+    def refusing(self, done: int, total: int) -> None:
+        """A loop closed and the map is being re-fused: done of total frames (KinectFusion.on_refuse)."""
+        text = f"re-fusing the map after a loop closure: {done}/{total} frames"
+        if self.tty:
+            self.stream.write("\r" + text + "\033[K")
+            self.stream.flush()
+            return
+        now = self.now()
+        if now - self.last_line >= self.every_s or done == total:
+            self.last_line = now
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
     def close(self) -> None:
         if self.tty:
             self.stream.write("\n")

@@ -189,7 +189,7 @@ def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Pa
 
 
 FRAME_LOG_FIELDS = ("index", "timestamp_s", "state", "reason", "inliers", "inlier_ratio", "rms_residual_m",
-                    "condition_number", "weak_directions", "icp_iterations")
+                    "condition_number", "weak_directions", "icp_iterations", "photometric_pixels")
 
 
 def write_frame_log(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -212,6 +212,7 @@ def frame_row(result) -> dict[str, Any]:
             "reason": result.reason, "inliers": result.inliers, "inlier_ratio": result.inlier_ratio,
             "rms_residual_m": result.rms_residual_m, "condition_number": result.condition_number,
             "weak_directions": len(result.weak_directions), "icp_iterations": result.icp_iterations,
+            "photometric_pixels": result.photometric_pixels,
             "stage_ms": {k: float(v) for k, v in (result.stage_ms or {}).items() if isinstance(v, (int, float))}}
 
 
@@ -362,8 +363,10 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     except TypeError:
         total = None
     bar = Progress(total) if progress else None
+    if bar:
+        fusion.on_refuse = bar.refusing
     stamps, poses, tracked, truth, stage_ms, lost_frames, relocalised, rows = [], [], [], [], [], [], [], []
-    degenerate = []
+    degenerate, photometric = [], 0
     box = fusion.volume.bounds_m() if fusion.volume.kind == "dense" else None
     depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics, box)
     bad_frame: Optional[str] = None
@@ -393,6 +396,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
                     relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
                 if result.state == "degenerate":
                     degenerate.append(degenerate_entry(result))
+                photometric += int(result.photometric_pixels > 0)
                 if "refuse" in result.stage_ms:
                     loop = fusion.loops_closed[-1]
                     log.warning("closed a loop at frame %d (the camera moved %.2f m, %.1f deg): re-fused %d frames "
@@ -434,6 +438,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "relocalised_frames": relocalised,
         "degenerate": len(degenerate),
         "degenerate_frames": degenerate,
+        "photometric_frames": photometric,
         "loops_closed": [loop.as_dict() for loop in fusion.loops_closed],
         "loop_closure_store_mb": (None if fusion.loop_closure is None
                                   else round(fusion.loop_closure.store.nbytes / 2**20, 1)),

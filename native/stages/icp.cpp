@@ -40,13 +40,13 @@ static_assert(sizeof(FinalPush) == 4, "FinalPush must match icp_reduce_final.com
 struct CountPush {
     uint32_t count;
 };
-static_assert(sizeof(CountPush) == 4, "CountPush must match intensity_convert.comp");
+static_assert(sizeof(CountPush) == 4, "CountPush must match icp_intensity_convert.comp");
 
 struct SizePush {
     uint32_t width;
     uint32_t height;
 };
-static_assert(sizeof(SizePush) == 8, "SizePush must match intensity_downsample.comp and intensity_gradient.comp");
+static_assert(sizeof(SizePush) == 8, "SizePush must match icp_intensity_downsample.comp and icp_intensity_gradient.comp");
 
 uint32_t float_bits(float value) {
     uint32_t bits;
@@ -113,14 +113,16 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
     if (photometric && !(max_intensity_difference > 0.0f && max_intensity_difference <= 1.0f))
         throw std::invalid_argument("Icp: max_intensity_difference must be in (0, 1]");
     uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
-    const char* reduce = uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared";
+    auto reduce = [&](const std::vector<uint32_t>& specialization) {
+        return load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush),
+                           specialization);
+    };
     uint32_t weights = noise_weights ? 1u : 0u;
     for (uint32_t shift = 0; shift <= model_level; ++shift) {
-        reduce_.push_back(load_kernel(context_, reduce, sizeof(IcpPush), {weights, shift, 0u, 0u, 0u}));
+        reduce_.push_back(reduce({weights, shift, 0u, 0u, 0u}));
         if (photometric)
-            reduce_photometric_.push_back(load_kernel(context_, reduce, sizeof(IcpPush),
-                                                      {weights, shift, 1u, float_bits(photometric_weight_m),
-                                                       float_bits(max_intensity_difference)}));
+            reduce_photometric_.push_back(reduce({weights, shift, 1u, float_bits(photometric_weight_m),
+                                                  float_bits(max_intensity_difference)}));
     }
     reduce_final_ = load_kernel(context_, "icp_reduce_final", sizeof(FinalPush));
     downsample_ = load_kernel(context_, "icp_downsample", sizeof(DownsamplePush));
@@ -130,9 +132,9 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
     no_intensity_ = std::make_shared<Buffer>(context_, kVec4Bytes, MemoryKind::Device, "icp no intensity");
     if (photometric) {
-        intensity_convert_ = load_kernel(context_, "intensity_convert", sizeof(CountPush));
-        intensity_downsample_ = load_kernel(context_, "intensity_downsample", sizeof(SizePush));
-        intensity_gradient_ = load_kernel(context_, "intensity_gradient", sizeof(SizePush));
+        intensity_convert_ = load_kernel(context_, "icp_intensity_convert", sizeof(CountPush));
+        intensity_downsample_ = load_kernel(context_, "icp_intensity_downsample", sizeof(SizePush));
+        intensity_gradient_ = load_kernel(context_, "icp_intensity_gradient", sizeof(SizePush));
         for (uint32_t l = 0; l < levels; ++l) {
             std::string tag = " level " + std::to_string(l);
             uint64_t pixels = uint64_t(sizes_[l][0]) * sizes_[l][1];

@@ -10,8 +10,8 @@
 // (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
 //
 // Also records the model pyramid (icp_downsample), rigid map transforms (icp_transform) and, for
-// the photometric term, the live intensity pyramid (intensity_convert, intensity_downsample) and
-// the reference maps made from it (intensity_gradient).
+// the photometric term, the live intensity pyramid (icp_intensity_convert, icp_intensity_downsample) and
+// the reference maps made from it (icp_intensity_gradient).
 #pragma once
 
 #include <array>
@@ -90,9 +90,9 @@ public:
     std::array<float, kIcpTerms> read_result() const;
 
     // The live intensity pyramid from a packed RGBA8 colour image of the level-0 size (stage
-    // "icp_intensity"): intensity_convert, then intensity_downsample level by level.
+    // "icp_intensity"): icp_intensity_convert, then icp_intensity_downsample level by level.
     void record_intensity(CommandStream& stream, const Buffer& colour) const;
-    // The reference maps (intensity and gradient, intensity_gradient) of every level from the live
+    // The reference maps (intensity and gradient, icp_intensity_gradient) of every level from the live
     // intensity pyramid as it stands (stage "icp_intensity"): record it before the next frame's
     // record_intensity to keep that frame as the reference.
     void record_reference(CommandStream& stream) const;

@@ -21,7 +21,7 @@
 // share the sums, r_I weighted by ICP_PHOTOMETRIC_WEIGHT^2 (constant_id 3, metres of
 // point-to-plane residual per unit intensity), and pixels with |r_I| above ICP_MAX_INTENSITY_DIFF
 // (constant_id 4) are left out (occlusion, specular highlights, exposure change). The reference
-// map is the previous frame's intensity seen from T_model (intensity_gradient.comp), the live
+// map is the previous frame's intensity seen from T_model (icp_intensity_gradient.comp), the live
 // intensity this frame's, both at the live level's size.
 #ifndef VKF_ICP_TERMS_GLSL
 #define VKF_ICP_TERMS_GLSL

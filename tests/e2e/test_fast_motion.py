@@ -10,7 +10,7 @@ from their normal mostly dropped, depth measured to 6 m (synthetic.sequence.FAST
 - The orbit and the wall walk shaken as a hand shakes a camera (synthetic.trajectory.hand_shake):
   the constant-velocity prior then misses by >= 1 cm or >= 0.5 degrees on most frames (asserted,
   so these can never again start ICP from the right answer), tracked with the prior on and off.
-- A walk at 1 m/s down a low-texture corridor: a known limit (see the test).
+- A walk at 1 m/s down a low-texture corridor, whose axis the geometry barely constrains.
 
 Each sequence is rendered once per session (`frames_of`).
 """
@@ -110,15 +110,10 @@ def test_walk_close_to_the_walls_tracks_every_frame():
     assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0.36 cm over 100 frames
 
 
-@pytest.mark.xfail(strict=True, reason="known limit: along a corridor frame-to-model ICP lags (ATE 0.66 cm over 40 "
-                   "frames, every frame reported degenerate: the corridor's axis has 0.06-0.24 % of the strongest "
-                   "direction's information); holding that axis at the motion prior made it worse (6.6 cm), as the "
-                   "walk starts at full speed with no prior; 30 finest-level iterations make it 0.30 cm. README, "
-                   "'Known limit: corridors'")
 def test_corridor_walk_tracks_along_the_corridor():
     lost, rmse = track("corridor", SPARSE)
     assert lost == []
-    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-17: 0 lost, ATE 1.4 cm over 40 frames, 0.91 cm over 100
+    assert rmse <= ATE_BAR_M, rmse  # measured 2026-12-21: 0.38 cm (every frame degenerate); 0.66 cm with 5 iterations
 
 
 @pytest.mark.parametrize("config", [SPARSE, NO_PRIOR], ids=["prior", "no-prior"])

@@ -8,7 +8,7 @@ from vkfusion import _native
 from vkfusion.config import FusionConfig
 from vkfusion.engine import Buffer, CommandStream
 from vkfusion.reference.icp import SIGMA_LATERAL_RAD, associate, icp_reduce, noise_weight
-from vkfusion.reference.intensity import intensity_gradient
+from vkfusion.reference.icp_intensity import icp_intensity_gradient
 from vkfusion.se3 import exp_so3
 
 SIZES = [(1, 1), (7, 5), (33, 17), (160, 120), (640, 480)]
@@ -143,7 +143,7 @@ def random_intensity(maps, T_est, T_model, intr, max_difference, seed):
     u, v = np.meshgrid(np.arange(w), np.arange(h))
     f = rng.uniform(0.05, 0.4, 4)
     grey = 0.5 + 0.2 * np.sin(f[0] * u + f[1] * v) + 0.15 * np.cos(f[2] * u - f[3] * v)
-    reference = intensity_gradient(grey.astype(np.float32))
+    reference = icp_intensity_gradient(grey.astype(np.float32))
     vc = maps[0].reshape(-1, 4).astype(np.float64)
     v_w = vc[:, :3] @ T_est[:3, :3].T + T_est[:3, 3]
     p = (v_w - T_model[:3, 3]) @ T_model[:3, :3]
@@ -201,7 +201,7 @@ def test_photometric_jacobian_is_the_derivative_of_the_residual():
 
     maps, T_est, T_model, intr = random_pair(33, 17, seed=11)
     u, v = np.meshgrid(np.arange(33), np.arange(17))
-    reference = intensity_gradient((0.3 + 0.004 * u + 0.007 * v).astype(np.float32))
+    reference = icp_intensity_gradient((0.3 + 0.004 * u + 0.007 * v).astype(np.float32))
     live = np.full((17, 33), 0.4, np.float32)
     vc = maps[0].reshape(-1, 4).astype(np.float64)[:, :3]
     c = T_model[:3, 3]

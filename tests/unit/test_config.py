@@ -8,7 +8,7 @@ def test_defaults_are_valid_and_derived_values():
     assert c.map == "sparse" and c.voxel_size_m == DEFAULT_VOXEL_SIZE_M
     assert c.volume_resolution is None and c.volume_size_m is None
     assert c.effective_truncation_m == pytest.approx(max(4 * DEFAULT_VOXEL_SIZE_M, 0.025))
-    assert c.icp_iterations == (0, 5, 4)
+    assert c.icp_iterations == (0, 15, 4)
     assert c.prediction_level is None
     assert [c.effective_prediction_level(w) for w in (1200, 640, 639, 320, 200, 1)] == [2, 2, 1, 1, 0, 0]
     assert FusionConfig(pyramid_levels=2, icp_iterations=(10, 5)).effective_prediction_level(640) == 1

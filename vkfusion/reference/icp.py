@@ -1,5 +1,5 @@
 """References for the ICP kernels (shaders/icp_reduce*.comp, icp_downsample.comp, icp_transform.comp);
-the intensity maps of the photometric term are in vkfusion.reference.intensity.
+the intensity maps of the photometric term are in vkfusion.reference.icp_intensity.
 
 Maps are (H, W, 4) float32 in the GPU layout: xyz plus w = 1 valid, w = 0 (and xyz = 0) invalid.
 Sums are computed in float64; the term layout is that of shaders/include/icp_terms.glsl.
@@ -87,7 +87,7 @@ def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_model,
 
     v_w: (N, 3) live points in world; inlier: (N,) point-to-plane inliers; live_intensity: (H, W)
     intensity of the live level; reference: (H, W, 4) (I, dI/du, dI/dv, 1) of the same size
-    (intensity_gradient), seen from T_world_cam_model. A used pixel projects into the model camera
+    (icp_intensity_gradient), seen from T_world_cam_model. A used pixel projects into the model camera
     at q with floor(q) in [0, W - 2] x [0, H - 2]; r_I = bilinear I_ref(q) - I_live and
     |r_I| <= max_intensity_difference. J_I = [(v_w - c) x a, a], a = R_model^T J_pi(p)^T grad I_ref(q).
     """

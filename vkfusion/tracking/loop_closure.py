@@ -170,13 +170,25 @@ class LoopClosure:
         dt, dr = float(np.linalg.norm(step[:3, 3])), rotation_angle_deg(step[:3, :3])
         return dt > self.config.min_correction_m or dr > self.config.min_correction_deg, dt, dr
 
+    def is_plausible(self, matched: int, T_tracked: np.ndarray, correction_m: float, correction_deg: float) -> bool:
+        """Whether a correction is one tracking could have drifted by since keyframe `matched`: at most
+        max_drift_share of the path since then, over the keyframes to T_tracked (metres between
+        their positions, degrees between their orientations, each plus the minimum correction)."""
+        poses = [*self.graph.poses[matched:], T_tracked]
+        walked_m = sum(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) for a, b in zip(poses, poses[1:]))
+        turned_deg = sum(rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) for a, b in zip(poses, poses[1:]))
+        c = self.config
+        return (correction_m <= c.max_drift_share * walked_m + c.min_correction_m
+                and correction_deg <= c.max_drift_share * turned_deg + c.min_correction_deg)
+
     def look(self, frame_number: int, frame: Frame, T: np.ndarray, tracker, refuse: Callable,
              stage_ms: dict[str, float]) -> np.ndarray:
         """The frame's pose after looking for a loop at it (frame_number: its place in the run; T:
         its tracked pose; tracker: the vkfusion.tracking.tracker.Tracker, for its keyframes and its
         verification; refuse(): re-fuses the map at `corrected_poses`, returning (frames, ms)). At a
         new keyframe whose code matches an old one, the frame is verified against the map from the
-        old keyframe's pose; a match that moves it becomes a loop edge, the pose graph is
+        old keyframe's pose; a match that moves it, by no more than tracking could have drifted
+        (`is_plausible`), becomes a loop edge, the pose graph is
         optimised, the keyframes move, the map is re-fused. Returns T, or the corrected pose."""
         keyframes, c = tracker.keyframes, self.config
         if not self.may_try(frame_number, len(keyframes)) or not keyframes.is_novel(T):
@@ -189,7 +201,9 @@ class LoopClosure:
         T_key = keyframes.pose(k)
         icp, reason, stage_ms["loop_verify"] = tracker.verify(T_key)
         closes, dt, dr = self.is_correction(T, icp.T_world_cam)
-        if reason is not None or not closes or not keyframes.offer(frame.depth_m, T):
+        if reason is not None or not closes or not self.is_plausible(k, T, dt, dr):
+            return T
+        if not keyframes.offer(frame.depth_m, T):
             return T
         j = self.keyframe_added(T, information_of(tracker.last_icp))
         start = time.perf_counter()

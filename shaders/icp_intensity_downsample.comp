@@ -1,11 +1,11 @@
-// intensity_downsample: halves an intensity image for the ICP intensity pyramid. Output pixel
+// icp_intensity_downsample: halves an intensity image for the ICP intensity pyramid. Output pixel
 // (u, v) is the mean of source pixels (2u..2u+1, 2v..2v+1), clamped to the source (a 1-pixel-wide
 // source gives a 1-pixel-wide output).
 // Bindings: 0 source (float[sw*sh]), 1 output (float[dw*dh], written).
 // Push constants: uvec2 src_size (8 bytes).
 // Output size: dw = max(1, sw / 2), dh = max(1, sh / 2).
 // Local size: 8 x 8 x 1; one invocation per output pixel, out-of-range invocations return.
-// Reference: vkfusion.reference.intensity.intensity_downsample
+// Reference: vkfusion.reference.icp_intensity.icp_intensity_downsample
 #version 450
 
 layout(local_size_x = 8, local_size_y = 8) in;

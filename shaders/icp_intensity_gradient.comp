@@ -1,4 +1,4 @@
-// intensity_gradient: the reference intensity map of the photometric term of ICP: each pixel's
+// icp_intensity_gradient: the reference intensity map of the photometric term of ICP: each pixel's
 // intensity and its image gradient by central differences, one-sided at the border:
 //   dI/du = (I(min(u + 1, w - 1), v) - I(max(u - 1, 0), v)) / max(min(u + 1, w - 1) - max(u - 1, 0), 1)
 // and dI/dv alike (0 across a 1-pixel-wide image). Output vec4 (I, dI/du, dI/dv, 1) per pixel
@@ -6,7 +6,7 @@
 // Bindings: 0 intensity (float[w*h]), 1 reference (vec4[w*h], written).
 // Push constants: uvec2 size (8 bytes).
 // Local size: 8 x 8 x 1; one invocation per pixel, out-of-range invocations return.
-// Reference: vkfusion.reference.intensity.intensity_gradient
+// Reference: vkfusion.reference.icp_intensity.icp_intensity_gradient
 #version 450
 
 layout(local_size_x = 8, local_size_y = 8) in;

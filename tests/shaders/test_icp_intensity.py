@@ -1,5 +1,5 @@
-"""intensity_convert / intensity_downsample / intensity_gradient (ICP's photometric term, via
-vkf::Icp::record_intensity and record_reference) against vkfusion.reference.intensity."""
+"""icp_intensity_convert / icp_intensity_downsample / icp_intensity_gradient (ICP's photometric term, via
+vkf::Icp::record_intensity and record_reference) against vkfusion.reference.icp_intensity."""
 from __future__ import annotations
 
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 
 from vkfusion import _native
 from vkfusion.engine import Buffer, CommandStream
-from vkfusion.reference.intensity import intensity_convert, intensity_gradient, intensity_pyramid
+from vkfusion.reference.icp_intensity import icp_intensity_convert, icp_intensity_gradient, icp_intensity_pyramid
 from vkfusion.voxel_grid import pack_colors
 
 SIZES = [(1, 1), (2, 1), (1, 7), (7, 5), (33, 17), (161, 121)]
@@ -50,7 +50,7 @@ def test_intensity_pyramid_matches_reference(ctx, size):
     w, h = size
     rgb = random_rgb(w, h, seed=w * 100 + h)
     live, _, stream = run_intensity(ctx, rgb, reference=False)
-    expected = intensity_pyramid(intensity_convert(rgb), LEVELS)
+    expected = icp_intensity_pyramid(icp_intensity_convert(rgb), LEVELS)
     for l in range(LEVELS):
         assert live[l].shape == expected[l].shape
         np.testing.assert_allclose(live[l], expected[l], rtol=0, atol=TOL)
@@ -63,7 +63,7 @@ def test_reference_maps_match_reference(ctx, size):
     rgb = random_rgb(w, h, seed=w * 100 + h + 1)
     live, refs, _ = run_intensity(ctx, rgb, reference=True)
     for l in range(LEVELS):
-        expected = intensity_gradient(live[l])
+        expected = icp_intensity_gradient(live[l])
         np.testing.assert_allclose(refs[l], expected, rtol=0, atol=2 * TOL)
 
 
@@ -71,19 +71,19 @@ def test_reference_gradient_of_a_ramp():
     """Exact by hand: a ramp of 0.01 per pixel along u and 0.02 along v, one-sided at the border
     (the same slope), and 0 across a 1-pixel-wide image."""
     u, v = np.meshgrid(np.arange(5), np.arange(4))
-    ref = intensity_gradient((0.01 * u + 0.02 * v).astype(np.float32))
+    ref = icp_intensity_gradient((0.01 * u + 0.02 * v).astype(np.float32))
     np.testing.assert_allclose(ref[..., 1], 0.01, atol=1e-7)
     np.testing.assert_allclose(ref[..., 2], 0.02, atol=1e-7)
     assert np.all(ref[..., 3] == 1.0)
-    flat = intensity_gradient(np.full((1, 3), 0.5, np.float32))
+    flat = icp_intensity_gradient(np.full((1, 3), 0.5, np.float32))
     assert np.all(flat[..., 1:3] == 0.0)
 
 
 def test_grey_weights_and_black_and_white():
     rgb = np.array([[[0, 0, 0], [255, 255, 255], [255, 0, 0], [0, 255, 0], [0, 0, 255]]], np.uint8)
-    np.testing.assert_allclose(intensity_convert(rgb)[0], [0.0, 1.0, 0.299, 0.587, 0.114], atol=1e-6)
+    np.testing.assert_allclose(icp_intensity_convert(rgb)[0], [0.0, 1.0, 0.299, 0.587, 0.114], atol=1e-6)
     with pytest.raises(ValueError, match="uint8"):
-        intensity_convert(rgb.astype(np.float32))
+        icp_intensity_convert(rgb.astype(np.float32))
 
 
 def test_intensity_needs_the_photometric_term(ctx):

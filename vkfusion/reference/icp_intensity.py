@@ -1,4 +1,4 @@
-"""References for the intensity kernels of ICP's photometric term (shaders/intensity_*.comp).
+"""References for the intensity kernels of ICP's photometric term (shaders/icp_intensity_*.comp).
 
 Intensity images are (H, W) float32 in [0, 1]; reference maps (H, W, 4) float32 (I, dI/du, dI/dv, 1),
 gradients in intensity per pixel.
@@ -10,7 +10,7 @@ import numpy as np
 GREY_WEIGHTS = (0.299, 0.587, 0.114)
 
 
-def intensity_convert(rgb: np.ndarray) -> np.ndarray:
+def icp_intensity_convert(rgb: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 RGB -> (H, W) float32 intensity (0.299 r + 0.587 g + 0.114 b) / 255."""
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
@@ -18,7 +18,7 @@ def intensity_convert(rgb: np.ndarray) -> np.ndarray:
     return (rgb.astype(np.float64) / 255.0 @ np.array(GREY_WEIGHTS)).astype(np.float32)
 
 
-def intensity_downsample(intensity: np.ndarray) -> np.ndarray:
+def icp_intensity_downsample(intensity: np.ndarray) -> np.ndarray:
     """(H, W) -> (max(1, H // 2), max(1, W // 2)) float32: the mean of source pixels
     (2u..2u+1, 2v..2v+1), clamped to the source."""
     src = np.asarray(intensity, np.float64)
@@ -32,15 +32,15 @@ def intensity_downsample(intensity: np.ndarray) -> np.ndarray:
     return (0.25 * out).astype(np.float32)
 
 
-def intensity_pyramid(intensity: np.ndarray, levels: int) -> list[np.ndarray]:
-    """[level 0, ..., level levels - 1] by intensity_downsample."""
+def icp_intensity_pyramid(intensity: np.ndarray, levels: int) -> list[np.ndarray]:
+    """[level 0, ..., level levels - 1] by icp_intensity_downsample."""
     out = [np.asarray(intensity, np.float32)]
     for _ in range(1, levels):
-        out.append(intensity_downsample(out[-1]))
+        out.append(icp_intensity_downsample(out[-1]))
     return out
 
 
-def intensity_gradient(intensity: np.ndarray) -> np.ndarray:
+def icp_intensity_gradient(intensity: np.ndarray) -> np.ndarray:
     """(H, W) -> (H, W, 4) float32 (I, dI/du, dI/dv, 1): central differences, one-sided at the
     border, 0 across a 1-pixel-wide image."""
     src = np.asarray(intensity, np.float64)
