@@ -126,7 +126,8 @@ class LoopClosureConfig:
 
     enabled: bool = True  # look for revisits at new keyframes (needs relocalisation's keyframes)
     min_keyframes_apart: int = 30  # a match must be at least this many keyframes older than the new one
-    max_dissimilarity: float = 0.35  # fern codes at most this far apart are verified with ICP
+    max_dissimilarity: float = 0.35  # fern codes at most this far apart are verified with ICP ...
+    verify_candidates: int = 3  # ... at most this many per try, most similar first (rooms look alike)
     min_frames_between_tries: int = 15  # at most one verification per this many frames
     min_frames_between_loops: int = 300  # and none this many frames after a loop closed (a re-fusion of every frame)
     min_correction_m: float = 0.02  # a verified match that moves the camera less than both of these ...
@@ -141,8 +142,10 @@ class LoopClosureConfig:
     odometry_information_scale: float = 1e-3
 
     def __post_init__(self) -> None:
-        if self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1 or self.min_frames_between_loops < 1:
-            raise ValueError("LoopClosureConfig: min_keyframes_apart and the frames between tries and loops must be >= 1")
+        if (self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1 or self.min_frames_between_loops < 1
+                or self.verify_candidates < 1):
+            raise ValueError("LoopClosureConfig: min_keyframes_apart, verify_candidates and the frames between tries "
+                             "and loops must be >= 1")
         if not 0.0 <= self.max_dissimilarity <= 1.0:
             raise ValueError("LoopClosureConfig: max_dissimilarity must be in [0, 1]")
         if self.min_correction_m < 0 or self.min_correction_deg < 0 or not 0 <= self.store_level <= 3:

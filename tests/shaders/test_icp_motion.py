@@ -166,6 +166,49 @@ def test_a_single_plane_fixes_three_directions_and_leaves_three_at_the_prior(icp
     assert np.linalg.norm(B[:2, 3] - A[:2, 3]) > 5e-3
 
 
+def wall_texture(vert: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 grey of a smooth texture on the wall (world x, y; 4-8 cm features), black
+    where no surface was hit."""
+    x, y = vert[..., 0].astype(np.float64), vert[..., 1].astype(np.float64)
+    grey = 0.5 + 0.2 * np.sin(90.0 * x + 20.0 * y) + 0.2 * np.cos(60.0 * y - 30.0 * x)
+    grey = np.where(np.isfinite(grey), grey, 0.0)
+    return np.repeat(np.rint(255.0 * grey).astype(np.uint8)[..., None], 3, axis=-1)
+
+
+def test_the_photometric_term_fixes_what_a_textured_plane_leaves_free(ctx):
+    """The wall of the test above, textured: with the photometric term (the previous frame seen
+    from A as reference), ICP recovers the in-plane motion and the turn about the normal too, to
+    1 mm and 0.1 degree, and no direction is weak; without the term it keeps the prior (above)."""
+    intr = intrinsics(320)
+    icp = ICP(intr, device=ctx, photometric=True)
+    B = A @ pose((1.0, 0.5, 0.0), (0.01, 0.0, 0.01))
+    model_v, model_n = render(intr, A, planes=WALL, sphere=None)
+    live_world_v, live_world_n = render(intr, B, planes=WALL, sphere=None)
+    live_v, live_n = to_camera(live_world_v, live_world_n, B)
+    icp.set_intensity(wall_texture(live_world_v), wall_texture(model_v), A)
+    result = icp.track_arrays(live_v, live_n, model_v, model_n, A, A)
+    assert result.photometric_pixels > 0.8 * result.inliers
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1, (dt, dr)
+    assert not result.degenerate, result.weak_directions
+    icp.set_intensity(wall_texture(live_world_v), None)  # no reference: depth alone, the prior in-plane
+    alone = icp.track_arrays(live_v, live_n, model_v, model_n, A, A)
+    assert alone.photometric_pixels == 0 and alone.degenerate
+    assert pose_error(alone.T_world_cam, B)[0] > 5e-3
+
+
+def test_the_photometric_term_needs_its_reference_at_the_model_pose(ctx):
+    """A reference seen from another pose than the model maps' is not used."""
+    intr = intrinsics(320)
+    icp = ICP(intr, device=ctx, photometric=True)
+    model_v, model_n = render(intr, A, planes=WALL, sphere=None)
+    live_v, live_n = to_camera(model_v, model_n, A)
+    icp.set_intensity(wall_texture(model_v), wall_texture(model_v), A @ pose((0.0, 0.0, 0.0), (0.01, 0.0, 0.0)))
+    assert icp.track_arrays(live_v, live_n, model_v, model_n, A, A).photometric_pixels == 0
+    with pytest.raises(ValueError, match="photometric=True"):
+        ICP(intr, device=ctx, photometric=False).set_intensity(wall_texture(model_v))
+
+
 def test_frame_to_frame(ctx, icp_320):
     intr = intrinsics(320)
     B = A @ pose(*MOTIONS[1])

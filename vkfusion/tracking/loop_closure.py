@@ -186,10 +186,11 @@ class LoopClosure:
         """The frame's pose after looking for a loop at it (frame_number: its place in the run; T:
         its tracked pose; tracker: the vkfusion.tracking.tracker.Tracker, for its keyframes and its
         verification; refuse(): re-fuses the map at `corrected_poses`, returning (frames, ms)). At a
-        new keyframe whose code matches an old one, the frame is verified against the map from the
-        old keyframe's pose; a match that moves it, by no more than tracking could have drifted
-        (`is_plausible`), becomes a loop edge, the pose graph is
-        optimised, the keyframes move, the map is re-fused. Returns T, or the corrected pose."""
+        new keyframe whose code matches old ones, the frame is verified against the map from the
+        old keyframes' poses (up to verify_candidates, most similar first); the first match that
+        moves it, by no more than tracking could have drifted (`is_plausible`), becomes a loop
+        edge, the pose graph is optimised, the keyframes move, the map is re-fused. Returns T, or
+        the corrected pose."""
         keyframes, c = tracker.keyframes, self.config
         if not self.may_try(frame_number, len(keyframes)) or not keyframes.is_novel(T):
             return T
@@ -197,14 +198,11 @@ class LoopClosure:
         if not matches:
             return T
         self.tried(frame_number)
-        k, d = matches[0]
+        found = self._verify(matches[:c.verify_candidates], T, tracker, stage_ms)
+        if found is None or not keyframes.offer(frame.depth_m, T):
+            return T
+        k, d, icp, dt, dr = found
         T_key = keyframes.pose(k)
-        icp, reason, stage_ms["loop_verify"] = tracker.verify(T_key)
-        closes, dt, dr = self.is_correction(T, icp.T_world_cam)
-        if reason is not None or not closes or not self.is_plausible(k, T, dt, dr):
-            return T
-        if not keyframes.offer(frame.depth_m, T):
-            return T
         j = self.keyframe_added(T, information_of(tracker.last_icp))
         start = time.perf_counter()
         nodes = self.close(k, j, np.linalg.inv(T_key) @ icp.T_world_cam, information_of(icp))
@@ -214,6 +212,19 @@ class LoopClosure:
         stage_ms["loop_optimise"], stage_ms["refuse"] = optimise_ms, refuse_ms
         self.loops.append(ClosedLoop(frame.index, j, k, d, dt, dr, refused, optimise_ms, refuse_ms))
         return nodes[j]
+
+    def _verify(self, matches: list[tuple[int, float]], T: np.ndarray, tracker, stage_ms: dict[str, float]):
+        """The first of the matched keyframes (most similar first) that the live frame verifies
+        against and that moves it plausibly: (keyframe, dissimilarity, ICP result, metres, degrees),
+        or None. The verifications' GPU ms add up in stage_ms["loop_verify"]."""
+        stage_ms["loop_verify"] = 0.0
+        for k, d in matches:
+            icp, reason, spent_ms = tracker.verify(tracker.keyframes.pose(k))
+            stage_ms["loop_verify"] += spent_ms
+            closes, dt, dr = self.is_correction(T, icp.T_world_cam)
+            if reason is None and closes and self.is_plausible(k, T, dt, dr):
+                return k, d, icp, dt, dr
+        return None
 
     def close(self, matched: int, new_node: int, T_matched_new: np.ndarray, information: np.ndarray) -> list[np.ndarray]:
         """Adds the loop edge (node `new_node` seen from node `matched` at T_matched_new) and
