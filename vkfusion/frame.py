@@ -30,7 +30,9 @@ class Frame:
     timestamp_s: capture time in seconds (source clock; for data without one, frame number / 30 Hz,
         vkfusion.io.trajectory.frame_time_s).
     depth_m: (H, W) float32 depth in metres along the optical axis, 0 = invalid.
-    color: (H, W, 3) uint8 RGB registered to depth, or None.
+    color: (H, W, 3) uint8 RGB registered to depth, or None. color_registered: False when the
+        colour comes from another camera and was loaded anyway (7-Scenes with load_color=True): it
+        is then fused as texture but not used for tracking (ICP's photometric term).
     T_world_cam_gt: (4, 4) float64 camera-to-world ground truth (rotation re-orthonormalised by the
         loaders, so it passes the API's rigid-transform check), or None.
 
@@ -42,12 +44,13 @@ class Frame:
     """
 
     __slots__ = ("index", "timestamp_s", "color", "T_world_cam_gt", "depth_raw", "depth_scale", "depth_raw_max",
-                 "depth_range_m", "_depth_m")
+                 "depth_range_m", "color_registered", "_depth_m")
 
     def __init__(self, index: int, timestamp_s: float, depth_m: Optional[np.ndarray] = None,
                  color: Optional[np.ndarray] = None, T_world_cam_gt: Optional[np.ndarray] = None, *,
                  depth_raw: Optional[np.ndarray] = None, depth_scale: Optional[float] = None,
-                 depth_raw_max: int = RAW_MAX, depth_range_m: tuple[float, float] = (0.0, math.inf)) -> None:
+                 depth_raw_max: int = RAW_MAX, depth_range_m: tuple[float, float] = (0.0, math.inf),
+                 color_registered: bool = True) -> None:
         if depth_m is None and depth_raw is None:
             raise ValueError("a Frame needs depth_m or depth_raw")
         if depth_raw is not None:
@@ -64,6 +67,7 @@ class Frame:
         self.depth_scale = None if depth_scale is None else float(depth_scale)
         self.depth_raw_max = int(depth_raw_max)
         self.depth_range_m = (float(depth_range_m[0]), float(depth_range_m[1]))
+        self.color_registered = bool(color_registered)
         self._depth_m = depth_m
 
     def raw_valid_range_m(self) -> tuple[float, float]:

@@ -272,13 +272,14 @@ class KinectFusion:
         [depth_min_m, depth_max_m] is ignored), or frame.depth_raw ((H, W) uint16 with
         depth_scale, see Frame), which is uploaded as is and converted on the GPU (metres =
         raw * (1 / depth_scale) in float32, within one float32 rounding of frame.depth_m);
-        frame.color: optional (H, W, 3) uint8 RGB.
+        frame.color: optional (H, W, 3) uint8 RGB (tracked on, with config.icp_photometric, only
+        when frame.color_registered).
         """
         if T_world_cam is not None:
             T_world_cam = check_rigid("T_world_cam", T_world_cam, tol=1e-3)
         self._upload_depth(frame)
         has_color = self._upload_color(frame)
-        stage_ms = self._measure_frame(has_color)                           # 1. surface measurement
+        stage_ms = self._measure_frame(has_color and frame.color_registered)  # 1. surface measurement
         fuse_color = has_color and self.config.color
         result = self._pose(frame, T_world_cam, stage_ms)                   # 2. pose estimation
         if result.tracked:

@@ -7,12 +7,12 @@ import types
 import numpy as np
 import pytest
 from fake_data import H, W, depth_raw, icl_folder, poses, redwood_folder, replica_folder, seven_scenes_folder, \
-    tum_folder, write_png16
+    sun3d_folder, tum_folder, write_png16, write_rgb
 
 from vkfusion import Intrinsics, loaders
 from vkfusion.errors import DataError, DataWarning
-from vkfusion.loaders import ICLNUIMLoader, RedwoodLoader, ReplicaLoader, SevenScenesLoader, SyntheticLoader, \
-    TUMLoader
+from vkfusion.loaders import ICLNUIMLoader, RedwoodLoader, ReplicaLoader, SevenScenesLoader, SUN3DLoader, \
+    SyntheticLoader, TUMLoader
 
 
 def test_tum_frames_units_color_and_interpolated_gt(tmp_path):
@@ -159,3 +159,26 @@ def test_open_synthetic_pseudo_path(fake_synthetic):
     loader = loaders.open("synthetic:seed=3,frames=7,width=32,height=24")
     assert isinstance(loader, SyntheticLoader) and len(loader) == 7
     assert len(loaders.open("synthetic", max_frames=2)) == 2
+
+
+def test_unregistered_colour_is_fused_but_not_tracked_on(tmp_path):
+    """7-Scenes colour comes from another camera: loaded on request, its frames say so (SUN3D's say
+    it is registered), and KinectFusion fuses such colour as texture without giving it to ICP's
+    photometric term (a synthetic orbit, whose colour is registered, run both ways)."""
+    from vkfusion import Frame, KinectFusion
+    from vkfusion.synthetic.sequence import fast_motion_sequence
+    from vkfusion.synthetic.trajectory import fast_orbit
+
+    seven = seven_scenes_folder(tmp_path / "7s", n=2)
+    for i in range(2):
+        write_rgb(seven / f"frame-{i:06d}.color.png", value=40 * i)
+    assert [f.color_registered for f in SevenScenesLoader(seven, load_color=True)] == [False, False]
+    assert [f.color_registered for f in SUN3DLoader(sun3d_folder(tmp_path / "sun3d", n=2))] == [True, True]
+    seq = fast_motion_sequence(fast_orbit(3), width=160, height=120, seed=1)
+    frames = list(seq)
+    for registered in (True, False):
+        fusion = KinectFusion(seq.intrinsics)
+        results = [fusion.process(Frame(f.index, f.timestamp_s, f.depth_m, f.color, f.T_world_cam_gt,
+                                        color_registered=registered)) for f in frames]
+        assert fusion.color_frames == 3 and all(r.tracked for r in results)
+        assert (min(r.photometric_pixels for r in results[1:]) > 0) == registered

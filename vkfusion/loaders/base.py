@@ -266,11 +266,12 @@ class DataLoader(ABC):
             except ValueError as e:
                 raise DataError(raw.source, str(e)) from None
             T[:3, :3] = orthonormalize(T[:3, :3])
+        registered = bool(getattr(self, "color_registered", True))
         if raw.depth_raw is not None:
             depth_range = (self.depth_min_m, math.inf if self.depth_max_m is None else self.depth_max_m)
             return Frame(index, float(raw.timestamp_s), None, color, T, depth_raw=depth, depth_scale=self._depth_scale,
-                         depth_raw_max=raw.depth_raw_max, depth_range_m=depth_range)
-        return Frame(index, float(raw.timestamp_s), self._clamp(depth), color, T)
+                         depth_raw_max=raw.depth_raw_max, depth_range_m=depth_range, color_registered=registered)
+        return Frame(index, float(raw.timestamp_s), self._clamp(depth), color, T, color_registered=registered)
 
     def _clamp(self, depth_m: np.ndarray) -> np.ndarray:
         bad = ~np.isfinite(depth_m) | (depth_m < self.depth_min_m)
