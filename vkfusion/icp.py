@@ -389,7 +389,7 @@ class ICP:
         keep = self._has_live_intensity and T_world_cam_previous is not None
         self._T_reference = check_rigid("T_world_cam_previous", T_world_cam_previous).copy() if keep else None
         if keep:
-            self._native.record_reference(stream)
+            self._native.record_reference(stream, [l for l, n in enumerate(self.iterations) if n > 0])
         self._has_live_intensity = colour is not None
         if colour is not None:
             stream.barrier()
@@ -461,14 +461,14 @@ class ICP:
 
     # -- iterations -----------------------------------------------------------------------------------
 
-    def _reduce(self, level: int, live_v, live_n, T_est, T_model, prefix) -> NormalEquations:
+    def _reduce(self, level: int, live_v, live_n, T_est, T_model, prefix, photometric: bool) -> NormalEquations:
         s = self._stream
         s.begin()
         if prefix is not None:
             prefix(s)
             s.barrier()
         self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, self._level_intr[level].as_array(),
-                                   self.distance_threshold_m, self.angle_threshold_deg, self._photometric_with(T_model))
+                                   self.distance_threshold_m, self.angle_threshold_deg, photometric)
         s.submit()
         s.wait()
         self._gpu_ms += sum(s.stage_ms.values())
@@ -484,10 +484,11 @@ class ICP:
         self._gpu_ms = 0.0
         T, health, count, singular = T_init.copy(), _Health(), 0, False
         centre = T_model[:3, 3]
+        photometric = self._photometric_with(T_model)
         steps = []
         for level in reversed(range(self.levels)):
             for _ in range(self.iterations[level]):
-                eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix)
+                eq = self._reduce(level, live_v[level], live_n[level], T, T_model, prefix, photometric)
                 prefix, count = None, count + 1
                 steps.append(IcpStep(level, eq.inliers, eq.valid_live, rms_residual_m(eq), eq.photometric_pixels))
                 solve = solve_increment(eq, self.degeneracy_ratio, self.weak_ratio)

@@ -45,30 +45,24 @@ class Progress:
 
     def update(self, state: str, lost: int) -> None:
         self.done += 1
-        text = self.text(state, lost)
-        if self.tty:
-            bar = ""
-            if self.total:
-                filled = int(30 * self.done / self.total)
-                bar = "[" + "#" * filled + "." * (30 - filled) + "] "
-            self.stream.write("\r" + bar + text + "\033[K")
-            self.stream.flush()
-            return
-        now = self.now()
-        if now - self.last_line >= self.every_s or (self.total and self.done == self.total):
-            self.last_line = now
-            self.stream.write(text + "\n")
-            self.stream.flush()
+        bar = ""
+        if self.tty and self.total:
+            filled = int(30 * self.done / self.total)
+            bar = "[" + "#" * filled + "." * (30 - filled) + "] "
+        self._show(bar + self.text(state, lost), bool(self.total and self.done == self.total))
 
     def refusing(self, done: int, total: int) -> None:
         """A loop closed and the map is being re-fused: done of total frames (KinectFusion.on_refuse)."""
-        text = f"re-fusing the map after a loop closure: {done}/{total} frames"
+        self._show(f"re-fusing the map after a loop closure: {done}/{total} frames", done == total)
+
+    def _show(self, text: str, last: bool) -> None:
+        """Redraws the line on a TTY; elsewhere prints it every `every_s` seconds and when `last`."""
         if self.tty:
             self.stream.write("\r" + text + "\033[K")
             self.stream.flush()
             return
         now = self.now()
-        if now - self.last_line >= self.every_s or done == total:
+        if now - self.last_line >= self.every_s or last:
             self.last_line = now
             self.stream.write(text + "\n")
             self.stream.flush()

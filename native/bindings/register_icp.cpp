@@ -69,7 +69,7 @@ void register_icp(py::module_& m) {
                  return py::array_t<float>(static_cast<py::ssize_t>(r.size()), r.data());
              })
         .def("record_intensity", &Icp::record_intensity, py::arg("stream"), py::arg("colour"))
-        .def("record_reference", &Icp::record_reference, py::arg("stream"))
+        .def("record_reference", &Icp::record_reference, py::arg("stream"), py::arg("levels"))
         .def("live_intensity", &Icp::live_intensity, py::arg("level"))
         .def("reference_intensity", &Icp::reference_intensity, py::arg("level"))
         .def("record_downsample", &Icp::record_downsample, py::arg("stream"), py::arg("src_vertex"),

@@ -227,10 +227,11 @@ void Icp::record_intensity(CommandStream& stream, const Buffer& colour) const {
     stream.end_stage();
 }
 
-void Icp::record_reference(CommandStream& stream) const {
+void Icp::record_reference(CommandStream& stream, const std::vector<uint32_t>& levels) const {
     if (!has_photometric()) throw std::invalid_argument("Icp: record_reference without the photometric term");
+    for (uint32_t l : levels) level_size(l);
     stream.begin_stage("icp_intensity");
-    for (uint32_t l = 0; l < levels(); ++l) {
+    for (uint32_t l : levels) {
         SizePush size{sizes_[l][0], sizes_[l][1]};
         stream.dispatch_threads(*intensity_gradient_, {live_intensity_[l].get(), reference_[l].get()}, &size,
                                 sizeof(size), size.width, size.height);

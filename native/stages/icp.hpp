@@ -92,10 +92,10 @@ public:
     // The live intensity pyramid from a packed RGBA8 colour image of the level-0 size (stage
     // "icp_intensity"): icp_intensity_convert, then icp_intensity_downsample level by level.
     void record_intensity(CommandStream& stream, const Buffer& colour) const;
-    // The reference maps (intensity and gradient, icp_intensity_gradient) of every level from the live
+    // The reference maps (intensity and gradient, icp_intensity_gradient) of `levels` from the live
     // intensity pyramid as it stands (stage "icp_intensity"): record it before the next frame's
-    // record_intensity to keep that frame as the reference.
-    void record_reference(CommandStream& stream) const;
+    // record_intensity to keep that frame as the reference (only the levels ICP iterates at are read).
+    void record_reference(CommandStream& stream, const std::vector<uint32_t>& levels) const;
     // Level `level` of the live intensity (float) and reference (vec4) maps; throws without the
     // photometric term.
     std::shared_ptr<Buffer> live_intensity(uint32_t level) const;

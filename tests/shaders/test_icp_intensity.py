@@ -33,7 +33,7 @@ def run_intensity(ctx, rgb: np.ndarray, reference: bool):
     icp.record_intensity(stream, colour)
     if reference:
         stream.barrier()
-        icp.record_reference(stream)
+        icp.record_reference(stream, list(range(LEVELS)))
     stream.submit()
     stream.wait()
     live, refs = [], []

@@ -99,10 +99,12 @@ class DataLoader(ABC):
 
     What was read: `format_name` (as vkfusion.loaders.detect_format names it), `source` (the
     folder, file or pseudo-path), `intrinsics` with `intrinsics_source` (the file or preset they
-    came from), `depth_scale`, and `ground_truth()`.
+    came from), `depth_scale`, and `ground_truth()`. `color_registered`: whether the colour
+    frames carry is registered to their depth (Frame.color_registered).
     """
 
     format_name = ""
+    color_registered = True
 
     def __init__(self, *, max_frames: Optional[int] = None, stride: int = 1, start: int = 0,
                  depth_min_m: float = 0.0, depth_max_m: Optional[float] = None, on_bad_frame: str = "skip",
@@ -266,7 +268,7 @@ class DataLoader(ABC):
             except ValueError as e:
                 raise DataError(raw.source, str(e)) from None
             T[:3, :3] = orthonormalize(T[:3, :3])
-        registered = bool(getattr(self, "color_registered", True))
+        registered = self.color_registered
         if raw.depth_raw is not None:
             depth_range = (self.depth_min_m, math.inf if self.depth_max_m is None else self.depth_max_m)
             return Frame(index, float(raw.timestamp_s), None, color, T, depth_raw=depth, depth_scale=self._depth_scale,
