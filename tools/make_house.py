@@ -1,14 +1,14 @@
 """Write the synthetic house walk (`vkfusion.synthetic.house`, issue #22) as a TUM RGB-D folder.
 
     python tools/make_house.py --out /tmp/house640 [--frames 1800] [--first K] [--width 640 --height 480]
-        [--seed 0] [--jobs 2] [--clean] [--resume] [--true-mesh [--mesh-spacing 0.01]]
+        [--seed 0] [--reverse] [--jobs 2] [--clean] [--resume] [--true-mesh [--mesh-spacing 0.01]]
 
 What `vkfusion run DIR` reads as TUM (vkfusion.loaders.tum): rgb/T.png (8-bit RGB), depth/T.png
 (16-bit, 5000 units per metre, 0 = invalid), rgb.txt and depth.txt (`T rgb/T.png` lines),
 groundtruth.txt (`T tx ty tz qx qy qz qw`, camera-to-world in the house's scene frame: z up,
 floor z = 0; `vkfusion eval` aligns SE(3), so that frame scores as is), T = frame / 30 s.
 
---frames is the whole loop's length (the walk goes round the house once in that many frames);
+--frames is the whole walk's length (round the house once and 3 m on past the start, REVISIT_M);
 --first K writes only its first K frames. Depth is the Kinect-like HOUSE_NOISE (0.4-5 m), or
 exact with --clean (still nothing beyond 5 m). Each image is written under a temporary name and
 renamed, so --resume (same options again) keeps what an interrupted run wrote and renders the rest.
@@ -45,11 +45,11 @@ def _stamp(index: int, fps: float) -> str:
     return f"{index / fps:.6f}"
 
 
-def _init(out: str, width: int, height: int, frames: int, seed: int, clean: bool) -> None:
+def _init(out: str, width: int, height: int, frames: int, seed: int, clean: bool, reverse: bool) -> None:
     global _SEQ, _OUT
     from vkfusion.synthetic.house import house_sequence
 
-    _SEQ = house_sequence(width, height, frames, seed, noise=None) if clean else house_sequence(width, height, frames, seed)
+    _SEQ = house_sequence(width, height, frames, seed, **({"noise": None} if clean else {}), reverse=reverse)
     _OUT = Path(out)
 
 
@@ -67,12 +67,13 @@ def _write(index: int) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True, type=Path, help="output folder (created)")
-    ap.add_argument("--frames", type=int, default=1800, help="frames of the whole loop (default 1800: 60 s)")
+    ap.add_argument("--frames", type=int, default=1800, help="frames of the whole walk (default 1800: 60 s)")
     ap.add_argument("--first", type=int, default=None, help="write only the first K frames (default all)")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--seed", type=int, default=0, help="hand shake and noise seed (default 0)")
     ap.add_argument("--jobs", type=int, default=2, help="rendering processes, at most 2 (default 2)")
+    ap.add_argument("--reverse", action="store_true", help="walk the loop the other way round (kitchen first)")
     ap.add_argument("--clean", action="store_true", help="exact depth (no sensor noise), still 0 beyond 5 m")
     ap.add_argument("--resume", action="store_true", help="keep frames already written (same options)")
     ap.add_argument("--true-mesh", action="store_true", help="also write true_mesh.ply (scene frame)")
@@ -84,7 +85,7 @@ def main(argv=None) -> int:
     from vkfusion.synthetic.house import house_sequence, house_true_mesh
 
     start = time.perf_counter()
-    seq = house_sequence(args.width, args.height, args.frames, args.seed)
+    seq = house_sequence(args.width, args.height, args.frames, args.seed, reverse=args.reverse)
     count = args.frames if args.first is None else max(1, min(args.first, args.frames))
     out = args.out
     for sub in ("rgb", "depth"):
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
     stamps = [_stamp(i, seq.fps) for i in range(count)]
     todo = [i for i, t in enumerate(stamps)
             if not (args.resume and (out / "depth" / f"{t}.png").is_file() and (out / "rgb" / f"{t}.png").is_file())]
-    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean)
+    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean, args.reverse)
     if todo:
         with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_init, initargs=init) as pool:
             for done, _ in enumerate(pool.imap_unordered(_write, todo, chunksize=4), start=1):

@@ -126,14 +126,18 @@ class LoopClosureConfig:
 
     enabled: bool = True  # look for revisits at new keyframes (needs relocalisation's keyframes)
     min_keyframes_apart: int = 30  # a match must be at least this many keyframes older than the new one
-    max_dissimilarity: float = 0.35  # fern codes at most this far apart are verified with ICP ...
+    # keyframes whose fern codes are at most this far from the frame's, and whose poses are within
+    # what tracking could have drifted since them (max_drift_share), are verified with ICP against
+    # their stored depth ...
+    max_dissimilarity: float = 0.35
     verify_candidates: int = 3  # ... at most this many per try, most similar first (rooms look alike)
-    min_frames_between_tries: int = 15  # at most one verification per this many frames
+    min_frames_between_tries: int = 15  # a try at most once per this many tracked frames
     min_frames_between_loops: int = 300  # and none this many frames after a loop closed (a re-fusion of every frame)
     min_correction_m: float = 0.02  # a verified match that moves the camera less than both of these ...
     min_correction_deg: float = 1.0  # ... changes nothing: tracking already agrees with the old map
     # a match that would move the camera by more than this share of the path since the matched
-    # keyframe (metres walked, degrees turned) is not a drift to correct: a look-alike place
+    # keyframe (metres walked, degrees turned) is not a drift to correct: a look-alike place (and
+    # keyframes farther than that from the tracked pose are not tried)
     max_drift_share: float = 0.1
     store_level: int = 1  # pyramid level of the depth (and colour) kept per fused frame for re-fusion
     # an odometry edge's information is its keyframe's ICP information times this, over the frames

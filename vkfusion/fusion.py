@@ -294,17 +294,18 @@ class KinectFusion:
                 stage_ms[k] = stage_ms.get(k, 0.0) + v
             self.color_frames += int(fuse_color and result.integrated)
             if result.integrated:
-                self._keep(frame, T, fuse_color)
+                self._keep(frame, T, fuse_color, tracked=result.state != "known")
         else:
             self.tracker.reject()
         result.stage_ms = stage_ms
         self.trajectory.append((frame.timestamp_s, result.T_world_cam))
         return result
 
-    def _keep(self, frame: Frame, T: np.ndarray, has_color: bool) -> None:
-        """A fused frame: a keyframe when it is novel (a pose graph node), and kept for re-fusion."""
+    def _keep(self, frame: Frame, T: np.ndarray, has_color: bool, tracked: bool) -> None:
+        """A fused frame: a keyframe when it was tracked (its ICP is the odometry edge's
+        information; a known pose has none) and is novel (a pose graph node), and kept for re-fusion."""
         keyframes, loops = self.tracker.keyframes, self.loop_closure
-        if keyframes is not None and keyframes.is_novel(T):
+        if tracked and keyframes is not None and keyframes.is_novel(T):
             if keyframes.offer(frame.depth_m, T) and loops is not None:  # the depth is read only here
                 loops.keyframe_added(T, information_of(self.tracker.last_icp))
         if loops is not None:

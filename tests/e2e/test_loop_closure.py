@@ -92,7 +92,7 @@ def test_the_loop_closes_and_the_trajectory_comes_back(with_loops, without_loops
     first = loops[0]
     assert first.frame_index >= 170 and first.matched_keyframe < 10  # the revisit of the start
     assert first.correction_m > 0.2 and first.refused_frames >= 170
-    assert end < 0.1, end  # the end of the walk, where the loop was closed (measured 4.8 cm; 92 cm without)
+    assert end < 0.1, end  # the end of the walk, where the loop was closed (measured 2.6 cm)
     print(f"ATE: {rmse * 100:.1f} cm closed, {without_loops[2] * 100:.1f} cm drifted")
     assert rmse < 0.5 * without_loops[2], (rmse, without_loops[2])
 
@@ -102,4 +102,18 @@ def test_the_refused_map_has_no_doubled_walls(with_loops, without_loops):
     start's walls and the drifted walk's walls both in it."""
     closed, drifted = mesh_error_m(with_loops[0]), mesh_error_m(without_loops[0])
     print(f"mesh median error: {closed * 1000:.1f} mm closed, {drifted * 1000:.1f} mm drifted")
-    assert closed < 0.6 * drifted, (closed, drifted)  # measured 65 vs 130 mm
+    assert closed < 0.6 * drifted, (closed, drifted)  # measured 50 vs 107 mm
+
+
+def test_frames_fused_at_known_poses_are_kept_but_make_no_keyframes():
+    """Known poses come with no ICP, so no odometry edge information: a walk fused at its true
+    poses (turning a keyframe's 10 degrees every 5 frames) keeps every frame for re-fusion and
+    makes no keyframe; tracked from there, the next frame is the first node."""
+    seq = fast_motion_sequence(fast_orbit(24, step_deg=STEP_DEG), width=160, height=120, seed=3)
+    frames = list(seq)
+    fusion = KinectFusion(seq.intrinsics, CONFIG)
+    results = [fusion.process(f, f.T_world_cam_gt) for f in frames[:-1]]
+    assert all(r.state == "known" for r in results)
+    assert len(fusion.tracker.keyframes) == 0 and len(fusion.loop_closure.graph) == 0
+    last = fusion.process(frames[-1])
+    assert last.state == "tracked" and len(fusion.loop_closure.graph) == 1

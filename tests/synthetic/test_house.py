@@ -6,7 +6,7 @@ from scipy.spatial import cKDTree
 
 from vkfusion.camera import Intrinsics
 from vkfusion.synthetic import RoomScene, surface
-from vkfusion.synthetic.house import (DOORWAYS, HOUSE_SIZE_M, ROOMS, house_scene, house_sequence, house_walk,
+from vkfusion.synthetic.house import (DOORWAYS, HOUSE_SIZE_M, REVISIT_M, ROOMS, house_scene, house_sequence, house_walk,
                                       house_true_mesh)
 from vkfusion.synthetic.render import camera_rays, render
 from vkfusion.tracking.health import rotation_angle_deg
@@ -86,9 +86,12 @@ def test_walk_visits_every_room_and_comes_back(scene, walk):
     assert walk.shape == (1800, 4, 4) and np.allclose(np.linalg.det(walk[:, :3, :3]), 1.0)
     rooms = [r for r in scene.room_of(c) if r]  # '' within a wall's thickness
     order = [r for k, r in enumerate(rooms) if k == 0 or r != rooms[k - 1]]
-    assert order == ["living", "bedroom", "study", "kitchen", "living"]
-    assert np.linalg.norm(c[-1] - c[0]) < 0.05
-    assert rotation_angle_deg(walk[-1, :3, :3].T @ walk[0, :3, :3]) < 3.0
+    assert order == ["living", "bedroom", "study", "kitchen", "living", "bedroom"]  # on past the start
+    back = _return_frame(walk)
+    assert back > 1500 and np.linalg.norm(c[back] - c[0]) < 0.05
+    assert rotation_angle_deg(walk[back, :3, :3].T @ walk[0, :3, :3]) < 3.0
+    first_pass = np.linalg.norm(c[:back // 2] - c[-1], axis=1)  # and on along the start for REVISIT_M
+    assert first_pass.min() < 0.05 and first_pass.argmin() * 31.0 / 1800 > REVISIT_M - 0.5
     clearance = scene.sdf(c)
     assert clearance.min() >= 0.3, (clearance.min(), clearance.argmin())
     assert 1.2 <= c[:, 2].min() and c[:, 2].max() <= 1.6
@@ -98,7 +101,7 @@ def test_walk_is_hand_held_pace(walk):
     step_m = np.linalg.norm(np.diff(walk[:, :3, 3], axis=0), axis=1)
     turn_deg = np.array([rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) for a, b in zip(walk[:-1], walk[1:])])
     speed, rate = step_m * 30.0, turn_deg * 30.0
-    assert 25.0 <= step_m.sum() <= 30.0, step_m.sum()
+    assert 28.0 + REVISIT_M <= step_m.sum() <= 30.0 + REVISIT_M, step_m.sum()
     assert 0.4 < np.median(speed) < 0.6 and 0.2 < speed.min() and speed.max() < 0.8, (speed.min(), speed.max())
     assert rate.max() < 60.0 and np.median(rate) < 20.0, (np.median(rate), rate.max())
     forward = walk[:, :3, 2]
@@ -106,10 +109,17 @@ def test_walk_is_hand_held_pace(walk):
     assert not np.allclose(walk, house_walk(seed=1))
 
 
-def test_last_frames_see_what_the_first_saw(walk):
-    first, last = render(house_scene(), SMALL, walk[0]), render(house_scene(), SMALL, walk[-1])
+def _return_frame(walk: np.ndarray) -> int:
+    """The frame of the second half nearest the first frame's position: where the loop closes."""
+    half = len(walk) // 2
+    return half + int(np.argmin(np.linalg.norm(walk[half:, :3, 3] - walk[0, :3, 3], axis=1)))
+
+
+def test_the_returning_walk_sees_what_the_first_frame_saw(walk):
+    back = walk[_return_frame(walk)]
+    first, last = render(house_scene(), SMALL, walk[0]), render(house_scene(), SMALL, back)
     rays = camera_rays(SMALL)
-    p_world = walk[-1, :3, :3] @ (rays * last.depth_m.reshape(-1, 1)).T + walk[-1, :3, 3:4]
+    p_world = back[:3, :3] @ (rays * last.depth_m.reshape(-1, 1)).T + back[:3, 3:4]
     p0 = walk[0, :3, :3].T @ (p_world - walk[0, :3, 3:4])
     u = np.round(SMALL.fx * p0[0] / p0[2] + SMALL.cx).astype(int)
     v = np.round(SMALL.fy * p0[1] / p0[2] + SMALL.cy).astype(int)
@@ -167,3 +177,18 @@ def test_marching_cubes_in_tiles_is_the_one_tile_mesh(monkeypatch):
     # the same vertices, up to marching_cubes' float32 positions within each tile
     assert cKDTree(whole.vertices).query(tiled.vertices)[0].max() < 1e-6
     assert tiled.area == pytest.approx(whole.area, rel=1e-6)
+
+
+def test_the_reversed_walk_goes_round_the_other_way_and_comes_back(scene):
+    walk = house_walk(seed=1, reverse=True)
+    c = walk[:, :3, 3]
+    rooms = [r for r in scene.room_of(c) if r]
+    assert [r for k, r in enumerate(rooms) if k == 0 or r != rooms[k - 1]] == ["living", "kitchen", "study",
+                                                                              "bedroom", "living"]
+    assert np.allclose(c[0], house_walk(seed=1)[0, :3, 3], atol=0.02)  # the same start
+    back = _return_frame(walk)
+    assert back > 1500 and np.linalg.norm(c[back] - c[0]) < 0.05
+    assert rotation_angle_deg(walk[back, :3, :3].T @ walk[0, :3, :3]) < 3.0
+    assert scene.sdf(c).min() >= 0.3 and 1.2 <= c[:, 2].min() and c[:, 2].max() <= 1.6
+    step_m = np.linalg.norm(np.diff(c, axis=0), axis=1)
+    assert 28.0 + REVISIT_M <= step_m.sum() <= 30.0 + REVISIT_M and step_m.max() * 30.0 < 0.8

@@ -229,15 +229,28 @@ WALK_XY_M = np.array([
 LOOKS = ((3, 45.0, 0.9), (5, 35.0, 0.9), (9, -50.0, 1.0), (11, 40.0, 0.9), (14, 50.0, 0.9),
          (16, 40.0, 1.0), (20, 35.0, 0.9))
 EYE_HEIGHT_M = 1.40
+# After the loop the walk goes on this far along its start (metres): a loop is closed where the
+# start is seen again, and a walk that only arrives back at its last frame gives no time to see it.
+REVISIT_M = 3.0
 PITCH_DEG = -10.0
 
 
-def _centre_line(n_dense: int = 20000):
-    """Dense samples of the periodic spline through WALK_XY_M: (s (M,) arc length m, xy (M, 2),
-    heading (M,) rad unwrapped, curvature (M,) 1/m, waypoint arc lengths (K,))."""
+def walk_plan(reverse: bool = False) -> tuple[np.ndarray, tuple]:
+    """(waypoints (K, 2), looks) of the walk: WALK_XY_M and LOOKS, or the same loop the other way
+    round from the same start (living -> kitchen -> study -> bedroom -> living), each look at its
+    waypoint turned to the other side of the walk, so that it still looks into the same room."""
+    if not reverse:
+        return WALK_XY_M, LOOKS
+    k = len(WALK_XY_M)
+    return np.vstack([WALK_XY_M[:1], WALK_XY_M[:0:-1]]), tuple(((k - i) % k, -deg, w) for i, deg, w in LOOKS)
+
+
+def _centre_line(waypoints: np.ndarray, n_dense: int = 20000):
+    """Dense samples of the periodic spline through waypoints (K, 2): (s (M,) arc length m, xy
+    (M, 2), heading (M,) rad unwrapped, curvature (M,) 1/m, waypoint arc lengths (K,))."""
     from scipy.interpolate import CubicSpline  # here: vkfusion.synthetic imports without it
 
-    pts = np.vstack([WALK_XY_M, WALK_XY_M[:1]])
+    pts = np.vstack([waypoints, waypoints[:1]])
     knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     spline = CubicSpline(knots, pts, bc_type="periodic")
     u = np.linspace(0.0, knots[-1], n_dense + 1)
@@ -253,31 +266,40 @@ def _periodic_gap(s: np.ndarray, centre: float, length: float) -> np.ndarray:
     return (s - centre + length / 2) % length - length / 2
 
 
-def house_walk(n_frames: int = 1800, fps: float = 30.0, seed: int = 0) -> np.ndarray:
+def house_walk(n_frames: int = 1800, fps: float = 30.0, seed: int = 0, revisit_m: float = REVISIT_M,
+               reverse: bool = False) -> np.ndarray:
     """(n_frames, 4, 4) float64 camera-to-world poses (scene frame; camera x right, y down, z
-    forward): one hand-held loop through every room of `house_scene()` and back to the start.
+    forward): one hand-held loop through every room of `house_scene()`, back to the start and on
+    along the way it began for revisit_m metres, seeing the first room again as it was first seen.
 
-    The centre line (WALK_XY_M, 28.9 m) is walked once in n_frames / fps seconds: at the defaults
-    0.48 m/s median, 0.67 m/s on straight stretches, 0.3 m/s through doorways and tight bends, at
-    most 45 degrees/s of turn; the centre keeps 0.46 m from every solid (the doorway jambs). The camera
-    looks along the walk, 10 degrees down (+-4), turning up to 55 degrees aside at LOOKS to look
-    into a room, its eye 1.40 m high (+-8 cm), with a mild `trajectory.hand_shake` (3 mm, 0.2
-    degrees, 0.8-2.5 Hz; seed picks it). Frame n_frames would be frame 0 again before the shake.
+    The centre line (WALK_XY_M, 28.9 m) plus revisit_m (default 3 m) is walked in n_frames / fps
+    seconds: at the defaults 0.53 m/s median, 0.74 m/s on straight stretches, 0.33 m/s through
+    doorways and tight bends, at most 50 degrees/s of turn; the centre keeps 0.46 m from every solid
+    (the doorway jambs). The camera looks along the walk, 10 degrees down (+-4), turning up to 55
+    degrees aside at LOOKS to look into a room, its eye 1.40 m high (+-8 cm), with a mild
+    `trajectory.hand_shake` (3 mm, 0.2 degrees, 0.8-2.5 Hz; seed picks it). reverse: the loop the
+    other way round (`walk_plan`).
     """
     if int(n_frames) != n_frames or n_frames < 2:
         raise ValueError(f"n_frames must be an integer >= 2, got {n_frames!r}")
-    s, xy, heading, curvature, s_knots = _centre_line()
+    waypoints, looks = walk_plan(reverse)
+    s, xy, heading, curvature, s_knots = _centre_line(waypoints)
     length = s[-1]
+    if not 0.0 <= revisit_m < length:
+        raise ValueError(f"revisit_m must be in [0, {length:.1f}) m, got {revisit_m!r}")
     near_door = sum(np.exp(-(np.linalg.norm(xy - d.centre_xy_m, axis=1) / 0.8) ** 2) for d in DOORWAYS)
     slowness = 1.0 + 0.6 * np.minimum(near_door, 1.0) + 0.4 * np.minimum(curvature, 1.5)
     clock = np.concatenate([[0.0], np.cumsum((slowness[1:] + slowness[:-1]) / 2 * np.diff(s))])
-    s_frame = np.interp(np.arange(n_frames) / n_frames * clock[-1], clock, s)
+    s2, clock2 = np.concatenate([s, s[1:] + length]), np.concatenate([clock, clock[1:] + clock[-1]])  # two laps
+    end = np.interp(length + revisit_m, s2, clock2)
+    s_frame = np.interp(np.arange(n_frames) / n_frames * end, clock2, s2)
     phase = 2 * np.pi * s_frame / length
-    yaw = np.interp(s_frame, s, heading)
-    for k, degrees, width_m in LOOKS:
+    on_lap = s_frame % length
+    yaw = np.interp(on_lap, s, heading)
+    for k, degrees, width_m in looks:
         yaw += np.deg2rad(degrees) * np.exp(-0.5 * (_periodic_gap(s_frame, s_knots[k], length) / width_m) ** 2)
     pitch = np.deg2rad(PITCH_DEG + 4.0 * np.sin(5 * phase + 0.7))
-    eye = np.column_stack([np.interp(s_frame, s, xy[:, 0]), np.interp(s_frame, s, xy[:, 1]),
+    eye = np.column_stack([np.interp(on_lap, s, xy[:, 0]), np.interp(on_lap, s, xy[:, 1]),
                            EYE_HEIGHT_M + 0.08 * np.sin(3 * phase)])
     poses = np.stack([look_at(e, e + _look_dir(a, b)) for e, a, b in zip(eye, yaw, pitch)])
     return hand_shake(poses, seed, fps, trans_m=0.003, rot_deg=0.2, band_hz=(0.8, 2.5))
@@ -291,11 +313,12 @@ HOUSE_CLEAN = NoiseModel(axial=False, angle_term=False, lateral=False, quantize=
 
 
 def house_sequence(width: int = 640, height: int = 480, n_frames: int = 1800, seed: int = 0,
-                   noise: Optional[NoiseModel] = HOUSE_NOISE, fps: float = 30.0) -> SyntheticSequence:
-    """SyntheticSequence of `house_scene()` along `house_walk(n_frames, fps, seed)`, colour frames,
+                   noise: Optional[NoiseModel] = HOUSE_NOISE, fps: float = 30.0,
+                   reverse: bool = False) -> SyntheticSequence:
+    """SyntheticSequence of `house_scene()` along `house_walk(n_frames, fps, seed, reverse=reverse)`, colour frames,
     depth float32 metres with 0 = invalid. noise: HOUSE_NOISE (Kinect-like, 0.4-5 m) by default;
     None gives exact depth, still invalid beyond 5 m (HOUSE_CLEAN). Default intrinsics
     (fx = fy = 525 * width / 640, centred principal point: TUM's default camera at 640x480)."""
     return SyntheticSequence(n_frames=n_frames, width=width, height=height, seed=seed, fps=fps,
                              noise=HOUSE_CLEAN if noise is None else noise, scene=house_scene(),
-                             trajectory=house_walk(n_frames, fps, seed))
+                             trajectory=house_walk(n_frames, fps, seed, reverse=reverse))

@@ -1,16 +1,19 @@
 """Loop closure: revisits found among the keyframes, a pose graph, and the map re-fused.
 
 The relocalisation keyframes (vkfusion.tracking.relocalisation) are the pose graph's nodes
-(vkfusion.tracking.pose_graph), joined in order by odometry edges. When tracking makes a new
-keyframe, the keyframes at least `min_keyframes_apart` older whose fern codes are nearest its
-depth's are candidates; the best is verified by ICP of the live frame against the map raycast
-from that keyframe's pose (as relocalisation does). A verified match that moves the camera by
-more than the minimum correction is a loop: an edge from the old keyframe to the new one, with
-ICP's information; the graph is optimised with GTSAM, and the map is corrected by re-fusing every
-fused frame at its corrected pose from the depth (and colour) kept for it at `store_level` of the
-pyramid (`FrameStore`; BundleFusion's choice over InfiniTAM's submaps, see docs/architecture.md).
-A frame's corrected pose is its anchor keyframe's corrected pose times the frame's pose relative
-to that keyframe when it was fused.
+(vkfusion.tracking.pose_graph), joined in order by odometry edges. Every min_frames_between_tries
+tracked frames, the keyframes at least `min_keyframes_apart` older are candidates when their fern
+codes are near the live depth's (a place that looks the same) and their poses are near the tracked
+pose, widened by what tracking could have drifted since them (the same place, seen again); the
+most similar few are verified by ICP of the live frame against the keyframe's own depth, kept
+in the frame store (not the map, which by then holds the returning camera's drifted copy of the
+place). A verified match that moves the camera by more than the minimum correction, and by no more
+than tracking could have drifted, is a loop: the frame becomes a node, joined to the old keyframe
+by an edge with ICP's information; the graph is optimised with GTSAM, and the map is corrected by
+re-fusing every fused frame at its corrected pose from the depth (and colour) kept for it at
+`store_level` of the pyramid (`FrameStore`; BundleFusion's choice over InfiniTAM's submaps, see
+docs/architecture.md). A frame's corrected pose is its anchor keyframe's corrected pose times the
+frame's pose relative to that keyframe when it was fused.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import numpy as np
 from ..camera import Intrinsics
 from ..config import LoopClosureConfig
 from ..frame import Frame, raw_depth_to_m
+from ..reference.surface_measurement import bilateral_filter, normal_map, pyramid_down, vertex_map
 from .health import rotation_angle_deg
 from .pose_graph import PoseGraph, information_of
 
@@ -128,6 +132,7 @@ class LoopClosure:
         self.graph = PoseGraph()
         self.store = FrameStore(self.intrinsics, self.config.store_level)
         self.loops: list[ClosedLoop] = []
+        self._key_stored: list[int] = []  # per node: its keyframe's place in the store
         self._last_try = self._last_loop = -(1 << 30)
         self._since_keyframe = 0
 
@@ -140,6 +145,7 @@ class LoopClosure:
         scale = self.config.odometry_information_scale / max(1, self._since_keyframe)
         info = None if information is None else information * scale
         self._since_keyframe = 0
+        self._key_stored.append(len(self.store))  # the keyframe's frame is the next one fused
         return self.graph.add_keyframe(T_world_cam, info if len(self.graph) else None)
 
     def frame_fused(self, trajectory_index: int, frame: Frame, depth_range_m: tuple[float, float], color: bool,
@@ -155,8 +161,8 @@ class LoopClosure:
     # -- looking for a loop -----------------------------------------------------------------------
 
     def may_try(self, frame_number: int, keyframes: int) -> bool:
-        """Whether to look for a loop at this new keyframe: the last try and the last loop were long
-        enough ago (a loop re-fuses every frame), and there are keyframes old enough."""
+        """Whether to look for a loop at this frame: the last try and the last loop were long enough
+        ago (a loop re-fuses every frame), and there are keyframes old enough."""
         c = self.config
         return (frame_number - self._last_try >= c.min_frames_between_tries and keyframes > c.min_keyframes_apart
                 and frame_number - self._last_loop >= c.min_frames_between_loops)
@@ -170,36 +176,88 @@ class LoopClosure:
         dt, dr = float(np.linalg.norm(step[:3, 3])), rotation_angle_deg(step[:3, :3])
         return dt > self.config.min_correction_m or dr > self.config.min_correction_deg, dt, dr
 
-    def is_plausible(self, matched: int, T_tracked: np.ndarray, correction_m: float, correction_deg: float) -> bool:
-        """Whether a correction is one tracking could have drifted by since keyframe `matched`: at most
-        max_drift_share of the path since then, over the keyframes to T_tracked (metres between
-        their positions, degrees between their orientations, each plus the minimum correction)."""
-        poses = [*self.graph.poses[matched:], T_tracked]
-        walked_m = sum(float(np.linalg.norm(b[:3, 3] - a[:3, 3])) for a, b in zip(poses, poses[1:]))
-        turned_deg = sum(rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) for a, b in zip(poses, poses[1:]))
+    def drift_allowance(self, T_tracked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """((K,) metres, (K,) degrees) tracking could have drifted since each keyframe: max_drift_share
+        of the path from it over the later keyframes to T_tracked (metres between their positions,
+        degrees between their orientations), each plus the minimum correction."""
+        poses = np.array([*self.graph.poses, T_tracked], np.float64)
+        step_m = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
+        R = np.einsum("kji,kjl->kil", poses[:-1, :3, :3], poses[1:, :3, :3])  # R_k^T R_k+1
+        step_deg = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
         c = self.config
-        return (correction_m <= c.max_drift_share * walked_m + c.min_correction_m
-                and correction_deg <= c.max_drift_share * turned_deg + c.min_correction_deg)
+        walked_m, turned_deg = np.cumsum(step_m[::-1])[::-1], np.cumsum(step_deg[::-1])[::-1]
+        return (c.max_drift_share * walked_m + c.min_correction_m,
+                c.max_drift_share * turned_deg + c.min_correction_deg)
+
+    def is_plausible(self, matched: int, T_tracked: np.ndarray, correction_m: float, correction_deg: float) -> bool:
+        """Whether a correction is one tracking could have drifted by since keyframe `matched`
+        (`drift_allowance`)."""
+        metres, degrees = self.drift_allowance(T_tracked)
+        return correction_m <= metres[matched] and correction_deg <= degrees[matched]
+
+    def candidates(self, depth_m: np.ndarray, T: np.ndarray, keyframes, reach_m: float,
+                   reach_deg: float) -> list[tuple[int, float]]:
+        """(keyframe, dissimilarity) of up to verify_candidates keyframes at least min_keyframes_apart
+        old, most similar first, whose fern codes are within max_dissimilarity of the live depth's
+        and whose poses are within what verification can move the camera (reach_m, reach_deg) plus
+        what tracking could have drifted since them (`drift_allowance`) of the tracked pose T: a
+        keyframe farther away could only give an implausible correction, however alike it looks
+        (the house's rooms look alike)."""
+        c = self.config
+        d = keyframes.dissimilarities(depth_m, len(keyframes) - c.min_keyframes_apart)
+        if d is None:
+            return []
+        metres, degrees = self.drift_allowance(T)
+        poses = keyframes.poses[:len(d)]
+        apart_m = np.linalg.norm(poses[:, :3, 3] - T[:3, 3], axis=1)
+        R = np.einsum("kji,jl->kil", poses[:, :3, :3], T[:3, :3])
+        apart_deg = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+        near = (apart_m <= reach_m + metres[:len(d)]) & (apart_deg <= reach_deg + degrees[:len(d)])
+        chosen = np.flatnonzero(near & (d <= c.max_dissimilarity))
+        chosen = chosen[np.argsort(d[chosen], kind="stable")][:c.verify_candidates]
+        return [(int(k), float(d[k])) for k in chosen]
+
+    def keyframe_maps(self, k: int, T_key: np.ndarray, intrinsics: Intrinsics, level: int, config):
+        """((h, w, 3) float32 world-frame vertices, normals; NaN invalid) of keyframe k's stored depth
+        at pyramid `level` (intrinsics: the full image's) seen from T_key, measured as the live frame
+        is (config: the FusionConfig's bilateral filter, scaled to the store's level, and
+        pyramid), for ICP's model; None when the store is coarser than `level` or the keyframe's
+        frame was not kept."""
+        if level < self.store.level or k >= len(self._key_stored) or self._key_stored[k] >= len(self.store):
+            return None
+        depth = FrameStore.depth_m(self.store.frames[self._key_stored[k]])
+        scale = 2.0 ** self.store.level
+        depth = bilateral_filter(depth, config.bilateral_sigma_space_px / scale, config.bilateral_sigma_depth_m,
+                                 int(np.ceil(config.bilateral_radius_px / scale)))
+        for _ in range(level - self.store.level):
+            depth = pyramid_down(depth, 3.0 * config.bilateral_sigma_depth_m)
+        vertex = vertex_map(depth, subsampled(intrinsics, level))
+        normal = normal_map(vertex)
+        valid = (vertex[..., 3] == 1.0) & (normal[..., 3] == 1.0)
+        R, t = T_key[:3, :3], T_key[:3, 3]
+        vertex_w = np.where(valid[..., None], vertex[..., :3] @ R.T + t, np.nan).astype(np.float32)
+        normal_w = np.where(valid[..., None], normal[..., :3] @ R.T, np.nan).astype(np.float32)
+        return vertex_w, normal_w
 
     def look(self, frame_number: int, frame: Frame, T: np.ndarray, tracker, refuse: Callable,
              stage_ms: dict[str, float]) -> np.ndarray:
         """The frame's pose after looking for a loop at it (frame_number: its place in the run; T:
         its tracked pose; tracker: the vkfusion.tracking.tracker.Tracker, for its keyframes and its
-        verification; refuse(): re-fuses the map at `corrected_poses`, returning (frames, ms)). At a
-        new keyframe whose code matches old ones, the frame is verified against the map from the
-        old keyframes' poses (up to verify_candidates, most similar first); the first match that
-        moves it, by no more than tracking could have drifted (`is_plausible`), becomes a loop
-        edge, the pose graph is optimised, the keyframes move, the map is re-fused. Returns T, or
-        the corrected pose."""
+        verification; refuse(): re-fuses the map at `corrected_poses`, returning (frames, ms)). The
+        `candidates` are verified against their stored depth, most similar first; the first match
+        that moves the frame, by no more than tracking could have drifted (`is_plausible`), makes
+        the frame a node with a loop edge; the pose graph is optimised, the keyframes move, the map
+        is re-fused. Returns T, or the corrected pose."""
         keyframes, c = tracker.keyframes, self.config
-        if not self.may_try(frame_number, len(keyframes)) or not keyframes.is_novel(T):
-            return T
-        matches = keyframes.matches(frame.depth_m, len(keyframes) - c.min_keyframes_apart, c.max_dissimilarity)
-        if not matches:
+        if not self.may_try(frame_number, len(keyframes)):
             return T
         self.tried(frame_number)
-        found = self._verify(matches[:c.verify_candidates], T, tracker, stage_ms)
-        if found is None or not keyframes.offer(frame.depth_m, T):
+        reach_m, reach_deg = tracker.verify_reach
+        matches = self.candidates(frame.depth_m, T, keyframes, reach_m, reach_deg)
+        if not matches:
+            return T
+        found = self._verify(matches, T, tracker, stage_ms)
+        if found is None or not keyframes.offer(frame.depth_m, T, novel_only=False):
             return T
         k, d, icp, dt, dr = found
         T_key = keyframes.pose(k)
@@ -219,7 +277,9 @@ class LoopClosure:
         or None. The verifications' GPU ms add up in stage_ms["loop_verify"]."""
         stage_ms["loop_verify"] = 0.0
         for k, d in matches:
-            icp, reason, spent_ms = tracker.verify(tracker.keyframes.pose(k))
+            T_key = tracker.keyframes.pose(k)
+            maps = self.keyframe_maps(k, T_key, tracker.icp.intrinsics, tracker.icp.model_level, tracker.config)
+            icp, reason, spent_ms = tracker.verify(T_key, maps)
             stage_ms["loop_verify"] += spent_ms
             closes, dt, dr = self.is_correction(T, icp.T_world_cam)
             if reason is None and closes and self.is_plausible(k, T, dt, dr):

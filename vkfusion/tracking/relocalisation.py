@@ -95,10 +95,11 @@ class KeyframeDatabase:
         cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
         return not np.any(np.degrees(np.arccos(cos)) < self.config.keyframe_rotation_deg)
 
-    def offer(self, depth_m: np.ndarray, T_world_cam: np.ndarray) -> bool:
-        """Adds the tracked frame as a keyframe when its pose is novel and enough of its coarse
-        depth is valid (and there is room: at most max_keyframes). True when it was added."""
-        if self._n >= self.config.max_keyframes or not self.is_novel(T_world_cam):
+    def offer(self, depth_m: np.ndarray, T_world_cam: np.ndarray, novel_only: bool = True) -> bool:
+        """Adds the tracked frame as a keyframe when its pose is novel (or not novel_only: a loop
+        closure's frame, back where keyframes are) and enough of its coarse depth is valid (and
+        there is room: at most max_keyframes). True when it was added."""
+        if self._n >= self.config.max_keyframes or (novel_only and not self.is_novel(T_world_cam)):
             return False
         code, valid = self.encoder.code(depth_m)
         if valid < self.config.min_valid_fraction:
@@ -120,17 +121,24 @@ class KeyframeDatabase:
 
     def matches(self, depth_m: np.ndarray, before: int, max_dissimilarity: float) -> list[tuple[int, float]]:
         """(keyframe index, dissimilarity) of up to `candidates` keyframes among the first `before`
-        whose codes are nearest the frame's and at most max_dissimilarity from it, nearest first
-        (loop closure: `before` leaves the recent keyframes out)."""
-        n = min(before, self._n)
-        if n <= 0:
+        whose codes are nearest the frame's and at most max_dissimilarity from it, nearest first."""
+        d = self.dissimilarities(depth_m, before)
+        if d is None:
             return []
-        code, valid = self.encoder.code(depth_m)
-        if valid < self.config.min_valid_fraction:
-            return []
-        d = dissimilarity(self._codes[:n], code)
         order = np.argsort(d, kind="stable")[:self.config.candidates]
         return [(int(k), float(d[k])) for k in order if d[k] <= max_dissimilarity]
+
+    def dissimilarities(self, depth_m: np.ndarray, before: int):
+        """(min(before, K),) float64 dissimilarity of the first `before` keyframes' codes to the
+        frame's (loop closure: `before` leaves the recent keyframes out); None when there are none
+        or too little of the frame's coarse depth is valid."""
+        n = min(before, self._n)
+        if n <= 0:
+            return None
+        code, valid = self.encoder.code(depth_m)
+        if valid < self.config.min_valid_fraction:
+            return None
+        return dissimilarity(self._codes[:n], code)
 
     def pose(self, k: int) -> np.ndarray:
         return self._poses[k].copy()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Callable, Optional
 
 import numpy as np
@@ -114,12 +115,24 @@ class Tracker:
         if state not in ("initialised", "known"):
             self._last_inlier_ratio = inlier_ratio
 
-    def verify(self, T_key: np.ndarray) -> tuple[IcpResult, Optional[str], float]:
-        """Loop closure's check of a keyframe: the live frame re-acquired against the map raycast
-        from T_key, as relocalisation does; (ICP result, loss reason or None, GPU ms)."""
-        spent_ms = self._predict(self._candidate_model, T_key)
-        icp, reason = self._reacquire(T_key, self._candidate_model)
+    def verify(self, T_key: np.ndarray, maps=None) -> tuple[IcpResult, Optional[str], float]:
+        """Loop closure's check of a keyframe: the live frame re-acquired from T_key, as relocalisation
+        does, against `maps` ((h, w, 3) world-frame vertices and normals of the ICP's model level,
+        NaN invalid: the keyframe's own depth) or, when None, the map raycast from T_key; (ICP
+        result, loss reason or None, GPU ms)."""
+        if maps is None:
+            spent_ms, model = self._predict(self._candidate_model, T_key), self._candidate_model
+        else:
+            vertex_w, normal_w = self.icp.upload_model(*maps)
+            spent_ms, model = 0.0, SimpleNamespace(vertex_w=vertex_w, normal_w=normal_w)
+        icp, reason = self._reacquire(T_key, model)
         return icp, reason, spent_ms + icp.stage_ms
+
+    @property
+    def verify_reach(self) -> tuple[float, float]:
+        """(metres, degrees) a verification may move the camera from a keyframe's pose: health's step limits."""
+        h = self.config.health
+        return h.max_translation_step_m, h.max_rotation_step_deg
 
     def correct(self, T_world_cam: np.ndarray) -> None:
         """The last good pose moved by a loop closure (the motion prior keeps its body-frame step)."""
