@@ -168,9 +168,11 @@ def write_points(fusion, path: Path) -> int:
     return len(mesh.vertices)
 
 
-def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Path:
+def write_picture(fusion, path: Path, width: int = 800, height: int = 600, mesh_path: Optional[Path] = None) -> Path:
     """A picture of the map seen from above and behind the first camera (world = first camera,
-    y down), framing every observed voxel; colour where the map has it, else shaded."""
+    y down), framing every observed voxel; colour where the map has it, else shaded. A map with
+    blocks in host memory (streaming) is drawn from the mesh written at mesh_path, which holds
+    them all (`io.picture.splat_picture`); the map's own raycast sees only the device's blocks."""
     from PIL import Image
 
     bounds = fusion.volume.bounds_m()
@@ -180,12 +182,27 @@ def write_picture(fusion, path: Path, width: int = 800, height: int = 600) -> Pa
     centre, radius = (lo + hi) / 2, max(float(np.linalg.norm(hi - lo)) / 2, 0.5)
     direction = np.array([0.0, -0.6, -1.0]) / np.linalg.norm([0.0, -0.6, -1.0])  # behind (-z) and above (-y)
     eye = centre + 1.15 * radius * direction
-    mode = "color" if fusion.volume.has_color and fusion.color_frames else "shaded"
-    image, _ = fusion.volume.render(eye, centre, up=(0.0, -1.0, 0.0), fov_y_deg=60.0, width=width, height=height,
-                                    near_m=0.05, far_m=4.0 * radius + 1.0, mode=mode)
+    view = dict(up=(0.0, -1.0, 0.0), fov_y_deg=60.0, width=width, height=height, near_m=0.05, far_m=4.0 * radius + 1.0)
+    if fusion.volume.host_blocks and mesh_path is not None and mesh_path.is_file():
+        image = _mesh_picture(mesh_path, eye, centre, view)
+    else:
+        mode = "color" if fusion.volume.has_color and fusion.color_frames else "shaded"
+        image, _ = fusion.volume.render(eye, centre, mode=mode, **view)
     with atomic_output(path) as tmp:
         Image.fromarray(image).save(tmp, format="PNG")
     return path
+
+
+def _mesh_picture(mesh_path: Path, eye: np.ndarray, centre: np.ndarray, view: dict) -> np.ndarray:
+    """The written mesh's vertices splatted from eye towards centre (vertex colours where it has them)."""
+    import trimesh
+
+    from .io.picture import splat_picture
+
+    mesh = trimesh.load(mesh_path, process=False, force="mesh")
+    colors = mesh.visual.vertex_colors[:, :3] if mesh.visual.kind == "vertex" else None
+    normals = None if colors is not None else mesh.vertex_normals
+    return splat_picture(mesh.vertices, normals, colors, eye, centre, **view)
 
 
 FRAME_LOG_FIELDS = ("index", "timestamp_s", "state", "reason", "inliers", "inlier_ratio", "rms_residual_m",
@@ -489,7 +506,8 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     if choices.picture and fusion.volume.bounds_m() is None:
         outputs["render.png"] = "skipped: the map is empty"
     elif choices.picture:
-        guarded(outputs, out / "render.png", lambda p: write_picture(fusion, p))
+        written_mesh = mesh_path if mesh_vertices is not None else None
+        guarded(outputs, out / "render.png", lambda p: write_picture(fusion, p, mesh_path=written_mesh))
     if save_map is not None:
         outputs[Path(save_map).name] = "pending"
         guarded(outputs, Path(save_map), fusion.save_map, record=False)

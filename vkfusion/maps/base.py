@@ -67,6 +67,11 @@ class TSDFMap(ABC):
     def memory_bytes(self) -> int:
         """Bytes of device memory the map holds."""
 
+    @property
+    def host_blocks(self) -> int:
+        """Blocks held in host memory, off the device (a streamed map); 0 for maps that do not stream."""
+        return 0
+
     @abstractmethod
     def bounds_m(self) -> Optional[tuple[np.ndarray, np.ndarray]]:
         """World box (lo (3,), hi (3,)) metres that holds every observed voxel, None when empty."""
