@@ -15,6 +15,11 @@ def rotation_angle_deg(R: np.ndarray) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
+def rotation_angles_deg(R: np.ndarray) -> np.ndarray:
+    """(K,) angles in degrees of (K, 3, 3) rotation matrices."""
+    return np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+
+
 def assess(result, T_previous: np.ndarray, thresholds: HealthThresholds, frames_since_good: int = 1) -> Optional[str]:
     """None when `result` (an IcpResult) passes every test, else the reason it is lost.
 

@@ -27,7 +27,7 @@ from ..camera import Intrinsics
 from ..config import LoopClosureConfig
 from ..frame import Frame, raw_depth_to_m
 from ..reference.surface_measurement import bilateral_filter, normal_map, pyramid_down, vertex_map
-from .health import rotation_angle_deg
+from .health import rotation_angle_deg, rotation_angles_deg
 from .pose_graph import PoseGraph, information_of
 
 __all__ = ["ClosedLoop", "FrameStore", "LoopClosure", "STORED_DEPTH_UNITS"]
@@ -183,7 +183,7 @@ class LoopClosure:
         poses = np.array([*self.graph.poses, T_tracked], np.float64)
         step_m = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
         R = np.einsum("kji,kjl->kil", poses[:-1, :3, :3], poses[1:, :3, :3])  # R_k^T R_k+1
-        step_deg = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+        step_deg = rotation_angles_deg(R)
         c = self.config
         walked_m, turned_deg = np.cumsum(step_m[::-1])[::-1], np.cumsum(step_deg[::-1])[::-1]
         return (c.max_drift_share * walked_m + c.min_correction_m,
@@ -211,7 +211,7 @@ class LoopClosure:
         poses = keyframes.poses[:len(d)]
         apart_m = np.linalg.norm(poses[:, :3, 3] - T[:3, 3], axis=1)
         R = np.einsum("kji,jl->kil", poses[:, :3, :3], T[:3, :3])
-        apart_deg = np.degrees(np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+        apart_deg = rotation_angles_deg(R)
         near = (apart_m <= reach_m + metres[:len(d)]) & (apart_deg <= reach_deg + degrees[:len(d)])
         chosen = np.flatnonzero(near & (d <= c.max_dissimilarity))
         chosen = chosen[np.argsort(d[chosen], kind="stable")][:c.verify_candidates]

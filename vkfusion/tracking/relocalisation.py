@@ -15,6 +15,7 @@ import numpy as np
 
 from ..camera import Intrinsics
 from ..config import RelocalisationConfig
+from .health import rotation_angles_deg
 
 __all__ = ["FernEncoder", "KeyframeDatabase", "coarse_depth_m", "dissimilarity"]
 
@@ -92,8 +93,7 @@ class KeyframeDatabase:
         if not np.any(near):
             return True
         R = np.einsum("kji,jl->kil", poses[near, :3, :3], T_world_cam[:3, :3])  # R_k^T R
-        cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-        return not np.any(np.degrees(np.arccos(cos)) < self.config.keyframe_rotation_deg)
+        return not np.any(rotation_angles_deg(R) < self.config.keyframe_rotation_deg)
 
     def offer(self, depth_m: np.ndarray, T_world_cam: np.ndarray, novel_only: bool = True) -> bool:
         """Adds the tracked frame as a keyframe when its pose is novel (or not novel_only: a loop
