@@ -397,7 +397,9 @@ class KinectFusion:
     def load_map(self, path) -> None:
         """Replace the map with one written by `save_map` (its voxel size, truncation and weight cap
         must match this config's) and go on tracking from its last pose: the next frame is tracked
-        against the map raycast from there."""
+        against the map raycast from there. Loop closure stops (`loop_closure` becomes None): a
+        loop re-fuses the map from the frames kept for it, and the frames behind a loaded map were
+        not kept, so re-fusing would lose them."""
         from .maps import SparseTSDFVolume
 
         if self.config.map != "sparse":
@@ -415,6 +417,7 @@ class KinectFusion:
             velocity = np.asarray(f["fusion_velocity"], np.float64) if has_pose else np.eye(4)
             self.color_frames = int(f["fusion_color_frames"]) if "fusion_color_frames" in f.files else 0
         self.volume = vol
+        self.loop_closure = None
         self.tracker.restore(T, velocity)
         if T is not None and self.config.tracking == "model":
             self._predict(self._model, T)

@@ -117,3 +117,21 @@ def test_frames_fused_at_known_poses_are_kept_but_make_no_keyframes():
     assert len(fusion.tracker.keyframes) == 0 and len(fusion.loop_closure.graph) == 0
     last = fusion.process(frames[-1])
     assert last.state == "tracked" and len(fusion.loop_closure.graph) == 1
+
+
+def test_a_loaded_map_is_not_re_fused(tmp_path):
+    """Loop closure re-fuses the map from the frames it kept; the frames behind a loaded map were
+    not kept, so after load_map there is no loop closure (a loop would empty the loaded map)."""
+    seq = fast_motion_sequence(fast_orbit(6, step_deg=STEP_DEG), width=160, height=120, seed=3)
+    frames = list(seq)
+    first = KinectFusion(seq.intrinsics, CONFIG)
+    for f in frames[:3]:
+        first.process(f)
+    first.save_map(tmp_path / "map.npz")
+    rest = KinectFusion(seq.intrinsics, CONFIG)
+    assert rest.loop_closure is not None
+    rest.load_map(tmp_path / "map.npz")
+    assert rest.loop_closure is None and rest.loops_closed == []
+    for f in frames[3:]:
+        rest.process(f)
+    assert rest.loops_closed == [] and rest.volume.bounds_m() is not None
