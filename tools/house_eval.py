@@ -28,15 +28,16 @@ OFF_M = 0.10  # the issue's bar: no frame this far off unreported
 
 def frame_errors(house: Path, run: Path) -> dict:
     """ATE, per-frame aligned and anchored errors (m) and frame numbers of a run."""
-    from vkfusion.eval.metrics import aligned, ate, matched
+    from vkfusion.eval.metrics import matched, umeyama_se3
 
-    gt, est = house / "groundtruth.txt", run / "trajectory.txt"
-    t, p_gt, p_est = matched(gt, est)
-    _, x_gt, x_aligned = aligned(gt, est)
+    t, p_gt, p_est = matched(house / "groundtruth.txt", run / "trajectory.txt")
+    x_gt, x_est = p_gt[:, :3, 3], p_est[:, :3, 3]
+    A = umeyama_se3(x_est, x_gt)  # as vkfusion.eval.metrics.ate aligns
+    aligned_m = np.linalg.norm(x_gt - (x_est @ A[:3, :3].T + A[:3, 3]), axis=1)
     G = p_gt[0] @ np.linalg.inv(p_est[0])
-    x_anchored = p_est[:, :3, 3] @ G[:3, :3].T + G[:3, 3]
-    return {"ate_m": ate(gt, est)["rmse"], "frame": np.rint(t * 30.0).astype(int),
-            "aligned_m": np.linalg.norm(x_gt - x_aligned, axis=1),
+    x_anchored = x_est @ G[:3, :3].T + G[:3, 3]
+    return {"ate_m": float(np.sqrt(np.mean(aligned_m ** 2))), "frame": np.rint(t * 30.0).astype(int),
+            "aligned_m": aligned_m,
             "anchored_m": np.linalg.norm(p_gt[:, :3, 3] - x_anchored, axis=1)}
 
 
@@ -54,10 +55,10 @@ def mesh_accuracy(house: Path, run: Path, samples: int, seed: int = 0) -> dict:
     v = np.asarray(mesh.vertices, np.float64)
     v = v[np.random.default_rng(seed).choice(len(v), min(samples, len(v)), replace=False)]
     _, p_gt, p_est = matched(house / "groundtruth.txt", run / "trajectory.txt")
-    out = {"vertices": len(mesh.vertices)}
+    out, scene = {"vertices": len(mesh.vertices)}, house_scene()
     for name, G in (("anchored", p_gt[0] @ np.linalg.inv(p_est[0])),
                     ("aligned", umeyama_se3(p_est[:, :3, 3], p_gt[:, :3, 3]))):
-        d = house_scene().distance_to_surface(v @ G[:3, :3].T + G[:3, 3])
+        d = scene.distance_to_surface(v @ G[:3, :3].T + G[:3, 3])
         out[name] = {"median_m": float(np.median(d)), "p90_m": float(np.percentile(d, 90))}
     return out
 

@@ -15,15 +15,7 @@ from vkfusion.reference.surface_measurement import smooth_scene_depth_m
 from vkfusion.tracking.loop_closure import LoopClosure
 from vkfusion.tracking.relocalisation import KeyframeDatabase
 
-INTR = Intrinsics(160, 120, 130.0, 130.0, 79.5, 59.5)
-
-
-def _pose(t=(0.0, 0.0, 0.0), yaw_deg: float = 0.0) -> np.ndarray:
-    a = np.radians(yaw_deg)
-    T = np.eye(4)
-    T[:3, :3] = [[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]]
-    T[:3, 3] = t
-    return T
+from keyframe_scene import INTR, yaw_pose
 
 
 def walk(loops: LoopClosure, steps: int, step_m: float, turn_deg: float) -> np.ndarray:
@@ -82,33 +74,33 @@ def test_candidates_look_alike_and_lie_within_the_drift_of_the_tracked_pose():
     sees and is near: a candidate. Keyframe 5 saw it too, 2.4 m away: a look-alike no drift
     explains. Keyframe 1, 40 cm away, saw something else; keyframe 10, the same view, is too recent."""
     config = LoopClosureConfig(min_keyframes_apart=4, verify_candidates=5, max_drift_share=0.02)
-    poses = [_pose((0.5 * k, 0.0, 0.0)) for k in range(12)]
+    poses = [yaw_pose((0.5 * k, 0.0, 0.0)) for k in range(12)]
     views = [_scene(k) for k in range(12)]
     views[0] = views[5] = views[10] = UNSEEN
     loops, keyframes = _database(config, views, poses)
-    T = _pose((0.1, 0.0, 0.0))
+    T = yaw_pose((0.1, 0.0, 0.0))
     assert loops.candidates(UNSEEN, T, keyframes, 0.15, 20.0) == [(0, 0.0)]
     metres, degrees = loops.drift_allowance(T)
     assert metres[0] == pytest.approx(0.02 * 10.9 + 0.02) and metres[7] == pytest.approx(0.02 * 7.4 + 0.02)
     assert degrees[0] == pytest.approx(1.0)  # no turn on the way
     assert loops.candidates(_scene(1), T, keyframes, 0.15, 20.0) == []  # keyframe 1's view: it is 40 cm off
-    assert loops.candidates(UNSEEN, _pose((0.1, 0.0, 0.0), 30.0), keyframes, 0.15, 20.0) == []  # turned away
+    assert loops.candidates(UNSEEN, yaw_pose((0.1, 0.0, 0.0), 30.0), keyframes, 0.15, 20.0) == []  # turned away
     wide = loops.candidates(UNSEEN, T, keyframes, 2.5, 20.0)  # a reach that takes keyframe 5 in
     assert [k for k, _ in wide] == [0, 5]
 
 
 def test_at_most_verify_candidates_and_none_without_valid_depth():
     config = LoopClosureConfig(min_keyframes_apart=1, verify_candidates=1)
-    loops, keyframes = _database(config, [_scene(0)] * 4, [_pose((0.16 * k, 0.0, 0.0)) for k in range(4)])
-    assert loops.candidates(_scene(0), _pose(), keyframes, 0.15, 20.0) == [(0, 0.0)]  # of 2 alike and near
-    assert loops.candidates(np.zeros((INTR.height, INTR.width), np.float32), _pose(), keyframes, 0.15, 20.0) == []
+    loops, keyframes = _database(config, [_scene(0)] * 4, [yaw_pose((0.16 * k, 0.0, 0.0)) for k in range(4)])
+    assert loops.candidates(_scene(0), yaw_pose(), keyframes, 0.15, 20.0) == [(0, 0.0)]  # of 2 alike and near
+    assert loops.candidates(np.zeros((INTR.height, INTR.width), np.float32), yaw_pose(), keyframes, 0.15, 20.0) == []
 
 
 def test_keyframe_maps_are_its_stored_depth_in_the_world():
     """A keyframe of a wall 2 m ahead, stored at level 1, measured at level 2 from T_key: every
     valid vertex lies on the wall where T_key puts it, with the wall's normal; below the store's
     level there are no maps."""
-    T_key = _pose((1.0, 0.5, -0.2), 30.0)
+    T_key = yaw_pose((1.0, 0.5, -0.2), 30.0)
     wall = np.full((INTR.height, INTR.width), 2.0, np.float32)
     config = FusionConfig()
     loops, _ = _database(LoopClosureConfig(store_level=1), [wall], [T_key])

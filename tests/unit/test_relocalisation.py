@@ -4,20 +4,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vkfusion import Intrinsics
 from vkfusion.config import FusionConfig, RelocalisationConfig
 from vkfusion.reference.surface_measurement import smooth_scene_depth_m
 from vkfusion.tracking.relocalisation import FernEncoder, KeyframeDatabase, coarse_depth_m, dissimilarity
 
-INTR = Intrinsics(160, 120, 130.0, 130.0, 79.5, 59.5)
-
-
-def _pose(t=(0.0, 0.0, 0.0), yaw_deg: float = 0.0) -> np.ndarray:
-    a = np.radians(yaw_deg)
-    T = np.eye(4)
-    T[:3, :3] = [[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]]
-    T[:3, 3] = t
-    return T
+from keyframe_scene import INTR, yaw_pose
 
 
 def _other_view(depth_m: np.ndarray, k: int) -> np.ndarray:
@@ -72,12 +63,12 @@ def test_keyframes_are_added_only_at_novel_poses():
     config = RelocalisationConfig(keyframe_translation_m=0.15, keyframe_rotation_deg=10.0)
     db = KeyframeDatabase(INTR, config, 0.2, 4.0)
     depth = smooth_scene_depth_m(120, 160, seed=3)
-    assert db.offer(depth, _pose())
-    assert not db.offer(depth, _pose((0.1, 0.0, 0.0), 5.0))  # near in both
-    assert db.offer(depth, _pose((0.1, 0.0, 0.0), 12.0))  # near, but turned beyond 10 degrees
-    assert db.offer(depth, _pose((0.2, 0.0, 0.0)))  # 20 cm from the first; 10 cm but 12 degrees from the second
+    assert db.offer(depth, yaw_pose())
+    assert not db.offer(depth, yaw_pose((0.1, 0.0, 0.0), 5.0))  # near in both
+    assert db.offer(depth, yaw_pose((0.1, 0.0, 0.0), 12.0))  # near, but turned beyond 10 degrees
+    assert db.offer(depth, yaw_pose((0.2, 0.0, 0.0)))  # 20 cm from the first; 10 cm but 12 degrees from the second
     assert len(db) == 3 and db.poses.shape == (3, 4, 4)
-    assert not db.offer(np.zeros((120, 160), np.float32), _pose((5.0, 0.0, 0.0)))  # no valid depth
+    assert not db.offer(np.zeros((120, 160), np.float32), yaw_pose((5.0, 0.0, 0.0)))  # no valid depth
     db.reset()
     assert len(db) == 0 and db.candidates(depth) == []
 
@@ -85,7 +76,7 @@ def test_keyframes_are_added_only_at_novel_poses():
 def test_max_keyframes_caps_the_database():
     db = KeyframeDatabase(INTR, RelocalisationConfig(max_keyframes=2), 0.2, 4.0)
     depth = smooth_scene_depth_m(120, 160, seed=3)
-    assert [db.offer(depth, _pose((float(i), 0.0, 0.0))) for i in range(4)] == [True, True, False, False]
+    assert [db.offer(depth, yaw_pose((float(i), 0.0, 0.0))) for i in range(4)] == [True, True, False, False]
 
 
 def test_candidates_rank_the_matching_view_first():
@@ -93,7 +84,7 @@ def test_candidates_rank_the_matching_view_first():
     db = KeyframeDatabase(INTR, config, 0.2, 4.0)
     base = smooth_scene_depth_m(120, 160, seed=10)
     views = [_other_view(base, k) for k in range(3)]
-    poses = [_pose((float(s), 0.0, 0.0), 30.0 * s) for s in range(3)]
+    poses = [yaw_pose((float(s), 0.0, 0.0), 30.0 * s) for s in range(3)]
     for view, pose in zip(views, poses):
         assert db.offer(view, pose)
     found = db.candidates(views[1] * 1.001)
