@@ -5,12 +5,13 @@ device and host memory after every frame, stream the mesh out, score it against 
         [--stride K] [--frames N]
 
 DATA: a folder written by tools/make_house.py (its groundtruth.txt holds the true poses in the
-scene frame, which vkfusion.synthetic.house_scene() describes). --budget-mb 0 fuses without a
-budget. Writes DIR/memory.csv (frame, device_bytes, host_bytes, budget_bytes; for
-tools/plot_memory.py), DIR/mesh.ply and DIR/result.json: peak device bytes (sampled after every
-frame), host bytes, blocks swapped out and in, dropped blocks, fps, and the mesh scored against
-the scene: the median |SDF| of (a million of) the mesh's vertices (the scene's SDF is the exact
-distance to its surface in free space) and completeness, the share of points sampled on the true surface that the
+scene frame, which vkfusion.synthetic.house_scene(layout) describes; the layout is the one its
+house.json names). --budget-mb 0 fuses without a budget. Writes DIR/memory.csv (frame,
+device_bytes, host_bytes, budget_bytes; for tools/plot_memory.py), DIR/mesh.ply and
+DIR/result.json: peak device bytes (sampled after every frame), host bytes, blocks swapped out and
+in, dropped blocks, fps, and the mesh scored against the scene: the median |SDF| of (a million of)
+the mesh's vertices (the scene's SDF is the exact distance to its surface in free space) and
+completeness, the share of points sampled on the true surface that the
 trajectory's frames observed (within the depth range, not occluded) with a mesh vertex within
 --tolerance (default 2 voxels). Ground truth only places the frames and scores; nothing from it
 shapes the map but the poses the fusion is given, as the must-show asks ("fused with its true
@@ -32,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 
 from vkfusion.loaders import open as open_data  # noqa: E402
 from vkfusion.maps import SparseTSDFVolume  # noqa: E402
-from vkfusion.synthetic.house import house_scene, house_true_mesh  # noqa: E402
+from vkfusion.synthetic.house import house_scene, house_true_mesh, layout_of_folder  # noqa: E402
 
 DEPTH_MAX_M = 5.0
 
@@ -80,12 +81,13 @@ def score(out: Path, result: dict, tolerance_m: float, samples: int = 300_000) -
     import trimesh
     from scipy.spatial import cKDTree
 
-    scene = house_scene()
+    layout = layout_of_folder(result["data"])
+    scene = house_scene(layout)
     mesh = trimesh.load(out / "mesh.ply", process=False)
     v = np.asarray(mesh.vertices)
     rng = np.random.default_rng(0)
     dist = np.abs(scene.sdf(v[rng.choice(len(v), min(len(v), 1_000_000), replace=False)]))
-    truth = house_true_mesh(0.02)  # its vertices lie on the surface to micrometres: points to sample
+    truth = house_true_mesh(0.02, layout)  # its vertices lie on the surface to micrometres: points to sample
     points = np.asarray(truth.vertices)[rng.choice(len(truth.vertices), min(samples, len(truth.vertices)),
                                                    replace=False)]
     seen = observed(points, result["poses"], result["intrinsics"], scene)

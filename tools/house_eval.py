@@ -9,7 +9,8 @@ Prints, from RUN_DIR's trajectory.txt and summary.json against HOUSE_DIR's groun
   not report (neither degenerate nor lost);
 - the error at every 100th frame, the loops closed;
 - mesh accuracy: the median and 90th percentile distance of mesh.ply's vertices (a random sample)
-  from the house's true surface (`house_scene().distance_to_surface`, exact), the mesh brought into
+  from the house's true surface (`house_scene(layout).distance_to_surface`, exact; the layout is
+  the one HOUSE_DIR's house.json names, the ring without one), the mesh brought into
   the scene frame by the first frame (anchored) and by the trajectory's ATE alignment (aligned);
   with --true-poses (a run of the same walk with `--poses gt`) the same for that mesh, and the ratios.
 Ground truth only scores here; nothing of it reaches the run.
@@ -49,13 +50,13 @@ def mesh_accuracy(house: Path, run: Path, samples: int, seed: int = 0) -> dict:
     import trimesh
 
     from vkfusion.eval.metrics import matched, umeyama_se3
-    from vkfusion.synthetic.house import house_scene
+    from vkfusion.synthetic.house import house_scene, layout_of_folder
 
     mesh = trimesh.load(run / "mesh.ply", process=False)
     v = np.asarray(mesh.vertices, np.float64)
     v = v[np.random.default_rng(seed).choice(len(v), min(samples, len(v)), replace=False)]
     _, p_gt, p_est = matched(house / "groundtruth.txt", run / "trajectory.txt")
-    out, scene = {"vertices": len(mesh.vertices)}, house_scene()
+    out, scene = {"vertices": len(mesh.vertices)}, house_scene(layout_of_folder(house))
     for name, G in (("anchored", p_gt[0] @ np.linalg.inv(p_est[0])),
                     ("aligned", umeyama_se3(p_est[:, :3, 3], p_gt[:, :3, 3]))):
         d = scene.distance_to_surface(v @ G[:3, :3].T + G[:3, 3])

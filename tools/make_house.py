@@ -1,12 +1,14 @@
 """Write the synthetic house walk (`vkfusion.synthetic.house`, issue #22) as a TUM RGB-D folder.
 
     python tools/make_house.py --out /tmp/house640 [--frames 1800] [--first K] [--width 640 --height 480]
-        [--seed 0] [--reverse] [--jobs 2] [--clean] [--resume] [--true-mesh [--mesh-spacing 0.01]]
+        [--layout ring] [--seed 0] [--reverse] [--jobs 2] [--clean] [--resume] [--true-mesh [--mesh-spacing 0.01]]
 
 What `vkfusion run DIR` reads as TUM (vkfusion.loaders.tum): rgb/T.png (8-bit RGB), depth/T.png
 (16-bit, 5000 units per metre, 0 = invalid), rgb.txt and depth.txt (`T rgb/T.png` lines),
 groundtruth.txt (`T tx ty tz qx qy qz qw`, camera-to-world in the house's scene frame: z up,
-floor z = 0; `vkfusion eval` aligns SE(3), so that frame scores as is), T = frame / 30 s.
+floor z = 0; `vkfusion eval` aligns SE(3), so that frame scores as is), T = frame / 30 s, and
+house.json (`house.HOUSE_INFO_FILE`: layout, seed, reverse, frames), which tools/house_eval.py reads.
+--layout picks the floor plan (`house.LAYOUTS`: ring, the default, or hall).
 
 --frames is the whole walk's length (round the house once and 3 m on past the start, REVISIT_M);
 --first K writes only its first K frames. Depth is the Kinect-like HOUSE_NOISE (0.4-5 m), or
@@ -25,6 +27,7 @@ with groundtruth.txt's first pose.
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing
 import os
 import sys
@@ -45,11 +48,13 @@ def _stamp(index: int, fps: float) -> str:
     return f"{index / fps:.6f}"
 
 
-def _init(out: str, width: int, height: int, frames: int, seed: int, clean: bool, reverse: bool) -> None:
+def _init(out: str, width: int, height: int, frames: int, seed: int, clean: bool, reverse: bool,
+          layout: str) -> None:
     global _SEQ, _OUT
     from vkfusion.synthetic.house import house_sequence
 
-    _SEQ = house_sequence(width, height, frames, seed, **({"noise": None} if clean else {}), reverse=reverse)
+    _SEQ = house_sequence(width, height, frames, seed, **({"noise": None} if clean else {}), reverse=reverse,
+                          layout=layout)
     _OUT = Path(out)
 
 
@@ -73,7 +78,8 @@ def main(argv=None) -> int:
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--seed", type=int, default=0, help="hand shake and noise seed (default 0)")
     ap.add_argument("--jobs", type=int, default=2, help="rendering processes, at most 2 (default 2)")
-    ap.add_argument("--reverse", action="store_true", help="walk the loop the other way round (kitchen first)")
+    ap.add_argument("--reverse", action="store_true", help="walk the loop the other way round")
+    ap.add_argument("--layout", default="ring", help="floor plan: ring (default) or hall")
     ap.add_argument("--clean", action="store_true", help="exact depth (no sensor noise), still 0 beyond 5 m")
     ap.add_argument("--resume", action="store_true", help="keep frames already written (same options)")
     ap.add_argument("--true-mesh", action="store_true", help="also write true_mesh.ply (scene frame)")
@@ -82,10 +88,12 @@ def main(argv=None) -> int:
     if not 1 <= args.jobs <= 2:
         ap.error("--jobs must be 1 or 2")
     from vkfusion.io.trajectory import write_tum
-    from vkfusion.synthetic.house import house_sequence, house_true_mesh
+    from vkfusion.synthetic.house import HOUSE_INFO_FILE, LAYOUTS, house_sequence, house_true_mesh
 
+    if args.layout not in LAYOUTS:
+        ap.error(f"--layout must be one of {', '.join(LAYOUTS)}")
     start = time.perf_counter()
-    seq = house_sequence(args.width, args.height, args.frames, args.seed, reverse=args.reverse)
+    seq = house_sequence(args.width, args.height, args.frames, args.seed, reverse=args.reverse, layout=args.layout)
     count = args.frames if args.first is None else max(1, min(args.first, args.frames))
     out = args.out
     for sub in ("rgb", "depth"):
@@ -93,7 +101,7 @@ def main(argv=None) -> int:
     stamps = [_stamp(i, seq.fps) for i in range(count)]
     todo = [i for i, t in enumerate(stamps)
             if not (args.resume and (out / "depth" / f"{t}.png").is_file() and (out / "rgb" / f"{t}.png").is_file())]
-    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean, args.reverse)
+    init = (str(out), args.width, args.height, args.frames, args.seed, args.clean, args.reverse, args.layout)
     if todo:
         with multiprocessing.get_context("fork").Pool(args.jobs, initializer=_init, initargs=init) as pool:
             for done, _ in enumerate(pool.imap_unordered(_write, todo, chunksize=4), start=1):
@@ -104,6 +112,8 @@ def main(argv=None) -> int:
         lines = "".join(f"{t} {sub}/{t}.png\n" for t in stamps)
         (out / f"{sub}.txt").write_text(f"# {sub} images of the vkfusion synthetic house\n# timestamp filename\n{lines}")
     write_tum(out / "groundtruth.txt", np.arange(count) / seq.fps, seq.poses[:count])
+    info = {"layout": args.layout, "seed": args.seed, "reverse": args.reverse, "frames": args.frames}
+    (out / HOUSE_INFO_FILE).write_text(json.dumps(info, indent=1) + "\n")
     k = seq.intrinsics
     intrinsics = f"{k.fx:g},{k.fy:g},{k.cx:g},{k.cy:g}"
     (out / "intrinsics.txt").write_text(f"# fx,fy,cx,cy for {k.width}x{k.height} (vkfusion run --intrinsics)\n"
@@ -116,7 +126,7 @@ def main(argv=None) -> int:
         from vkfusion.io.mesh import save_mesh
 
         t = time.perf_counter()
-        mesh = house_true_mesh(args.mesh_spacing)
+        mesh = house_true_mesh(args.mesh_spacing, args.layout)
         save_mesh(mesh, out / "true_mesh.ply")
         print(f"wrote true_mesh.ply ({len(mesh.faces)} faces at {args.mesh_spacing * 1000:g} mm) "
               f"in {time.perf_counter() - t:.0f} s")

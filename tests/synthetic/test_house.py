@@ -1,4 +1,4 @@
-"""vkfusion.synthetic.house: the building-size scene (issue #22), its walk and its sequence."""
+"""vkfusion.synthetic.house: the building-size scenes (issue #22) in both layouts, their walks and sequences."""
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -6,53 +6,68 @@ from scipy.spatial import cKDTree
 
 from vkfusion.camera import Intrinsics
 from vkfusion.synthetic import RoomScene, surface
-from vkfusion.synthetic.house import (DOORWAYS, HOUSE_SIZE_M, REVISIT_M, ROOMS, house_scene, house_sequence, house_walk,
-                                      house_true_mesh)
+from vkfusion.synthetic.house import (HOUSE_INFO_FILE, LAYOUTS, REVISIT_M, house_layout, house_scene, house_sequence,
+                                      house_true_mesh, house_walk, layout_of_folder)
 from vkfusion.synthetic.render import camera_rays, render
 from vkfusion.tracking.health import rotation_angle_deg
 
 SMALL = Intrinsics(80, 60, 525.0 / 8, 525.0 / 8, 39.5, 29.5)
 
 
-@pytest.fixture(scope="module")
-def scene():
-    return house_scene()
+# Per layout: the rooms the walk passes through in order (on past the start for REVISIT_M), the
+# same for the reversed walk, the loop's length (m) and its true surface's area (m^2).
+EXPECTED = {
+    "ring": (["living", "bedroom", "study", "kitchen", "living", "bedroom"],
+             ["living", "kitchen", "study", "bedroom", "living"], 28.9, (600.0, 700.0)),
+    "hall": (["dining", "lounge", "office", "hall", "dining"],
+             ["dining", "hall", "office", "lounge", "dining", "hall"], 29.9, (560.0, 640.0)),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(LAYOUTS))
+def layout(request):
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def walk():
-    return house_walk()
+def scene(layout):
+    return house_scene(layout)
 
 
 @pytest.fixture(scope="module")
-def clean():
-    return house_sequence(80, 60, noise=None)
+def walk(layout):
+    return house_walk(layout=layout)
 
 
 def _components(scene, z_m: float, block_doors: bool, step_m: float = 0.05) -> list[int]:
     """Labels of the free-space components (at height z_m, on a step_m grid) holding each room's centre."""
-    xs = np.arange(-HOUSE_SIZE_M[0] / 2 + step_m / 2, HOUSE_SIZE_M[0] / 2, step_m)
-    ys = np.arange(-HOUSE_SIZE_M[1] / 2 + step_m / 2, HOUSE_SIZE_M[1] / 2, step_m)
+    size = scene.layout.size_m
+    xs = np.arange(-size[0] / 2 + step_m / 2, size[0] / 2, step_m)
+    ys = np.arange(-size[1] / 2 + step_m / 2, size[1] / 2, step_m)
     grid = np.stack(np.meshgrid(xs, ys, [z_m], indexing="ij"), axis=-1)[:, :, 0]
     free = scene.sdf(grid) > 0.0
     if block_doors:
-        for d in DOORWAYS:
+        for d in scene.doorways:
             free &= np.linalg.norm(grid[..., :2] - d.centre_xy_m, axis=-1) > 0.8
     labels, _ = ndimage.label(free)
-    ij = [np.round((r.centre_xy_m + np.array(HOUSE_SIZE_M[:2]) / 2 - step_m / 2) / step_m).astype(int) for r in ROOMS]
+    ij = [np.round((r.centre_xy_m + np.array(size[:2]) / 2 - step_m / 2) / step_m).astype(int)
+          for r in scene.layout.rooms]
     return [int(labels[i, j]) for i, j in ij]
 
 
 def test_rooms_are_joined_only_through_doorways(scene):
-    assert len(ROOMS) >= 4 and len(DOORWAYS) >= 4
+    rooms = scene.layout.rooms
+    assert len(rooms) >= 4 and len(scene.doorways) >= 4
     open_doors = _components(scene, 1.0, block_doors=False)
     assert open_doors[0] > 0 and len(set(open_doors)) == 1, open_doors
-    assert len(set(_components(scene, 1.0, block_doors=True))) == len(ROOMS)
-    assert len(set(_components(scene, 2.5, block_doors=False))) == len(ROOMS)  # above the doorways
+    assert len(set(_components(scene, 1.0, block_doors=True))) == len(rooms)
+    assert len(set(_components(scene, 2.5, block_doors=False))) == len(rooms)  # above the doorways
 
 
-@pytest.mark.parametrize("door", DOORWAYS, ids=lambda d: "-".join(d.rooms))
-def test_a_segment_through_the_wall_hits_it_through_the_doorway_not(scene, door):
+@pytest.mark.parametrize("name,door", [(name, d) for name in sorted(LAYOUTS) for d in LAYOUTS[name].doorways],
+                         ids=lambda v: v if isinstance(v, str) else "-".join(v.rooms))
+def test_a_segment_through_the_wall_hits_it_through_the_doorway_not(name, door):
+    scene = house_scene(name)
     a = door.normal_axis
     t = np.linspace(-1.0, 1.0, 401)
 
@@ -75,18 +90,19 @@ def test_a_segment_through_the_wall_hits_it_through_the_doorway_not(scene, door)
 def test_furniture_in_every_room_and_solids_are_textured(scene):
     furniture = [p for p in scene.primitives[1:] if p.name not in ("wall", "lintel")]
     rooms = scene.room_of(np.array([p.center_m for p in furniture]))
-    counts = {r.name: int(np.sum(rooms == r.name)) for r in ROOMS}
+    counts = {r.name: int(np.sum(rooms == r.name)) for r in scene.layout.rooms}
     assert sum(counts.values()) == len(furniture) and min(counts.values()) >= 7, counts
     kinds = {type(p).__name__ for p in scene.primitives}
     assert {"Box", "Cylinder", "Sphere"} <= kinds
 
 
-def test_walk_visits_every_room_and_comes_back(scene, walk):
+def test_walk_visits_every_room_and_comes_back(scene, walk, layout):
     c = walk[:, :3, 3]
     assert walk.shape == (1800, 4, 4) and np.allclose(np.linalg.det(walk[:, :3, :3]), 1.0)
     rooms = [r for r in scene.room_of(c) if r]  # '' within a wall's thickness
     order = [r for k, r in enumerate(rooms) if k == 0 or r != rooms[k - 1]]
-    assert order == ["living", "bedroom", "study", "kitchen", "living", "bedroom"]  # on past the start
+    assert order == EXPECTED[layout][0]  # on past the start
+    assert set(order) == set(scene.rooms)
     back = _return_frame(walk)
     assert back > 1500 and np.linalg.norm(c[back] - c[0]) < 0.05
     assert rotation_angle_deg(walk[back, :3, :3].T @ walk[0, :3, :3]) < 3.0
@@ -97,16 +113,17 @@ def test_walk_visits_every_room_and_comes_back(scene, walk):
     assert 1.2 <= c[:, 2].min() and c[:, 2].max() <= 1.6
 
 
-def test_walk_is_hand_held_pace(walk):
+def test_walk_is_hand_held_pace(walk, layout):
     step_m = np.linalg.norm(np.diff(walk[:, :3, 3], axis=0), axis=1)
     turn_deg = np.array([rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) for a, b in zip(walk[:-1], walk[1:])])
     speed, rate = step_m * 30.0, turn_deg * 30.0
-    assert 28.0 + REVISIT_M <= step_m.sum() <= 30.0 + REVISIT_M, step_m.sum()
+    loop_m = EXPECTED[layout][2]
+    assert loop_m - 1.0 + REVISIT_M <= step_m.sum() <= loop_m + 1.0 + REVISIT_M, step_m.sum()
     assert 0.4 < np.median(speed) < 0.6 and 0.2 < speed.min() and speed.max() < 0.8, (speed.min(), speed.max())
     assert rate.max() < 60.0 and np.median(rate) < 20.0, (np.median(rate), rate.max())
     forward = walk[:, :3, 2]
     assert np.all(forward[:, 2] < 0.0) and np.all(forward[:, 2] > -0.3)  # 10 +- 4 degrees down, shaken
-    assert not np.allclose(walk, house_walk(seed=1))
+    assert not np.allclose(walk, house_walk(seed=1, layout=layout))
 
 
 def _return_frame(walk: np.ndarray) -> int:
@@ -115,9 +132,9 @@ def _return_frame(walk: np.ndarray) -> int:
     return half + int(np.argmin(np.linalg.norm(walk[half:, :3, 3] - walk[0, :3, 3], axis=1)))
 
 
-def test_the_returning_walk_sees_what_the_first_frame_saw(walk):
+def test_the_returning_walk_sees_what_the_first_frame_saw(scene, walk):
     back = walk[_return_frame(walk)]
-    first, last = render(house_scene(), SMALL, walk[0]), render(house_scene(), SMALL, back)
+    first, last = render(scene, SMALL, walk[0]), render(scene, SMALL, back)
     rays = camera_rays(SMALL)
     p_world = back[:3, :3] @ (rays * last.depth_m.reshape(-1, 1)).T + back[:3, 3:4]
     p0 = walk[0, :3, :3].T @ (p_world - walk[0, :3, 3:4])
@@ -129,8 +146,10 @@ def test_the_returning_walk_sees_what_the_first_frame_saw(walk):
     assert agree.mean() > 0.85, agree.mean()
 
 
-@pytest.mark.parametrize("index", [0, 300, 600, 1200])
-def test_rendered_depth_lies_on_the_surface_and_stops_at_5_m(scene, clean, index):
+@pytest.mark.parametrize("name,index", [("ring", 0), ("ring", 300), ("ring", 600), ("ring", 1200),
+                                        ("hall", 300), ("hall", 1300)])
+def test_rendered_depth_lies_on_the_surface_and_stops_at_5_m(name, index):
+    scene, clean = house_scene(name), house_sequence(80, 60, noise=None, layout=name)
     depth, color, T, _ = clean.frame(index)
     exact = clean.render(index).depth_m
     np.testing.assert_array_equal(depth, np.where(exact <= 5.0, exact, 0.0).astype(np.float32))
@@ -141,8 +160,8 @@ def test_rendered_depth_lies_on_the_surface_and_stops_at_5_m(scene, clean, index
     assert len(np.unique(color.reshape(-1, 3), axis=0)) >= 6
 
 
-def test_noisy_sequence_is_kinect_like_within_5_m(walk):
-    seq = house_sequence(80, 60)
+def test_noisy_sequence_is_kinect_like_within_5_m():
+    walk, seq = house_walk(), house_sequence(80, 60)
     np.testing.assert_array_equal(seq.poses, walk)
     depths = [seq.frame(i)[0] for i in (0, 600)]
     for depth, exact in zip(depths, (seq.render(0).depth_m, seq.render(600).depth_m)):
@@ -154,17 +173,20 @@ def test_noisy_sequence_is_kinect_like_within_5_m(walk):
     assert np.any((seq.render(600).depth_m > 5.0))  # the limit takes something away
 
 
-def test_true_mesh_lies_on_the_sdf_zero_set(scene):
+def test_true_mesh_lies_on_the_sdf_zero_set(scene, layout):
     spacing = 0.1
-    mesh = house_true_mesh(spacing)
+    mesh = house_true_mesh(spacing, layout)
     assert mesh.is_watertight
     d = np.abs(scene.sdf(mesh.vertices))
     assert np.median(d) < 1e-3 * spacing and d.max() < 0.5 * spacing, (np.median(d), d.max())
-    np.testing.assert_allclose(mesh.bounds, [[-8.0, -5.0, 0.0], [8.0, 5.0, 3.0]], atol=spacing)
-    assert 600.0 < mesh.area < 700.0, mesh.area
+    size = np.array(scene.layout.size_m)
+    np.testing.assert_allclose(mesh.bounds, [[-size[0] / 2, -size[1] / 2, 0.0], size * [0.5, 0.5, 1.0]], atol=spacing)
+    low, high = EXPECTED[layout][3]
+    assert low < mesh.area < high, mesh.area
     c, n = mesh.triangles_center, mesh.face_normals
     assert (scene.sdf(c + 1e-3 * n) > scene.sdf(c - 1e-3 * n)).mean() > 0.99
-    assert house_true_mesh(spacing) is not mesh and len(house_true_mesh(spacing).faces) == len(mesh.faces)
+    again = house_true_mesh(spacing, layout)
+    assert again is not mesh and len(again.faces) == len(mesh.faces)
 
 
 def test_marching_cubes_in_tiles_is_the_one_tile_mesh(monkeypatch):
@@ -179,16 +201,26 @@ def test_marching_cubes_in_tiles_is_the_one_tile_mesh(monkeypatch):
     assert tiled.area == pytest.approx(whole.area, rel=1e-6)
 
 
-def test_the_reversed_walk_goes_round_the_other_way_and_comes_back(scene):
-    walk = house_walk(seed=1, reverse=True)
+def test_the_reversed_walk_goes_round_the_other_way_and_comes_back(scene, layout):
+    walk = house_walk(seed=1, reverse=True, layout=layout)
     c = walk[:, :3, 3]
     rooms = [r for r in scene.room_of(c) if r]
-    assert [r for k, r in enumerate(rooms) if k == 0 or r != rooms[k - 1]] == ["living", "kitchen", "study",
-                                                                              "bedroom", "living"]
-    assert np.allclose(c[0], house_walk(seed=1)[0, :3, 3], atol=0.02)  # the same start
+    assert [r for k, r in enumerate(rooms) if k == 0 or r != rooms[k - 1]] == EXPECTED[layout][1]
+    assert np.allclose(c[0], house_walk(seed=1, layout=layout)[0, :3, 3], atol=0.02)  # the same start
     back = _return_frame(walk)
     assert back > 1500 and np.linalg.norm(c[back] - c[0]) < 0.05
     assert rotation_angle_deg(walk[back, :3, :3].T @ walk[0, :3, :3]) < 3.0
     assert scene.sdf(c).min() >= 0.3 and 1.2 <= c[:, 2].min() and c[:, 2].max() <= 1.6
     step_m = np.linalg.norm(np.diff(c, axis=0), axis=1)
-    assert 28.0 + REVISIT_M <= step_m.sum() <= 30.0 + REVISIT_M and step_m.max() * 30.0 < 0.8
+    loop_m = EXPECTED[layout][2]
+    assert loop_m - 1.0 + REVISIT_M <= step_m.sum() <= loop_m + 1.0 + REVISIT_M and step_m.max() * 30.0 < 0.8
+
+
+def test_a_layout_is_named_and_a_house_folder_says_which(tmp_path):
+    assert house_layout("hall") is LAYOUTS["hall"] and house_scene("hall").layout.name == "hall"
+    with pytest.raises(ValueError, match="unknown house layout 'attic'.*ring"):
+        house_layout("attic")
+    assert layout_of_folder(tmp_path) == "ring"  # a folder from before there were layouts
+    (tmp_path / HOUSE_INFO_FILE).write_text('{"layout": "hall", "seed": 2, "reverse": false, "frames": 1800}')
+    assert layout_of_folder(tmp_path) == "hall"
+    assert not np.allclose(house_walk(layout="hall")[0], house_walk()[0])

@@ -1,25 +1,36 @@
-"""The house: a building-size analytic scene (issue #22), four rooms joined by doorways.
+"""The house: building-size analytic scenes (issue #22), rooms joined by doorways, in two layouts.
 
 Scene axes as in `scene`: z up, floor z = 0, ceiling z = 3; the origin lies on the floor at the
-centre of the 16 x 10 m footprint (outer walls x = +-8, y = +-5). Interior walls are 12 cm thick
-Box solids from floor to ceiling with doorway gaps (0.95 m wide, 2.1 m high, a lintel Box above);
-furniture (boxes, cylinders, spheres) stands along the walls of every room, sunk 1 cm into the
-floor and 2 cm into its wall so that no thin gaps form. The SDF is RoomScene's (exact in free
-space), so `true_mesh` and `render` work as for the room. All lengths are metres.
+centre of the footprint. Interior walls are 12 cm thick Box solids from floor to ceiling with
+doorway gaps (0.95 m wide, 2.1 m high, a lintel Box above); furniture (boxes, cylinders, spheres)
+stands along the walls of every room, sunk 1 cm into the floor and 2 cm into its wall so that no
+thin gaps form. The SDF is RoomScene's (exact in free space), so `true_mesh` and `render` work as
+for the room. All lengths are metres. A HouseLayout holds one plan and its walk; LAYOUTS names them.
 
-Layout (free floor between inner wall faces):
+"ring" (the default), 16 x 10 m (outer walls x = +-8, y = +-5), free floor between inner wall faces:
     living  (SW) x -8.00..-1.56, y -5.00..0.44   6.44 x 5.44 m
     bedroom (NW) x -8.00..-1.56, y  0.56..5.00   6.44 x 4.44 m
     study   (NE) x -1.44..8.00, y -0.94..5.00   9.44 x 5.94 m
     kitchen (SE) x -1.44..8.00, y -5.00..-1.06  9.44 x 3.94 m
 Doorways (centre x, y): living-bedroom (-4.5, 0.5), bedroom-study (-1.5, 2.5),
 study-kitchen (4.5, -1.0), kitchen-living (-1.5, -3.0): the rooms form a ring.
+
+"hall", 16 x 9 m (x = +-8, y = +-4.5): three rooms side by side north of a 16 m hall.
+    dining  (NW) x -8.00..-2.56, y -1.44..4.50   5.44 x 5.94 m
+    lounge  (N)  x -2.44..2.44, y -1.44..4.50   4.88 x 5.94 m
+    office  (NE) x  2.56..8.00, y -1.44..4.50   5.44 x 5.94 m
+    hall    (S)  x -8.00..8.00, y -4.50..-1.56  16.00 x 2.94 m
+Doorways: hall-dining (-5.5, -1.5), dining-lounge (-2.5, 1.5), lounge-office (2.5, 1.5),
+office-hall (5.5, -1.5). The walk goes dining -> lounge -> office and back along the hall, whose
+far end lies beyond the 5 m depth limit for most of the 9 m walked along it.
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import Optional
+from pathlib import Path
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -92,13 +103,14 @@ def _box(name, lo, hi, colors, cell_m=0.1, rounding_m=0.0) -> Box:
     return Box(name, (lo + hi) / 2, (hi - lo) / 2, rounding_m=rounding_m, cell_m=cell_m, colors=colors)
 
 
-def wall_solids() -> list[Primitive]:
-    """The interior walls as Box pieces between doorways, and a lintel Box above each doorway;
-    they reach 5 cm into the outer walls, floor and ceiling."""
+def wall_solids(walls=None, doorways=None, height_m: float = 3.0) -> list[Primitive]:
+    """The interior walls (default the ring's WALLS and DOORWAYS) as Box pieces between doorways,
+    and a lintel Box above each doorway; they reach 5 cm into the outer walls, floor and ceiling."""
+    walls, doorways = (WALLS if walls is None else walls), (DOORWAYS if doorways is None else doorways)
     out: list[Primitive] = []
-    top = HOUSE_SIZE_M[2] + 0.05
-    for axis, at, (lo, hi), colors in WALLS:
-        gaps = sorted(d.centre_xy_m[1 - axis] for d in DOORWAYS
+    top = height_m + 0.05
+    for axis, at, (lo, hi), colors in walls:
+        gaps = sorted(d.centre_xy_m[1 - axis] for d in doorways
                       if d.normal_axis == axis and d.centre_xy_m[axis] == at)
         edges = [lo - 0.05] + [e for g in gaps for e in (g - DOOR_WIDTH_M / 2, g + DOOR_WIDTH_M / 2)] + [hi + 0.05]
         for a, b in zip(edges[0::2], edges[1::2]):
@@ -126,9 +138,9 @@ GREEN = ((50, 130, 60), (120, 190, 90))
 YELLOW = ((230, 200, 60), (200, 150, 40))
 
 
-def furniture() -> list[Primitive]:
-    """What stands along the walls of each room (living, bedroom, study, kitchen, in that order).
-    Every piece keeps at least 0.8 m from the walk's centre line (`house_walk`)."""
+def ring_furniture() -> list[Primitive]:
+    """What stands along the walls of each room of the ring (living, bedroom, study, kitchen, in
+    that order). Every piece keeps at least 0.8 m from the walk's centre line (`house_walk`)."""
     s = _SINK_M
     z0 = -0.01
     return [
@@ -178,42 +190,150 @@ def furniture() -> list[Primitive]:
     ]
 
 
-class HouseScene(RoomScene):
-    """RoomScene of the 16 x 10 x 3 m house: shell, `wall_solids()` and `furniture()`.
+HALL_SIZE_M = (16.0, 9.0, 3.0)
+HALL_ROOMS = (
+    HouseRoom("dining", (-8.0, -1.5 + WALL_HALF_M), (-2.5 - WALL_HALF_M, 4.5)),
+    HouseRoom("lounge", (-2.5 + WALL_HALF_M, -1.5 + WALL_HALF_M), (2.5 - WALL_HALF_M, 4.5)),
+    HouseRoom("office", (2.5 + WALL_HALF_M, -1.5 + WALL_HALF_M), (8.0, 4.5)),
+    HouseRoom("hall", (-8.0, -4.5), (8.0, -1.5 - WALL_HALF_M)),
+)
+HALL_DOORWAYS = (
+    Doorway(("hall", "dining"), (-5.5, -1.5), 1),
+    Doorway(("dining", "lounge"), (-2.5, 1.5), 0),
+    Doorway(("lounge", "office"), (2.5, 1.5), 0),
+    Doorway(("office", "hall"), (5.5, -1.5), 1),
+)
+HALL_WALLS = (
+    (1, -1.5, (-8.0, 8.0), ((200, 208, 220), (160, 170, 190))),
+    (0, -2.5, (-1.5, 4.5), ((220, 204, 180), (190, 168, 140))),
+    (0, 2.5, (-1.5, 4.5), ((204, 220, 196), (164, 190, 156))),
+)
+# Its walk: the dining room from its hall door, the lounge, the office, then west along the hall.
+HALL_WALK_XY_M = np.array([
+    (-5.5, 0.2), (-5.1, 1.2), (-3.5, 1.5), (-2.5, 1.5), (-1.5, 1.5), (-0.6, 2.3), (0.6, 2.3), (1.5, 1.5),
+    (2.5, 1.5), (3.5, 1.5), (4.9, 1.2), (5.5, 0.2), (5.5, -0.5), (5.5, -1.5), (5.5, -2.5), (4.5, -3.0),
+    (2.0, -3.0), (-1.0, -3.0), (-4.5, -3.0), (-5.5, -2.5), (-5.5, -1.5), (-5.5, -0.5),
+])
+HALL_LOOKS = ((1, 40.0, 0.9), (5, 45.0, 1.0), (10, -40.0, 0.9), (16, 35.0, 1.0), (18, -35.0, 0.9))
 
-    rooms: the HouseRoom floor rectangles (ROOMS); doorways: the Doorway gaps (DOORWAYS).
+
+def hall_furniture() -> list[Primitive]:
+    """What stands along the walls of each room of the hall layout (dining, lounge, office, hall, in
+    that order). Every piece keeps at least 0.8 m from the walk's centre line (`house_walk`)."""
+    s = _SINK_M
+    z0 = -0.01
+    return [
+        # dining (x -8..-2.56, y -1.44..4.5)
+        _box("dining_table", (-4.6, 2.8, z0), (-3.0, 3.8, 0.75), WOOD, cell_m=0.2),
+        Cylinder((-3.8, 2.55, 0.24), 0.2, 0.25, colors=FABRIC_RED),
+        _box("sideboard", (-8.0 - s, -1.2, z0), (-7.55, 0.8, 0.9), DARK_WOOD, cell_m=0.15),
+        Sphere((-7.78, 0.4, 0.9 + 0.15 - 0.01), 0.15, colors=YELLOW),
+        _box("cabinet", (-8.0 - s, 2.0, z0), (-7.6, 3.6, 1.9), WHITE, cell_m=0.25),
+        Cylinder((-7.45, 4.0, 0.29), 0.25, 0.30, colors=((170, 90, 60), (120, 60, 40))),
+        Sphere((-7.45, 4.0, 0.88), 0.32, colors=GREEN),
+        _box("bench", (-6.5, 4.05, z0), (-5.0, 4.5 + s, 0.45), FABRIC_BLUE, cell_m=0.12, rounding_m=0.04),
+        _box("shelf", (-2.95, 3.2, z0), (-2.56 + s, 4.4, 1.6), ((90, 60, 40), (200, 180, 140)), cell_m=0.2),
+        _box("chest", (-4.5, -1.44 - s, z0), (-3.2, -0.9, 0.7), WOOD, cell_m=0.15),
+        # lounge (x -2.44..2.44, y -1.44..4.5)
+        _box("sofa", (-1.2, 4.0, z0), (1.2, 4.5 + s, 0.45), FABRIC_RED, cell_m=0.15, rounding_m=0.04),
+        _box("tv_stand", (-1.0, -1.44 - s, z0), (1.0, -1.0, 0.5), DARK_WOOD, cell_m=0.15),
+        _box("tv", (-0.6, -1.3, 0.5), (0.6, -1.2, 1.2), GREY, cell_m=0.1),
+        _box("armchair", (-2.44 - s, 2.9, z0), (-1.6, 3.8, 0.8), FABRIC_BLUE, cell_m=0.12, rounding_m=0.06),
+        _box("armchair", (1.6, 2.9, z0), (2.44 + s, 3.8, 0.8), FABRIC_BLUE, cell_m=0.12, rounding_m=0.06),
+        Cylinder((2.0, -0.9, 0.34), 0.2, 0.35, colors=GREY),
+        Sphere((2.0, -0.9, 0.95), 0.3, colors=GREEN),
+        _box("bookcase", (-2.44 - s, -1.2, z0), (-2.06, 0.6, 1.9), ((90, 60, 40), (200, 180, 140)), cell_m=0.2),
+        _box("coffee_table", (-0.6, 0.0, z0), (0.6, 0.7, 0.42), WOOD, cell_m=0.15),
+        Sphere((0.0, 0.35, 0.42 + 0.12 - 0.01), 0.12, colors=((240, 140, 30), (200, 40, 40))),
+        # office (x 2.56..8, y -1.44..4.5)
+        _box("desk", (7.2, 1.5, z0), (8.0 + s, 3.1, 0.76), WOOD, cell_m=0.15),
+        _box("monitor", (7.75, 2.0, 0.75), (7.85, 2.6, 1.15), GREY, cell_m=0.1),
+        _box("bookcase", (3.0, 4.06, z0), (6.0, 4.5 + s, 2.0), DARK_WOOD, cell_m=0.25),
+        _box("filing_cabinet", (2.56 - s, -1.2, z0), (3.2, -0.3, 1.2), GREY, cell_m=0.2),
+        Cylinder((6.7, 2.3, 0.24), 0.22, 0.25, colors=FABRIC_RED),
+        Cylinder((7.5, -0.9, 0.34), 0.28, 0.35, colors=((170, 90, 60), (120, 60, 40))),
+        Sphere((7.5, -0.9, 1.0), 0.36, colors=GREEN),
+        _box("printer_table", (2.56 - s, 3.0, z0), (3.3, 3.9, 0.8), WHITE, cell_m=0.2),
+        Sphere((2.93, 3.45, 0.8 + 0.15 - 0.01), 0.15, colors=((40, 90, 200), (90, 200, 90))),
+        # hall (x -8..8, y -4.5..-1.56)
+        _box("shoe_cabinet", (-8.0 - s, -4.0, z0), (-7.6, -2.2, 1.0), WOOD, cell_m=0.15),
+        Cylinder((-7.0, -4.1, 0.29), 0.25, 0.30, colors=((200, 190, 150), (150, 130, 90))),
+        _box("bench", (-3.5, -4.5 - s, z0), (-1.5, -4.1, 0.45), DARK_WOOD, cell_m=0.15),
+        _box("console", (-1.0, -2.0, z0), (1.0, -1.56 + s, 0.85), WHITE, cell_m=0.2),
+        Sphere((0.0, -1.78, 0.85 + 0.12 - 0.01), 0.12, colors=YELLOW),
+        _box("cupboard", (1.5, -4.5 - s, z0), (3.5, -4.05, 1.9), ((200, 80, 60), (230, 210, 190)), cell_m=0.25),
+        _box("radiator", (-4.0, -1.8, 0.2), (-2.5, -1.56 + s, 0.8), WHITE, cell_m=0.1),
+        Cylinder((7.4, -4.0, 0.9), 0.03, 0.9, colors=GREY),
+        Sphere((7.4, -4.0, 1.85), 0.1, colors=FABRIC_BLUE),
+        Cylinder((6.5, -4.2, 0.29), 0.15, 0.30, colors=FABRIC_RED),
+    ]
+
+
+@dataclass(frozen=True, eq=False)
+class HouseLayout:
+    """One floor plan and its walk. size_m (3,) the outer box (x, y, z) metres, centred on x = y = 0;
+    rooms, doorways; walls: (normal axis, plane position, span (lo, hi), colours) per interior wall;
+    furniture: a function giving its solids; walk_xy_m (K, 2): the walk's closed centre line (the
+    first waypoint is the start); looks: (waypoint index, degrees to the left, width m of walk),
+    where the head turns aside to look into a room."""
+
+    name: str
+    size_m: tuple[float, float, float]
+    rooms: tuple[HouseRoom, ...]
+    doorways: tuple[Doorway, ...]
+    walls: tuple
+    furniture: Callable[[], list[Primitive]]
+    walk_xy_m: np.ndarray
+    looks: tuple
+
+
+class HouseScene(RoomScene):
+    """RoomScene of a HouseLayout (default the ring): shell, `wall_solids` and the layout's furniture.
+
+    layout: the HouseLayout; rooms: its HouseRoom floor rectangles by name; doorways: its Doorway gaps.
     """
 
-    def __init__(self):
-        super().__init__(objects=wall_solids() + furniture(), room_size_m=HOUSE_SIZE_M)
-        self.rooms = {r.name: r for r in ROOMS}
-        self.doorways = DOORWAYS
+    def __init__(self, layout: Optional["HouseLayout"] = None):
+        layout = LAYOUTS[DEFAULT_LAYOUT] if layout is None else layout
+        super().__init__(objects=wall_solids(layout.walls, layout.doorways, layout.size_m[2]) + layout.furniture(),
+                         room_size_m=layout.size_m)
+        self.layout = layout
+        self.rooms = {r.name: r for r in layout.rooms}
+        self.doorways = layout.doorways
 
     def room_of(self, points_m: np.ndarray) -> np.ndarray:
         """(...,) object array: the name of the room whose floor rectangle holds each point, or ''."""
         p = np.asarray(points_m, dtype=np.float64)
         out = np.full(p.shape[:-1], "", dtype=object)
-        for room in ROOMS:
+        for room in self.layout.rooms:
             out[room.contains(p)] = room.name
         return out
 
 
-@lru_cache(maxsize=1)
-def house_scene() -> HouseScene:
-    """The shared HouseScene (treat as read-only; its true meshes are cached per spacing)."""
-    return HouseScene()
+def house_layout(name: str) -> HouseLayout:
+    """The HouseLayout called name (a key of LAYOUTS); ValueError naming the choices otherwise."""
+    if name not in LAYOUTS:
+        raise ValueError(f"unknown house layout {name!r}; the layouts are {', '.join(LAYOUTS)}")
+    return LAYOUTS[name]
 
 
-def house_true_mesh(spacing_m: float = 0.01):
-    """The house's true surface (trimesh.Trimesh, scene frame, metres, 647 m^2): marching cubes of
-    the SDF at spacing_m, watertight, cached per spacing (a copy each call; RoomScene.true_mesh).
+@lru_cache(maxsize=None)
+def house_scene(layout: str = "ring") -> HouseScene:
+    """The shared HouseScene of a layout (treat as read-only; its true meshes are cached per spacing)."""
+    return HouseScene(house_layout(layout))
+
+
+def house_true_mesh(spacing_m: float = 0.01, layout: str = "ring"):
+    """A layout's true surface (trimesh.Trimesh, scene frame, metres; the ring's is 647 m^2):
+    marching cubes of the SDF at spacing_m, watertight, cached per spacing (a copy each call;
+    RoomScene.true_mesh). Figures below are the ring's.
 
     At 1 cm (13.1 M faces, 6.5 M vertices; 3-4 min of one core, 5.5 GB at the peak) vertices lie
     on the surface to 16 nm (median) and 26 um (99th percentile), up to 3.7 mm only along creases
     where solids meet: enough to score a 5.86 mm map (or score with |sdf| of the map's vertices,
     exact). 2 cm: 3.3 M faces, 31 s, 1.5 GB. 4 mm would be about 82 M faces and more memory than
     a 24 GB machine has."""
-    return house_scene().true_mesh(spacing_m)
+    return house_scene(layout).true_mesh(spacing_m)
 
 
 # The walk's centre line, a closed loop (x, y) through living -> bedroom -> study -> kitchen ->
@@ -235,14 +355,32 @@ REVISIT_M = 3.0
 PITCH_DEG = -10.0
 
 
-def walk_plan(reverse: bool = False) -> tuple[np.ndarray, tuple]:
-    """(waypoints (K, 2), looks) of the walk: WALK_XY_M and LOOKS, or the same loop the other way
-    round from the same start (living -> kitchen -> study -> bedroom -> living), each look at its
-    waypoint turned to the other side of the walk, so that it still looks into the same room."""
+RING = HouseLayout("ring", HOUSE_SIZE_M, ROOMS, DOORWAYS, WALLS, ring_furniture, WALK_XY_M, LOOKS)
+HALL = HouseLayout("hall", HALL_SIZE_M, HALL_ROOMS, HALL_DOORWAYS, HALL_WALLS, hall_furniture, HALL_WALK_XY_M,
+                   HALL_LOOKS)
+LAYOUTS = {layout.name: layout for layout in (RING, HALL)}
+DEFAULT_LAYOUT = "ring"
+# What tools/make_house.py writes beside a walk's frames: {"layout", "seed", "reverse", "frames"}.
+HOUSE_INFO_FILE = "house.json"
+
+
+def layout_of_folder(folder) -> str:
+    """The layout name a make_house.py folder was rendered from (its HOUSE_INFO_FILE), or the ring
+    for a folder without one (written before there were layouts)."""
+    info = Path(folder) / HOUSE_INFO_FILE
+    return json.loads(info.read_text())["layout"] if info.is_file() else DEFAULT_LAYOUT
+
+
+def walk_plan(reverse: bool = False, layout: str = "ring") -> tuple[np.ndarray, tuple]:
+    """(waypoints (K, 2), looks) of a layout's walk, or of the same loop the other way round from the
+    same start (the ring: living -> kitchen -> study -> bedroom -> living), each look at its waypoint
+    turned to the other side of the walk, so that it still looks into the same room."""
+    plan = house_layout(layout)
     if not reverse:
-        return WALK_XY_M, LOOKS
-    k = len(WALK_XY_M)
-    return np.vstack([WALK_XY_M[:1], WALK_XY_M[:0:-1]]), tuple(((k - i) % k, -deg, w) for i, deg, w in LOOKS)
+        return plan.walk_xy_m, plan.looks
+    k = len(plan.walk_xy_m)
+    return (np.vstack([plan.walk_xy_m[:1], plan.walk_xy_m[:0:-1]]),
+            tuple(((k - i) % k, -deg, w) for i, deg, w in plan.looks))
 
 
 def _centre_line(waypoints: np.ndarray, n_dense: int = 20000):
@@ -267,27 +405,27 @@ def _periodic_gap(s: np.ndarray, centre: float, length: float) -> np.ndarray:
 
 
 def house_walk(n_frames: int = 1800, fps: float = 30.0, seed: int = 0, revisit_m: float = REVISIT_M,
-               reverse: bool = False) -> np.ndarray:
+               reverse: bool = False, layout: str = "ring") -> np.ndarray:
     """(n_frames, 4, 4) float64 camera-to-world poses (scene frame; camera x right, y down, z
-    forward): one hand-held loop through every room of `house_scene()`, back to the start and on
-    along the way it began for revisit_m metres, seeing the first room again as it was first seen.
+    forward): one hand-held loop through every room of `house_scene(layout)`, back to the start and
+    on along the way it began for revisit_m metres, seeing the first room again as it was first seen.
 
-    The centre line (WALK_XY_M, 28.9 m) plus revisit_m (default 3 m) is walked in n_frames / fps
+    The ring's centre line (WALK_XY_M, 28.9 m; the hall's HALL_WALK_XY_M is 29.9 m) plus revisit_m (default 3 m) is walked in n_frames / fps
     seconds: at the defaults 0.53 m/s median, 0.74 m/s on straight stretches, 0.33 m/s through
     doorways and tight bends, at most 50 degrees/s of turn; the centre keeps 0.46 m from every solid
     (the doorway jambs). The camera looks along the walk, 10 degrees down (+-4), turning up to 55
     degrees aside at LOOKS to look into a room, its eye 1.40 m high (+-8 cm), with a mild
     `trajectory.hand_shake` (3 mm, 0.2 degrees, 0.8-2.5 Hz; seed picks it). reverse: the loop the
-    other way round (`walk_plan`).
+    other way round (`walk_plan`). layout: a key of LAYOUTS.
     """
     if int(n_frames) != n_frames or n_frames < 2:
         raise ValueError(f"n_frames must be an integer >= 2, got {n_frames!r}")
-    waypoints, looks = walk_plan(reverse)
+    waypoints, looks = walk_plan(reverse, layout)
     s, xy, heading, curvature, s_knots = _centre_line(waypoints)
     length = s[-1]
     if not 0.0 <= revisit_m < length:
         raise ValueError(f"revisit_m must be in [0, {length:.1f}) m, got {revisit_m!r}")
-    near_door = sum(np.exp(-(np.linalg.norm(xy - d.centre_xy_m, axis=1) / 0.8) ** 2) for d in DOORWAYS)
+    near_door = sum(np.exp(-(np.linalg.norm(xy - d.centre_xy_m, axis=1) / 0.8) ** 2) for d in house_layout(layout).doorways)
     slowness = 1.0 + 0.6 * np.minimum(near_door, 1.0) + 0.4 * np.minimum(curvature, 1.5)
     clock = np.concatenate([[0.0], np.cumsum((slowness[1:] + slowness[:-1]) / 2 * np.diff(s))])
     s2, clock2 = np.concatenate([s, s[1:] + length]), np.concatenate([clock, clock[1:] + clock[-1]])  # two laps
@@ -314,11 +452,12 @@ HOUSE_CLEAN = NoiseModel(axial=False, angle_term=False, lateral=False, quantize=
 
 def house_sequence(width: int = 640, height: int = 480, n_frames: int = 1800, seed: int = 0,
                    noise: Optional[NoiseModel] = HOUSE_NOISE, fps: float = 30.0,
-                   reverse: bool = False) -> SyntheticSequence:
-    """SyntheticSequence of `house_scene()` along `house_walk(n_frames, fps, seed, reverse=reverse)`, colour frames,
+                   reverse: bool = False, layout: str = "ring") -> SyntheticSequence:
+    """SyntheticSequence of `house_scene(layout)` along `house_walk(n_frames, fps, seed, reverse=reverse,
+    layout=layout)`, colour frames,
     depth float32 metres with 0 = invalid. noise: HOUSE_NOISE (Kinect-like, 0.4-5 m) by default;
     None gives exact depth, still invalid beyond 5 m (HOUSE_CLEAN). Default intrinsics
     (fx = fy = 525 * width / 640, centred principal point: TUM's default camera at 640x480)."""
     return SyntheticSequence(n_frames=n_frames, width=width, height=height, seed=seed, fps=fps,
-                             noise=HOUSE_CLEAN if noise is None else noise, scene=house_scene(),
-                             trajectory=house_walk(n_frames, fps, seed, reverse=reverse))
+                             noise=HOUSE_CLEAN if noise is None else noise, scene=house_scene(layout),
+                             trajectory=house_walk(n_frames, fps, seed, reverse=reverse, layout=layout))
