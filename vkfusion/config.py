@@ -207,6 +207,11 @@ class FusionConfig:
     icp_photometric: bool = True
     icp_photometric_weight_m: float = 0.05
     icp_max_intensity_difference: float = 0.2
+    # the photometric reference is an earlier frame's intensity, kept while the camera stays within
+    # both of these of it: fewer links in the chain of references, less drift (0 = the previous
+    # frame's every frame; docs/benchmarks.md, "A photometric reference that stays")
+    icp_photometric_reference_max_m: float = 0.5
+    icp_photometric_reference_max_deg: float = 20.0
     prediction_level: Optional[int] = None  # pyramid level of the tracking prediction; None = automatic, 0 = the paper
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
@@ -283,6 +288,8 @@ class FusionConfig:
         need(0 <= self.icp_degeneracy_ratio < 1 and 0 <= self.icp_weak_ratio < 1,
              "icp_degeneracy_ratio and icp_weak_ratio must be in [0, 1)")
         need(self.icp_photometric_weight_m > 0, "icp_photometric_weight_m must be positive")
+        need(self.icp_photometric_reference_max_m >= 0, "icp_photometric_reference_max_m must be >= 0")
+        need(self.icp_photometric_reference_max_deg >= 0, "icp_photometric_reference_max_deg must be >= 0")
         need(0 < self.icp_max_intensity_difference <= 1, "icp_max_intensity_difference must be in (0, 1]")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")

@@ -113,7 +113,9 @@ class KinectFusion:
                         downsample_max_spread_m=c.icp_downsample_max_spread_m, device=self.context,
                         noise_weights=c.icp_noise_weights, model_level=self._pred_level,
                         photometric=c.icp_photometric, photometric_weight_m=c.icp_photometric_weight_m,
-                        max_intensity_difference=c.icp_max_intensity_difference)
+                        max_intensity_difference=c.icp_max_intensity_difference,
+                        reference_max_m=c.icp_photometric_reference_max_m,
+                        reference_max_deg=c.icp_photometric_reference_max_deg)
         w, h = intrinsics.width, intrinsics.height
         self._stream = CommandStream(self.context)
         uses_color = c.color or c.icp_photometric
@@ -196,8 +198,8 @@ class KinectFusion:
         return [native.vertex_map(l) for l in range(levels)], [native.normal_map(l) for l in range(levels)]
 
     def _measure_frame(self, has_color: bool) -> dict[str, float]:
-        """Surface measurement, and the intensity of the photometric term (the previous frame's,
-        when it was tracked, kept as the reference at its pose)."""
+        """Surface measurement, and the intensity of the photometric term (ICP.record_intensity:
+        the previous frame's, when it was tracked, may become the reference at its pose)."""
         s, tracker = self._stream, self.tracker
         s.begin()
         self._measure.record(s, self._map_levels)
@@ -333,6 +335,7 @@ class KinectFusion:
                 self.on_refuse(done, len(corrected))
         if corrected and corrected[-1][0] == len(self.trajectory) - 1:
             self.tracker.correct(corrected[-1][1])
+        self._icp.forget_reference()
         return len(corrected), 1000.0 * (time.perf_counter() - start)
 
     @property

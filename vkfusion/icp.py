@@ -203,10 +203,14 @@ class ICP:
         live levels associate each pixel with the model pixel it falls in (p >> (model_level - l));
         coarser model levels are downsampled from it. A half-resolution prediction (1) costs a
         quarter of the raycast.
-    photometric: add the photometric term where `record_intensity` kept a reference intensity at
-        the model maps' pose and gave the live one; photometric_weight_m: the point-to-plane
-        residual (m) an intensity difference of 1 counts as; max_intensity_difference: larger
-        intensity residuals are left out.
+    photometric: add the photometric term where `record_intensity` kept a reference intensity and
+        gave the live one, and the model maps were predicted from the previous frame's pose (the
+        frame-to-model step; relocalisation and loop verification against other poses go without);
+        photometric_weight_m: the point-to-plane residual (m) an intensity difference of 1 counts
+        as; max_intensity_difference: larger intensity residuals are left out.
+    reference_max_m / reference_max_deg: the reference intensity is an earlier frame's, kept while
+        the previous frame's pose lies within both of its pose, replaced by the previous frame's
+        once it does not (0: the previous frame's every frame).
     """
 
     def __init__(self, intrinsics: Intrinsics, levels: int = _DEFAULTS.pyramid_levels,
@@ -221,7 +225,9 @@ class ICP:
                  device=None, use_subgroups: bool = True, noise_weights: bool = _DEFAULTS.icp_noise_weights,
                  model_level: int = 0, photometric: bool = _DEFAULTS.icp_photometric,
                  photometric_weight_m: float = _DEFAULTS.icp_photometric_weight_m,
-                 max_intensity_difference: float = _DEFAULTS.icp_max_intensity_difference) -> None:
+                 max_intensity_difference: float = _DEFAULTS.icp_max_intensity_difference,
+                 reference_max_m: float = _DEFAULTS.icp_photometric_reference_max_m,
+                 reference_max_deg: float = _DEFAULTS.icp_photometric_reference_max_deg) -> None:
         from . import _native
         from .engine import Buffer, CommandStream, default_context
 
@@ -258,12 +264,17 @@ class ICP:
         self.max_intensity_difference = check_positive("max_intensity_difference", max_intensity_difference)
         if self.max_intensity_difference > 1.0:
             raise ValueError(f"max_intensity_difference must be <= 1, got {max_intensity_difference!r}")
+        for name, limit in (("reference_max_m", reference_max_m), ("reference_max_deg", reference_max_deg)):
+            if not (limit >= 0.0 and np.isfinite(limit)):
+                raise ValueError(f"{name} must be finite and >= 0, got {limit!r}")
+        self.reference_max_m, self.reference_max_deg = float(reference_max_m), float(reference_max_deg)
         self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,
                                    self.noise_weights, self.model_level,
                                    self.photometric_weight_m if self.photometric else 0.0,
                                    self.max_intensity_difference)
         self._has_live_intensity = False
         self._T_reference: Optional[np.ndarray] = None  # pose of the reference intensity, None = none
+        self._T_previous: Optional[np.ndarray] = None  # the previous frame's pose, as record_intensity was given it
         self._stream = CommandStream(self.context, max_dispatches=32, max_stages=8)
         self._level_intr = [intrinsics.scaled(l) for l in range(self.levels)]
         self._sizes = [tuple(self._native.level_size(l)) for l in range(self.levels)]
@@ -380,20 +391,37 @@ class ICP:
         """Record the intensity maps of a new frame into `stream` (nothing without the photometric term).
 
         T_world_cam_previous: the pose of the frame whose intensity the live maps hold, or None
-            when there is none to keep (the previous frame was not tracked): with it, those maps
-            become the reference, seen from that pose. colour: a Buffer of the new frame's packed
-            RGBA8 colour (W x H uint32), or None when it has none (no photometric term this frame).
+            when there is none to keep (the previous frame was not tracked: the reference is
+            dropped). The reference stays while that pose lies within reference_max_m and
+            reference_max_deg of the reference's; otherwise the live maps become the reference,
+            seen from that pose. colour: a Buffer of the new frame's packed RGBA8 colour (W x H
+            uint32), or None when it has none (no photometric term this frame).
         """
         if not self.photometric:
             return
-        keep = self._has_live_intensity and T_world_cam_previous is not None
-        self._T_reference = check_rigid("T_world_cam_previous", T_world_cam_previous).copy() if keep else None
-        if keep:
-            self._native.record_reference(stream, [l for l, n in enumerate(self.iterations) if n > 0])
+        T_prev = None if T_world_cam_previous is None else check_rigid("T_world_cam_previous", T_world_cam_previous)
+        self._T_previous = None if T_prev is None else T_prev.copy()
+        if T_prev is None:
+            self._T_reference = None
+        elif self._T_reference is None or not self._near_reference(T_prev):
+            self._T_reference = T_prev.copy() if self._has_live_intensity else None
+            if self._has_live_intensity:
+                self._native.record_reference(stream, [l for l, n in enumerate(self.iterations) if n > 0])
         self._has_live_intensity = colour is not None
         if colour is not None:
             stream.barrier()
             self._native.record_intensity(stream, colour)
+
+    def _near_reference(self, T_world_cam: np.ndarray) -> bool:
+        from .tracking.health import rotation_angle_deg
+
+        T_ref = self._T_reference
+        return (float(np.linalg.norm(T_world_cam[:3, 3] - T_ref[:3, 3])) <= self.reference_max_m
+                and rotation_angle_deg(T_ref[:3, :3].T @ T_world_cam[:3, :3]) <= self.reference_max_deg)
+
+    def forget_reference(self) -> None:
+        """Drop the reference intensity (its pose belongs to a world that was corrected since)."""
+        self._T_reference = None
 
     def set_intensity(self, live_rgb: Optional[np.ndarray], reference_rgb: Optional[np.ndarray] = None,
                       T_world_cam_reference: Optional[np.ndarray] = None) -> None:
@@ -462,12 +490,13 @@ class ICP:
     # -- iterations -----------------------------------------------------------------------------------
 
     def _reduce(self, level: int, live_v, live_n, T_est, T_model, prefix, photometric: bool) -> NormalEquations:
+        T_ref = self._T_reference if photometric else T_model
         s = self._stream
         s.begin()
         if prefix is not None:
             prefix(s)
             s.barrier()
-        self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, self._level_intr[level].as_array(),
+        self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, T_ref, self._level_intr[level].as_array(),
                                    self.distance_threshold_m, self.angle_threshold_deg, photometric)
         s.submit()
         s.wait()
@@ -475,10 +504,11 @@ class ICP:
         return unpack_terms(self._native.read_result())
 
     def _photometric_with(self, T_model: np.ndarray) -> bool:
-        """The photometric term applies: a live intensity, and a reference seen from T_model."""
-        T_ref = self._T_reference
-        return (self.photometric and self._has_live_intensity and T_ref is not None
-                and np.allclose(T_ref, T_model, rtol=0.0, atol=1e-9))
+        """The photometric term applies: a live intensity, a reference, and model maps predicted
+        from the previous frame's pose."""
+        T_prev = self._T_previous
+        return (self.photometric and self._has_live_intensity and self._T_reference is not None
+                and T_prev is not None and np.allclose(T_prev, T_model, rtol=0.0, atol=1e-9))
 
     def _run(self, live_v, live_n, T_init, T_model, prefix) -> IcpResult:
         self._gpu_ms = 0.0

@@ -24,11 +24,13 @@ std::array<double, 16> pose_of(const Pose& T, const char* name) {
     return out;
 }
 
-IcpParams params_of(const Pose& T_est, const Pose& T_model, const std::array<float, 4>& intrinsics,
-                    float distance_threshold_m, float angle_threshold_deg, bool photometric) {
+IcpParams params_of(const Pose& T_est, const Pose& T_model, const Pose& T_reference,
+                    const std::array<float, 4>& intrinsics, float distance_threshold_m, float angle_threshold_deg,
+                    bool photometric) {
     IcpParams p;
     p.T_world_cam_est = pose_of(T_est, "T_world_cam_est");
     p.T_world_cam_model = pose_of(T_model, "T_world_cam_model");
+    p.T_world_cam_reference = pose_of(T_reference, "T_world_cam_reference");
     p.intrinsics = intrinsics;
     p.distance_threshold_m = distance_threshold_m;
     p.angle_threshold_deg = angle_threshold_deg;
@@ -55,13 +57,15 @@ void register_icp(py::module_& m) {
         .def(
             "record_reduce",
             [](Icp& icp, CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
-               const Pose& T_est, const Pose& T_model, const std::array<float, 4>& intrinsics, float distance_m,
-               float angle_deg, bool photometric) {
+               const Pose& T_est, const Pose& T_model, const Pose& T_reference, const std::array<float, 4>& intrinsics,
+               float distance_m, float angle_deg, bool photometric) {
                 icp.record_reduce(stream, level, live_vertex, live_normal,
-                                  params_of(T_est, T_model, intrinsics, distance_m, angle_deg, photometric));
+                                  params_of(T_est, T_model, T_reference, intrinsics, distance_m, angle_deg,
+                                            photometric));
             },
             py::arg("stream"), py::arg("level"), py::arg("live_vertex"), py::arg("live_normal"),
-            py::arg("T_world_cam_est"), py::arg("T_world_cam_model"), py::arg("intrinsics"),
+            py::arg("T_world_cam_est"), py::arg("T_world_cam_model"), py::arg("T_world_cam_reference"),
+            py::arg("intrinsics"),
             py::arg("distance_threshold_m"), py::arg("angle_threshold_deg"), py::arg("photometric"))
         .def("read_result",
              [](const Icp& icp) {

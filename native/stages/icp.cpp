@@ -131,6 +131,7 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
                                         "icp partial sums");
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
     no_intensity_ = std::make_shared<Buffer>(context_, kVec4Bytes, MemoryKind::Device, "icp no intensity");
+    reference_pose_ = std::make_shared<Buffer>(context_, 3 * kVec4Bytes, MemoryKind::Upload, "icp reference pose");
     if (photometric) {
         intensity_convert_ = load_kernel(context_, "icp_intensity_convert", sizeof(CountPush));
         intensity_downsample_ = load_kernel(context_, "icp_intensity_downsample", sizeof(SizePush));
@@ -194,10 +195,15 @@ void Icp::record_reduce(CommandStream& stream, uint32_t level, const Buffer& liv
     const Kernel& kernel = params.photometric ? *reduce_photometric_[model - level] : *reduce_[model - level];
     const Buffer* live_i = params.photometric ? live_intensity_[level].get() : no_intensity_.get();
     const Buffer* reference = params.photometric ? reference_[level].get() : no_intensity_.get();
+    if (params.photometric) {
+        float rows[12];
+        rows_3x4(rigid_inverse(params.T_world_cam_reference), rows);
+        reference_pose_->upload(rows, sizeof(rows));
+    }
     stream.begin_stage("icp");
     stream.dispatch(kernel,
                     {&live_vertex, &live_normal, model_vertex_[model].get(), model_normal_[model].get(), partial_.get(),
-                     live_i, reference},
+                     live_i, reference, reference_pose_.get()},
                     &push, sizeof(push), final_push.groups);
     stream.barrier();
     stream.dispatch(*reduce_final_, {partial_.get(), result_.get()}, &final_push, sizeof(final_push), 1);

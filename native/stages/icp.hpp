@@ -40,6 +40,7 @@ uint32_t reduce_groups(uint64_t pixels);
 struct IcpParams {
     std::array<double, 16> T_world_cam_est{};    // current estimate of the live camera pose
     std::array<double, 16> T_world_cam_model{};  // pose the model maps were rendered from
+    std::array<double, 16> T_world_cam_reference{};  // pose the reference intensity was seen from (photometric)
     std::array<float, 4> intrinsics{};           // fx, fy, cx, cy of the level (pixels)
     float distance_threshold_m = 0.0f;           // > 0
     float angle_threshold_deg = 0.0f;            // in (0, 180]
@@ -85,6 +86,8 @@ public:
     void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
                               std::shared_ptr<Buffer> model_normal, float max_spread_m);
     // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
+    // With params.photometric it writes T_world_cam_reference into a host-visible buffer the
+    // kernel reads: no reduction recorded earlier may still be in flight.
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);
     std::array<float, kIcpTerms> read_result() const;
@@ -123,6 +126,7 @@ private:
     std::vector<std::shared_ptr<Buffer>> live_intensity_;  // per level (float); empty without the term
     std::vector<std::shared_ptr<Buffer>> reference_;       // per level (vec4)
     std::shared_ptr<Buffer> no_intensity_;  // bound for the unused intensity bindings without the term
+    std::shared_ptr<Buffer> reference_pose_;  // rows of T_world_cam_reference^-1 (3 vec4, host-visible)
     std::shared_ptr<Kernel> reduce_final_;
     std::shared_ptr<Kernel> downsample_;
     std::shared_ptr<Kernel> transform_;

@@ -14,15 +14,16 @@
 // camera centre in world (-R^T t of world_to_model). The host solves (J^T J) x = -(J^T r).
 //
 // Photometric term (ICP_PHOTOMETRIC, constant_id 2): an inlier whose world point projects into the
-// model camera at pixel coordinates q inside the reference map (bilinear support in the image)
-// adds r_I = I_ref(q) - I_live(i) with J_I = [((v_w - c) x a)^T, a^T],
-// a = R_model^T (J_pi(p)^T grad I_ref(q)), p the point in the model camera and J_pi the 2x3
+// reference camera (binding 7, world_to_reference) at pixel coordinates q inside the reference map
+// (bilinear support in the image) adds r_I = I_ref(q) - I_live(i) with J_I = [((v_w - c) x a)^T, a^T],
+// a = R_ref^T (J_pi(p)^T grad I_ref(q)), p the point in the reference camera and J_pi the 2x3
 // Jacobian of the projection: the same form as the point-to-plane term with a for n. Both terms
 // share the sums, r_I weighted by ICP_PHOTOMETRIC_WEIGHT^2 (constant_id 3, metres of
 // point-to-plane residual per unit intensity), and pixels with |r_I| above ICP_MAX_INTENSITY_DIFF
 // (constant_id 4) are left out (occlusion, specular highlights, exposure change). The reference
-// map is the previous frame's intensity seen from T_model (icp_intensity_gradient.comp), the live
-// intensity this frame's, both at the live level's size.
+// map is an earlier frame's intensity (icp_intensity_gradient.comp) seen from T_reference, which
+// may differ from T_model (vkfusion.icp keeps a reference while the camera stays near it); the
+// live intensity is this frame's, both at the live level's size.
 #ifndef VKF_ICP_TERMS_GLSL
 #define VKF_ICP_TERMS_GLSL
 
@@ -41,6 +42,7 @@ layout(std430, binding = 3) readonly buffer ModelNormal { vec4 model_normal[]; }
 layout(std430, binding = 4) writeonly buffer Partial { float partial[]; };
 layout(std430, binding = 5) readonly buffer LiveIntensity { float live_intensity[]; };
 layout(std430, binding = 6) readonly buffer ReferenceIntensity { vec4 reference_intensity[]; };
+layout(std430, binding = 7) readonly buffer ReferencePose { vec4 world_to_reference[3]; };  // rows of T_ref^-1
 
 layout(push_constant) uniform Push {
     vec4 cam_to_world[3];    // rows of T_est (live camera -> world)
@@ -137,7 +139,7 @@ void add_term(inout Sums s, vec3 jr, vec3 a, float r, float w) {
 
 // The photometric term of live pixel i (world point v_w, a point-to-plane inlier when ok).
 void add_photometric(inout Sums s, uint i, vec3 v_w, vec3 centre, bool ok) {
-    vec3 p = affine(pc.world_to_model, v_w);
+    vec3 p = affine(world_to_reference, v_w);
     vec2 q = project(pc.intr, p);
     vec2 q0 = floor(q);
     bool inside = ok && p.z > 0.0 && q0.x >= 0.0 && q0.y >= 0.0 && q0.x + 1.0 < float(pc.size.x) &&
@@ -152,7 +154,7 @@ void add_photometric(inout Sums s, uint i, vec3 v_w, vec3 centre, bool ok) {
     float z = use ? p.z : 1.0;
     vec3 jp = vec3(pc.intr.x * ref.y / z, pc.intr.y * ref.z / z,
                    -(pc.intr.x * ref.y * p.x + pc.intr.y * ref.z * p.y) / (z * z));
-    vec3 a = use ? linear_transposed(pc.world_to_model, jp) : vec3(0.0);
+    vec3 a = use ? linear_transposed(world_to_reference, jp) : vec3(0.0);
     r = use ? r : 0.0;
     add_term(s, cross(v_w - centre, a), a, r, ICP_PHOTOMETRIC_WEIGHT * ICP_PHOTOMETRIC_WEIGHT);
     s.photometric_r2_count += vec2(r * r, use ? 1.0 : 0.0);

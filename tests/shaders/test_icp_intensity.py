@@ -95,7 +95,7 @@ def test_intensity_needs_the_photometric_term(ctx):
         icp.record_intensity(stream, Buffer(ctx, 256))
     with pytest.raises(ValueError, match="needs photometric_weight_m > 0"):
         icp.record_model_pyramid(stream, Buffer(ctx, 1024), Buffer(ctx, 1024), 0.05)
-        icp.record_reduce(stream, 0, Buffer(ctx, 1024), Buffer(ctx, 1024), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1,
+        icp.record_reduce(stream, 0, Buffer(ctx, 1024), Buffer(ctx, 1024), np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1,
                           20.0, True)
     stream.submit()
     stream.wait()

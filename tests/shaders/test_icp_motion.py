@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vkfusion.camera import Intrinsics
-from vkfusion.engine import Buffer
+from vkfusion.engine import Buffer, CommandStream
 from vkfusion.icp import ICP, pack_map
 from vkfusion.se3 import exp_so3
 
@@ -260,3 +260,60 @@ def test_track_640x480_recovers_motion(ctx):
     result = icp.track(*live, *model, A, A)
     dt, dr = pose_error(result.T_world_cam, B)
     assert result.iterations == 19 and dt <= 1e-3 and dr <= 0.1  # 1 mm / 0.1 degree
+
+
+def _record(icp, ctx, rgb, T_previous):
+    """record_intensity of one frame's colour (H, W, 3) uint8, as fusion does each frame."""
+    from vkfusion.voxel_grid import pack_colors
+
+    h, w = rgb.shape[:2]
+    buf = Buffer(ctx, w * h * 4, "upload", "test colour")
+    buf.upload(pack_colors(rgb))
+    stream = CommandStream(ctx)
+    stream.begin()
+    icp.record_intensity(stream, buf, T_previous)
+    stream.submit()
+    stream.wait()
+
+
+def test_the_reference_stays_while_the_camera_is_near_it_and_is_replaced_once_not(ctx):
+    """With reference_max_m 5 cm and reference_max_deg 5: the first tracked frame's intensity is the
+    reference; a frame 1 cm on keeps it, one 6 cm from it takes the previous frame's; an untracked
+    frame drops it. With 0 the previous frame's is the reference every frame."""
+    intr = intrinsics(32)
+    grey = np.full((intr.height, intr.width, 3), 128, np.uint8)
+    A1, A6 = A @ pose((0.0, 0.0, 0.0), (0.01, 0.0, 0.0)), A @ pose((0.0, 0.0, 0.0), (0.06, 0.0, 0.0))
+    icp = ICP(intr, device=ctx, photometric=True, reference_max_m=0.05, reference_max_deg=5.0)
+    every = ICP(intr, device=ctx, photometric=True, reference_max_m=0.0, reference_max_deg=0.0)
+    steps = ((None, None, None), (A, A, A), (A1, A, A1), (A6, A6, A6), (None, None, None))
+    for T_previous, kept, kept_every in steps:
+        for k, expected in ((icp, kept), (every, kept_every)):
+            _record(k, ctx, grey, T_previous)
+            if expected is None:
+                assert k.T_world_cam_reference is None
+            else:
+                np.testing.assert_array_equal(k.T_world_cam_reference, expected)
+    with pytest.raises(ValueError, match="reference_max_m"):
+        ICP(intr, device=ctx, photometric=True, reference_max_m=-0.1)
+
+
+def test_a_reference_from_an_earlier_pose_fixes_what_the_plane_leaves_free(ctx):
+    """The textured wall with its reference seen from A, the model predicted from A1 (the previous
+    frame, 2 cm and a degree on, within reach of the reference) and the live frame at B: the
+    photometric term projects into A's camera and recovers B to 1 mm and 0.1 degree."""
+    intr = intrinsics(320)
+    icp = ICP(intr, device=ctx, photometric=True, reference_max_m=0.1, reference_max_deg=10.0)
+    A1 = A @ pose((0.5, 0.5, 0.0), (0.02, 0.0, 0.0))
+    B = A1 @ pose((1.0, 0.5, 0.0), (0.01, 0.0, 0.01))
+    reference_v, _ = render(intr, A, planes=WALL, sphere=None)
+    model_v, model_n = render(intr, A1, planes=WALL, sphere=None)
+    live_world_v, live_world_n = render(intr, B, planes=WALL, sphere=None)
+    _record(icp, ctx, wall_texture(reference_v), None)
+    _record(icp, ctx, wall_texture(model_v), A)
+    _record(icp, ctx, wall_texture(live_world_v), A1)
+    np.testing.assert_array_equal(icp.T_world_cam_reference, A)
+    result = icp.track_arrays(*to_camera(live_world_v, live_world_n, B), model_v, model_n, A1, A1)
+    assert result.photometric_pixels > 0.8 * result.inliers
+    dt, dr = pose_error(result.T_world_cam, B)
+    assert dt <= 1e-3 and dr <= 0.1, (dt, dr)
+    assert not result.degenerate, result.weak_directions

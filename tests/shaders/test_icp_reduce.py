@@ -84,10 +84,10 @@ def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5, model_shift=0):
 
 
 def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True, model_shift=0,
-               intensity=None, weight_m=0.0, max_difference=0.0):
+               intensity=None, weight_m=0.0, max_difference=0.0, T_reference=None):
     """One level-0 reduction on the GPU (model maps `model_shift` levels coarser; intensity: (live
-    (H, W), reference (H, W, 4)) for the photometric term); returns the 32 result floats (as
-    float64) and the stream."""
+    (H, W), reference (H, W, 4)) for the photometric term, the reference seen from T_reference,
+    default T_model); returns the 32 result floats (as float64) and the stream."""
     h, w = maps[0].shape[:2]
     icp = _native.Icp(ctx, w, h, model_shift + 1, use_subgroups, noise_weights, model_shift, weight_m,
                       max_difference)
@@ -103,7 +103,8 @@ def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weight
     stream = CommandStream(ctx)
     stream.begin()
     icp.record_model_pyramid(stream, bufs[2], bufs[3], SPREAD_M)
-    icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, intr, 0.1, 20.0, intensity is not None)
+    icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, T_model if T_reference is None else T_reference,
+                      intr, 0.1, 20.0, intensity is not None)
     stream.submit()
     stream.wait()
     return icp.read_result().astype(np.float64), stream
@@ -192,10 +193,46 @@ def test_reduce_with_photometric_term_matches_reference(ctx, size, use_subgroups
         assert np.all(plain[30:] == 0.0)
 
 
-def test_photometric_jacobian_is_the_derivative_of_the_residual():
+def _moved(T: np.ndarray, seed: int) -> np.ndarray:
+    """T moved by a few centimetres and degrees: a reference seen from a frame a few steps back."""
+    from vkfusion.se3 import exp_so3
+
+    rng = np.random.default_rng(seed)
+    step = np.eye(4)
+    step[:3, :3], step[:3, 3] = exp_so3(rng.uniform(-0.035, 0.035, 3)), rng.uniform(-0.03, 0.03, 3)
+    return T @ step
+
+
+@pytest.mark.parametrize("size", PHOTOMETRIC_SIZES, ids=[f"{w}x{h}" for w, h in PHOTOMETRIC_SIZES])
+def test_reduce_with_a_reference_seen_from_elsewhere_matches_reference(ctx, size):
+    """The reference intensity seen from T_reference, not the model's pose: the GPU projects into that
+    camera as the numpy reference does (tolerances as above); with T_model in its place the sums differ."""
+    w, h = size
+    maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h + 9)
+    T_ref = _moved(T_model, seed=w + h)
+    intensity = random_intensity(maps, T_est, T_ref, intr, 0.2, seed=w * h)
+    gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr, intensity=intensity, weight_m=0.05, max_difference=0.2,
+                        T_reference=T_ref)
+    ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, live_intensity=intensity[0], reference=intensity[1],
+                     photometric_weight_m=0.05, max_intensity_difference=0.2, T_world_cam_reference=T_ref)
+    assert gpu[29] == ref[29] and gpu[28] == ref[28] and gpu[31] == ref[31]
+    if ref[31] == 0:
+        assert gpu[30] == 0.0
+        return
+    assert _rel(gpu[:21], ref[:21]) <= 1e-4 and _rel(gpu[21:27], ref[21:27]) <= 1e-4
+    assert _rel(gpu[30:31], ref[30:31]) <= 1e-4
+    if w * h >= 160 * 120:
+        at_model = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, live_intensity=intensity[0],
+                              reference=intensity[1], photometric_weight_m=0.05, max_intensity_difference=0.2)
+        assert _rel(at_model[21:27], ref[21:27]) > 0.01
+
+
+@pytest.mark.parametrize("elsewhere", [False, True], ids=["at-model", "reference-elsewhere"])
+def test_photometric_jacobian_is_the_derivative_of_the_residual(elsewhere):
     """J_I of the reference against central differences of r_I over the increment
-    T = Tr(c) exp(x) Tr(-c) T_est, on an intensity ramp, where the bilinear image and its central
-    differences are exact (to 1e-4 relative of the largest: the projection is smooth at the 1e-5 step)."""
+    T = Tr(c) exp(x) Tr(-c) T_est (c the model camera's centre; the reference seen from there or
+    from elsewhere), on an intensity ramp, where the bilinear image and its central differences are
+    exact (to 1e-4 relative of the largest: the projection is smooth at the 1e-5 step)."""
     from vkfusion.icp import apply_increment
     from vkfusion.reference.icp import photometric_terms
 
@@ -205,10 +242,11 @@ def test_photometric_jacobian_is_the_derivative_of_the_residual():
     live = np.full((17, 33), 0.4, np.float32)
     vc = maps[0].reshape(-1, 4).astype(np.float64)[:, :3]
     c = T_model[:3, 3]
+    T_ref = _moved(T_model, seed=3) if elsewhere else T_model
 
     def residuals(T):
         v_w = vc @ T[:3, :3].T + T[:3, 3]
-        return photometric_terms(v_w, np.ones(len(v_w), bool), live, reference, T_model, intr, 1.0)
+        return photometric_terms(v_w, np.ones(len(v_w), bool), live, reference, T_ref, intr, 1.0, centre=c)
 
     use, _, J = residuals(T_est)
     for k in range(6):
@@ -325,13 +363,13 @@ def test_reduce_rejects_small_buffers(ctx):
     stream = CommandStream(ctx)
     stream.begin()
     with pytest.raises(RuntimeError, match="before record_model_pyramid"):
-        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     with pytest.raises(ValueError, match="needs 1024"):
         icp.record_model_pyramid(stream, small, good, SPREAD_M)
     icp.record_model_pyramid(stream, good, good, SPREAD_M)
     with pytest.raises(ValueError, match="live vertex"):
-        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     with pytest.raises(ValueError, match="out of range"):
-        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
     stream.submit()
     stream.wait()

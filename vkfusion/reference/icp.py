@@ -80,20 +80,23 @@ def noise_weight(p_cam: np.ndarray, n_cam: np.ndarray) -> np.ndarray:
     return 0.001884**2 / np.maximum(var, 1e-12)
 
 
-def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_model, intrinsics,
-                      max_intensity_difference):
+def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_reference, intrinsics,
+                      max_intensity_difference, centre=None):
     """The photometric term of the inliers (shaders/include/icp_terms.glsl): (use (N,) bool,
     r_I (M,), J_I (M, 6)) for the M used pixels, float64.
 
     v_w: (N, 3) live points in world; inlier: (N,) point-to-plane inliers; live_intensity: (H, W)
     intensity of the live level; reference: (H, W, 4) (I, dI/du, dI/dv, 1) of the same size
-    (icp_intensity_gradient), seen from T_world_cam_model. A used pixel projects into the model camera
-    at q with floor(q) in [0, W - 2] x [0, H - 2]; r_I = bilinear I_ref(q) - I_live and
-    |r_I| <= max_intensity_difference. J_I = [(v_w - c) x a, a], a = R_model^T J_pi(p)^T grad I_ref(q).
+    (icp_intensity_gradient), seen from T_world_cam_reference. A used pixel projects into the
+    reference camera at q with floor(q) in [0, W - 2] x [0, H - 2]; r_I = bilinear I_ref(q) - I_live
+    and |r_I| <= max_intensity_difference. J_I = [(v_w - c) x a, a], a = R_ref^T J_pi(p)^T grad I_ref(q),
+    c = centre (3,) world: the model camera's centre the rotation is taken about (default the
+    reference camera's).
     """
     h, w = live_intensity.shape
-    T_model = np.asarray(T_world_cam_model, np.float64)
-    p = (v_w - T_model[:3, 3]) @ T_model[:3, :3]
+    T_ref = np.asarray(T_world_cam_reference, np.float64)
+    c = T_ref[:3, 3] if centre is None else np.asarray(centre, np.float64)
+    p = (v_w - T_ref[:3, 3]) @ T_ref[:3, :3]
     fx, fy, cx, cy = (float(x) for x in intrinsics)
     with np.errstate(divide="ignore", invalid="ignore"):
         qx, qy = fx * p[:, 0] / p[:, 2] + cx, fy * p[:, 1] / p[:, 2] + cy
@@ -112,15 +115,15 @@ def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_model,
     r, sample, pu = r[keep], sample[keep], p[use]
     gu, gv, z = sample[:, 1], sample[:, 2], pu[:, 2]
     jp = np.stack([fx * gu / z, fy * gv / z, -(fx * gu * pu[:, 0] + fy * gv * pu[:, 1]) / z**2], axis=1)
-    a = jp @ T_model[:3, :3].T
-    J = np.concatenate([np.cross(v_w[use] - T_model[:3, 3], a), a], axis=1)
+    a = jp @ T_ref[:3, :3].T
+    J = np.concatenate([np.cross(v_w[use] - c, a), a], axis=1)
     return use, r, J
 
 
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
                intrinsics, distance_threshold_m, angle_threshold_deg, noise_weights=True,
                model_shift=0, live_intensity=None, reference=None, photometric_weight_m=0.0,
-               max_intensity_difference=1.0) -> np.ndarray:
+               max_intensity_difference=1.0, T_world_cam_reference=None) -> np.ndarray:
     """The 32 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
     (unweighted), inliers, valid live, sum r_I^2, photometric pixels.
 
@@ -128,8 +131,8 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     coarser (see associate); poses (4, 4); intrinsics (fx, fy, cx, cy) of the live level. r = n_model . (v_w - v_model), J = [((v_w - c) x n_model), n_model]
     with c the model camera centre (world); W = noise_weight(live camera point, model normal in the
     live camera frame) or 1 without noise_weights. With live_intensity and reference (see
-    photometric_terms) the photometric term adds photometric_weight_m^2 J_I^T J_I and
-    photometric_weight_m^2 J_I^T r_I.
+    photometric_terms; seen from T_world_cam_reference, default T_world_cam_model) the photometric
+    term adds photometric_weight_m^2 J_I^T J_I and photometric_weight_m^2 J_I^T r_I.
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
@@ -144,8 +147,9 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     A, b = J.T @ (w[:, None] * J), J.T @ (w * r)
     if live_intensity is not None:
         v_all = _apply(T_world_cam_est, np.asarray(live_vertex, np.float64).reshape(-1, 4)[:, :3], 1.0)
-        _, r_i, J_i = photometric_terms(v_all, ok, live_intensity, reference, T_world_cam_model, intrinsics,
-                                        max_intensity_difference)
+        T_ref = T_world_cam_model if T_world_cam_reference is None else T_world_cam_reference
+        _, r_i, J_i = photometric_terms(v_all, ok, live_intensity, reference, T_ref, intrinsics,
+                                        max_intensity_difference, centre=c)
         A = A + photometric_weight_m**2 * (J_i.T @ J_i)
         b = b + photometric_weight_m**2 * (J_i.T @ r_i)
         out[30], out[31] = r_i @ r_i, len(r_i)
