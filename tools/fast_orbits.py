@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 python tools/fast_orbits.py [--seeds 1,2,3] [--frames 300]
         [--path orbit|wall|corridor] [--map sparse|dense] [--radius M] [--step-deg D]
-        [--width 640 --height 480]
+        [--width 640 --height 480] [--config FILE]
 
 Each seed renders `vkfusion.synthetic.trajectory.fast_orbit` (a 2 m circle about a 5 x 5 x 3 m
 room's centre at 0.85-1.0 degrees, 3.0-3.8 cm, per frame; start, radius and a bob of eye and
@@ -11,6 +11,9 @@ seen beyond 83 degrees from their normal mostly dropped and depth measured to 6 
 FusionConfig defaults but depth up to 5 m (--map as `vkfusion run --map`), and prints per seed:
 the step per frame, lost frames, ATE RMSE, the lowest inlier ratio and fps. The issue's bar: no
 lost frame and ATE <= 0.5 cm on every seed.
+
+--config FILE takes FusionConfig fields from a TOML file (as `vkfusion run --config`; --map and
+the 5 m depth range still apply), to compare a setting with the defaults on the same orbits.
 
 --path wall walks the same room with furniture against its walls (`scene.wall_room_scene`) at
 1 m/s on a circle 0.8 m from the walls, facing them (`trajectory.wall_walk`; --radius and
@@ -40,8 +43,11 @@ def run_seed(seed: int, args) -> dict:
     else:
         poses, room = trajectory.corridor_walk(args.frames, seed=seed), scene.corridor_scene()
     seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed, scene=room)
-    config = FusionConfig(map=args.map, depth_max_m=5.0, **({"volume_size_m": (5.0, 5.0, 5.0)}
-                                                             if args.map == "dense" else {}))
+    from vkfusion.config_file import load_config
+
+    fields = load_config(args.config) if args.config else {}
+    fields.update(map=args.map, depth_max_m=5.0, **({"volume_size_m": (5.0, 5.0, 5.0)} if args.map == "dense" else {}))
+    config = FusionConfig(**fields)
     fusion = KinectFusion(seq.intrinsics, config)
     results, gt, elapsed = [], [], 0.0
     for frame in seq:
@@ -70,6 +76,7 @@ def main() -> int:
     ap.add_argument("--step-deg", type=float, default=1.0, help="degrees per frame before the seed's 0.85-1.0 x")
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--config", default=None, help="FusionConfig fields from a TOML file (default: the defaults)")
     args = ap.parse_args()
     reports = [run_seed(int(s), args) for s in args.seeds.split(",")]
     for r in reports:

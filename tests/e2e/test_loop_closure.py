@@ -4,8 +4,9 @@ GTSAM and the map is re-fused at the corrected poses.
 
 The drift is made, not hoped for: the synthetic room tracks to a millimetre, so every tracked pose
 is turned by DRIFT_DEG about the camera's vertical axis after ICP (as a miscalibrated sensor turns
-it), and tracking is frame-to-frame, which keeps that turn (frame-to-model pulls it back to the
-map): 18 degrees over the circle, about 60 cm at its end. Each sequence is rendered once per session.
+it), and tracking is frame-to-frame with the previous frame as the photometric reference, which
+keep that turn (frame-to-model, or a reference kept for longer, pulls it back): 18 degrees over the
+circle, about 60 cm at its end. Each sequence is rendered once per session.
 """
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ from vkfusion.synthetic.trajectory import fast_orbit
 pytestmark = pytest.mark.e2e
 
 FRAMES, STEP_DEG, DRIFT_DEG = 200, 2.0, 0.1  # 180 frames are the circle, 20 go round again
-CONFIG = FusionConfig(depth_max_m=5.0, voxel_size_m=0.02, tracking="frame")
+CONFIG = FusionConfig(depth_max_m=5.0, voxel_size_m=0.02, tracking="frame", icp_photometric_reference_max_m=0.0,
+                      icp_photometric_reference_max_deg=0.0)
 
 
 @lru_cache(maxsize=None)
