@@ -25,6 +25,7 @@ from .checks import check_positive
 from .config import FusionConfig
 from .se3 import check_rigid, exp_so3, orthonormalize
 from .tracking.degeneracy import ConstrainedSolve, solve_constrained
+from .tracking.health import rotation_angle_deg
 
 UPPER = np.triu_indices(6)
 ICP_TERMS = 32
@@ -413,8 +414,6 @@ class ICP:
             self._native.record_intensity(stream, colour)
 
     def _near_reference(self, T_world_cam: np.ndarray) -> bool:
-        from .tracking.health import rotation_angle_deg
-
         T_ref = self._T_reference
         return (float(np.linalg.norm(T_world_cam[:3, 3] - T_ref[:3, 3])) <= self.reference_max_m
                 and rotation_angle_deg(T_ref[:3, :3].T @ T_world_cam[:3, :3]) <= self.reference_max_deg)
