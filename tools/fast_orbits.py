@@ -9,7 +9,7 @@ room's centre at 0.85-1.0 degrees, 3.0-3.8 cm, per frame; start, radius and a bo
 target vary with the seed) with Kinect-like depth noise, 0.5 % of pixels missing at random, pixels
 seen beyond 83 degrees from their normal mostly dropped and depth measured to 6 m, fuses it with
 FusionConfig defaults but depth up to 5 m (--map as `vkfusion run --map`), and prints per seed:
-the step per frame, lost frames, ATE RMSE, the lowest inlier ratio and fps. The issue's bar: no
+the step per frame, lost frames, ATE RMSE, the lowest inlier ratio, fps and the fields --config set. The issue's bar: no
 lost frame and ATE <= 0.5 cm on every seed.
 
 --config FILE takes FusionConfig fields from a TOML file (as `vkfusion run --config`; --map and
@@ -46,6 +46,7 @@ def run_seed(seed: int, args) -> dict:
     from vkfusion.config_file import load_config
 
     fields = load_config(args.config) if args.config else {}
+    from_file = sorted(fields)
     fields.update(map=args.map, depth_max_m=5.0, **({"volume_size_m": (5.0, 5.0, 5.0)} if args.map == "dense" else {}))
     config = FusionConfig(**fields)
     fusion = KinectFusion(seq.intrinsics, config)
@@ -63,7 +64,7 @@ def run_seed(seed: int, args) -> dict:
             "lost": [r.frame_index for r in results if not r.tracked],
             "ate_cm": round(100 * ate((t, np.asarray(gt)), (t, est))["rmse"], 3),
             "min_inlier_ratio": round(min(tracked), 3) if tracked else None,
-            "fps": round(len(results) / elapsed, 2)}
+            "fps": round(len(results) / elapsed, 2), "config_file_fields": from_file}
 
 
 def main() -> int:

@@ -77,26 +77,20 @@ def test_tracking_failure_is_reported_and_reacquired():
 
 
 KITCHEN_ATE_BAR_M = 0.025  # what docs/benchmarks.md reports for the kitchen with defaults
-FRAME_TO_FRAME_FRAMES = 300  # the comparison with frame-to-frame tracking runs over this prefix
 
 
 @pytest.mark.realdata
 @pytest.mark.slow
-def test_7scenes_redkitchen_defaults_within_2_5cm_and_beat_frame_to_frame(output_dir):
+def test_7scenes_redkitchen_defaults_within_2_5cm(output_dir):
     """All 1000 frames with FusionConfig defaults (the sparse map: nothing fitted to the scene): no
     frame lost, ATE <= 2.5 cm. The kitchen is a tuning sequence (the ICP noise weights were chosen
     on it; docs/benchmarks.md says which sequences chose parameters and which check them). The
-    first 300 poses are those of a 300-frame run (tracking is causal), compared with frame-to-frame
-    tracking over the same 300 frames, so the 1000 frames run once."""
+    comparison with frame-to-frame tracking is tools/drift_plot.py's (docs/benchmarks.md,
+    "Frame-to-model against frame-to-frame tracking"): over the first 300 frames frame-to-model
+    wins (2.15 against 2.43 cm, measured 2026-12-22) but not over every prefix (200 frames: 2.12
+    against 1.87 cm), so the suite does not repeat it."""
     model, gt = _run(SevenScenesLoader(dataset("7scenes-redkitchen")), FusionConfig())
     assert all(r.tracked for r in model), [r.frame_index for r in model if not r.tracked]  # no frame lost
     model_ate = _ate(model, gt)
-    n = FRAME_TO_FRAME_FRAMES
-    frame, frame_gt = _run(SevenScenesLoader(dataset("7scenes-redkitchen"), max_frames=n),
-                           FusionConfig(tracking="frame"))
-    model_prefix_ate, frame_ate = _ate(model[:n], gt[:n]), _ate(frame, frame_gt)
-    (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm over 1000 frames, "
-                                        f"{model_prefix_ate * 100:.2f} cm over {n}\n"
-                                        f"frame-to-frame {frame_ate * 100:.2f} cm over {n}\n")
+    (output_dir / "ate.txt").write_text(f"frame-to-model {model_ate * 100:.2f} cm over 1000 frames\n")
     assert model_ate <= KITCHEN_ATE_BAR_M, model_ate
-    assert model_prefix_ate < frame_ate, (model_prefix_ate, frame_ate)
