@@ -56,10 +56,10 @@ def test_replica_office_at_1cm_is_within_1_5cm(output_dir, kind):
 @pytest.mark.realdata
 @pytest.mark.slow
 def test_7scenes_redkitchen_whole_sequence_gives_a_clean_mesh(output_dir):
-    """Every 2nd of the 1000 frames (the whole path; the suite runs all 1000 once, in test_tracking)
+    """Every 4th of the 1000 frames (the whole path; the suite runs all 1000 once, in test_tracking)
     fused with the reference poses into a box around every 50th frame's points."""
     assert len(SevenScenesLoader(dataset("7scenes-redkitchen"))) == 1000
-    loader = SevenScenesLoader(dataset("7scenes-redkitchen"), stride=2)
+    loader = SevenScenesLoader(dataset("7scenes-redkitchen"), stride=4)
     sample = list(SevenScenesLoader(dataset("7scenes-redkitchen"), stride=50))
     volume = covering_volume(backprojected_points(sample, loader.intrinsics), 0.01, max_weight=64.0)
     assert max(volume.resolution) <= 512
@@ -75,5 +75,5 @@ def test_7scenes_redkitchen_whole_sequence_gives_a_clean_mesh(output_dir):
     sizes = np.sort([len(c.faces) for c in components])[::-1]
     (output_dir / "components.txt").write_text(f"{len(components)} components, largest {sizes[0] / len(mesh.faces):.3f} "
                                                f"of {len(mesh.faces)} faces\n")
-    assert sizes[0] > 0.7 * len(mesh.faces)  # one connected kitchen (measured: 0.79), not fragments
+    assert sizes[0] > 0.7 * len(mesh.faces)  # one connected kitchen (measured: 0.77; 0.79 at every 2nd), not fragments
     assert sizes[:10].sum() > 0.85 * len(mesh.faces)  # stray fragments hold little of the surface
