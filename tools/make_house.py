@@ -79,7 +79,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hand shake and noise seed (default 0)")
     ap.add_argument("--jobs", type=int, default=2, help="rendering processes, at most 2 (default 2)")
     ap.add_argument("--reverse", action="store_true", help="walk the loop the other way round")
-    ap.add_argument("--layout", default="ring", help="floor plan: ring (default) or hall")
+    from vkfusion.synthetic.house import DEFAULT_LAYOUT, LAYOUTS
+
+    ap.add_argument("--layout", default=DEFAULT_LAYOUT,
+                    help=f"floor plan: {', '.join(LAYOUTS)} (default {DEFAULT_LAYOUT})")
     ap.add_argument("--clean", action="store_true", help="exact depth (no sensor noise), still 0 beyond 5 m")
     ap.add_argument("--resume", action="store_true", help="keep frames already written (same options)")
     ap.add_argument("--true-mesh", action="store_true", help="also write true_mesh.ply (scene frame)")
@@ -88,7 +91,7 @@ def main(argv=None) -> int:
     if not 1 <= args.jobs <= 2:
         ap.error("--jobs must be 1 or 2")
     from vkfusion.io.trajectory import write_tum
-    from vkfusion.synthetic.house import HOUSE_INFO_FILE, LAYOUTS, house_sequence, house_true_mesh
+    from vkfusion.synthetic.house import HOUSE_INFO_FILE, house_sequence, house_true_mesh
 
     if args.layout not in LAYOUTS:
         ap.error(f"--layout must be one of {', '.join(LAYOUTS)}")

@@ -41,6 +41,7 @@ from .sequence import FAST_MOTION_NOISE, SyntheticSequence
 from .trajectory import _look_dir, hand_shake, look_at
 
 HOUSE_SIZE_M = (16.0, 10.0, 3.0)
+DEFAULT_LAYOUT = "ring"  # the layout every function below takes when given none (a key of LAYOUTS)
 WALL_HALF_M = 0.06
 DOOR_WIDTH_M = 0.95
 DOOR_HEIGHT_M = 2.1
@@ -103,14 +104,13 @@ def _box(name, lo, hi, colors, cell_m=0.1, rounding_m=0.0) -> Box:
     return Box(name, (lo + hi) / 2, (hi - lo) / 2, rounding_m=rounding_m, cell_m=cell_m, colors=colors)
 
 
-def wall_solids(walls=None, doorways=None, height_m: float = 3.0) -> list[Primitive]:
-    """The interior walls (default the ring's WALLS and DOORWAYS) as Box pieces between doorways,
-    and a lintel Box above each doorway; they reach 5 cm into the outer walls, floor and ceiling."""
-    walls, doorways = (WALLS if walls is None else walls), (DOORWAYS if doorways is None else doorways)
+def wall_solids(layout: "HouseLayout") -> list[Primitive]:
+    """A layout's interior walls as Box pieces between doorways, and a lintel Box above each
+    doorway; they reach 5 cm into the outer walls, floor and ceiling."""
     out: list[Primitive] = []
-    top = height_m + 0.05
-    for axis, at, (lo, hi), colors in walls:
-        gaps = sorted(d.centre_xy_m[1 - axis] for d in doorways
+    top = layout.size_m[2] + 0.05
+    for axis, at, (lo, hi), colors in layout.walls:
+        gaps = sorted(d.centre_xy_m[1 - axis] for d in layout.doorways
                       if d.normal_axis == axis and d.centre_xy_m[axis] == at)
         edges = [lo - 0.05] + [e for g in gaps for e in (g - DOOR_WIDTH_M / 2, g + DOOR_WIDTH_M / 2)] + [hi + 0.05]
         for a, b in zip(edges[0::2], edges[1::2]):
@@ -295,8 +295,7 @@ class HouseScene(RoomScene):
 
     def __init__(self, layout: Optional["HouseLayout"] = None):
         layout = LAYOUTS[DEFAULT_LAYOUT] if layout is None else layout
-        super().__init__(objects=wall_solids(layout.walls, layout.doorways, layout.size_m[2]) + layout.furniture(),
-                         room_size_m=layout.size_m)
+        super().__init__(objects=wall_solids(layout) + layout.furniture(), room_size_m=layout.size_m)
         self.layout = layout
         self.rooms = {r.name: r for r in layout.rooms}
         self.doorways = layout.doorways
@@ -318,12 +317,12 @@ def house_layout(name: str) -> HouseLayout:
 
 
 @lru_cache(maxsize=None)
-def house_scene(layout: str = "ring") -> HouseScene:
+def house_scene(layout: str = DEFAULT_LAYOUT) -> HouseScene:
     """The shared HouseScene of a layout (treat as read-only; its true meshes are cached per spacing)."""
     return HouseScene(house_layout(layout))
 
 
-def house_true_mesh(spacing_m: float = 0.01, layout: str = "ring"):
+def house_true_mesh(spacing_m: float = 0.01, layout: str = DEFAULT_LAYOUT):
     """A layout's true surface (trimesh.Trimesh, scene frame, metres; the ring's is 647 m^2):
     marching cubes of the SDF at spacing_m, watertight, cached per spacing (a copy each call;
     RoomScene.true_mesh). Figures below are the ring's.
@@ -359,7 +358,6 @@ RING = HouseLayout("ring", HOUSE_SIZE_M, ROOMS, DOORWAYS, WALLS, ring_furniture,
 HALL = HouseLayout("hall", HALL_SIZE_M, HALL_ROOMS, HALL_DOORWAYS, HALL_WALLS, hall_furniture, HALL_WALK_XY_M,
                    HALL_LOOKS)
 LAYOUTS = {layout.name: layout for layout in (RING, HALL)}
-DEFAULT_LAYOUT = "ring"
 # What tools/make_house.py writes beside a walk's frames: {"layout", "seed", "reverse", "frames"}.
 HOUSE_INFO_FILE = "house.json"
 
@@ -371,7 +369,7 @@ def layout_of_folder(folder) -> str:
     return json.loads(info.read_text())["layout"] if info.is_file() else DEFAULT_LAYOUT
 
 
-def walk_plan(reverse: bool = False, layout: str = "ring") -> tuple[np.ndarray, tuple]:
+def walk_plan(reverse: bool = False, layout: str = DEFAULT_LAYOUT) -> tuple[np.ndarray, tuple]:
     """(waypoints (K, 2), looks) of a layout's walk, or of the same loop the other way round from the
     same start (the ring: living -> kitchen -> study -> bedroom -> living), each look at its waypoint
     turned to the other side of the walk, so that it still looks into the same room."""
@@ -405,7 +403,7 @@ def _periodic_gap(s: np.ndarray, centre: float, length: float) -> np.ndarray:
 
 
 def house_walk(n_frames: int = 1800, fps: float = 30.0, seed: int = 0, revisit_m: float = REVISIT_M,
-               reverse: bool = False, layout: str = "ring") -> np.ndarray:
+               reverse: bool = False, layout: str = DEFAULT_LAYOUT) -> np.ndarray:
     """(n_frames, 4, 4) float64 camera-to-world poses (scene frame; camera x right, y down, z
     forward): one hand-held loop through every room of `house_scene(layout)`, back to the start and
     on along the way it began for revisit_m metres, seeing the first room again as it was first seen.
@@ -452,7 +450,7 @@ HOUSE_CLEAN = NoiseModel(axial=False, angle_term=False, lateral=False, quantize=
 
 def house_sequence(width: int = 640, height: int = 480, n_frames: int = 1800, seed: int = 0,
                    noise: Optional[NoiseModel] = HOUSE_NOISE, fps: float = 30.0,
-                   reverse: bool = False, layout: str = "ring") -> SyntheticSequence:
+                   reverse: bool = False, layout: str = DEFAULT_LAYOUT) -> SyntheticSequence:
     """SyntheticSequence of `house_scene(layout)` along `house_walk(n_frames, fps, seed, reverse=reverse,
     layout=layout)`, colour frames,
     depth float32 metres with 0 = invalid. noise: HOUSE_NOISE (Kinect-like, 0.4-5 m) by default;
