@@ -9,8 +9,8 @@ room's centre at 0.85-1.0 degrees, 3.0-3.8 cm, per frame; start, radius and a bo
 target vary with the seed) with Kinect-like depth noise, 0.5 % of pixels missing at random, pixels
 seen beyond 83 degrees from their normal mostly dropped and depth measured to 6 m, fuses it with
 FusionConfig defaults but depth up to 5 m (--map as `vkfusion run --map`), and prints per seed:
-the step per frame, lost frames, ATE RMSE, the lowest inlier ratio, fps and the fields --config set. The issue's bar: no
-lost frame and ATE <= 0.5 cm on every seed.
+the step per frame, lost frames, ATE RMSE, the lowest inlier ratio, fps and the fields --config
+set. The issue's bar: no lost frame and ATE <= 0.5 cm on every seed.
 
 --config FILE takes FusionConfig fields from a TOML file (as `vkfusion run --config`; --map and
 the 5 m depth range still apply), to compare a setting with the defaults on the same orbits.
