@@ -1,8 +1,11 @@
 // vertex_normal_maps: camera-frame vertex and normal maps of one pyramid level.
 // V(u,v) = backproject(intr, (u,v), d(u,v)) with w = 1 where d > 0, else (0,0,0,0).
-// N(u,v) = normalize((V(u+1,v) - V(u,v)) x (V(u,v+1) - V(u,v))), negated when N.V > 0 so that it
-// faces the camera; (0,0,0,0) when u or v is the last column/row, any of the three vertices is
-// invalid, or the cross product is zero.
+// N(u,v) = normalize((V(u+1,v) - V(u-1,v)) x (V(u,v+1) - V(u,v-1))) (central differences),
+// negated when N.V > 0 so that it faces the camera; (0,0,0,0) on the first and last column and
+// row, when any of the four neighbours is invalid, or when the cross product is zero. Central
+// differences treat left and right alike: the paper's forward differences give pixel u the normal
+// of the surface between u and u + 1, which tilts the normals left of every depth edge and not
+// those right of it, and tracking drifted in yaw (docs/benchmarks.md).
 // Bindings: 0 depth_m (float[], read), 1 vertex_map (vec4[], write), 2 normal_map (vec4[], write);
 //           each width*height.
 // Push constants: vec4 intr (fx, fy, cx, cy in pixels of this level); uint width, height;
@@ -36,9 +39,9 @@ vec4 vertex_at(uvec2 p) {
     return d > 0.0 ? vec4(backproject(pc.intr, vec2(p), d), 1.0) : INVALID_VEC4;
 }
 
-vec4 normal_from(vec4 v, vec4 right, vec4 down) {
-    if (!is_valid(v) || !is_valid(right) || !is_valid(down)) return INVALID_VEC4;
-    vec3 n = cross(right.xyz - v.xyz, down.xyz - v.xyz);
+vec4 normal_from(vec4 v, vec4 left, vec4 right, vec4 up, vec4 down) {
+    if (!is_valid(v) || !is_valid(left) || !is_valid(right) || !is_valid(up) || !is_valid(down)) return INVALID_VEC4;
+    vec3 n = cross(right.xyz - left.xyz, down.xyz - up.xyz);
     float len2 = dot(n, n);
     if (!(len2 > 0.0)) return INVALID_VEC4;
     n *= inversesqrt(len2);
@@ -50,7 +53,8 @@ const uint PIXELS_PER_INVOCATION = 4u;
 void main() {
     uvec2 p0 = uvec2(gl_GlobalInvocationID.x * PIXELS_PER_INVOCATION, gl_GlobalInvocationID.y);
     if (p0.x >= pc.width || p0.y >= pc.height) return;
-    bool below = p0.y + 1u < pc.height;
+    bool inner_row = p0.y > 0u && p0.y + 1u < pc.height;
+    vec4 left = p0.x > 0u ? vertex_at(p0 - uvec2(1, 0)) : INVALID_VEC4;
     vec4 v = vertex_at(p0);
     for (uint k = 0u; k < PIXELS_PER_INVOCATION; ++k) {
         uvec2 p = p0 + uvec2(k, 0u);
@@ -59,7 +63,9 @@ void main() {
         bool right_ok = p.x + 1u < pc.width;
         vec4 right = right_ok ? vertex_at(p + uvec2(1, 0)) : INVALID_VEC4;
         vertex_map[i] = v;
-        normal_map[i] = right_ok && below ? normal_from(v, right, vertex_at(p + uvec2(0, 1))) : INVALID_VEC4;
+        normal_map[i] = right_ok && p.x > 0u && inner_row
+            ? normal_from(v, left, right, vertex_at(p - uvec2(0, 1)), vertex_at(p + uvec2(0, 1))) : INVALID_VEC4;
+        left = v;
         v = right;
     }
 }

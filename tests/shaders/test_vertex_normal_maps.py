@@ -60,11 +60,13 @@ def test_plane_normals(ctx, fy_sign, radius_px, margin_px, tol_rad):
     sm = SurfaceMeasurement(intr, levels=3, radius_px=radius_px, device=ctx)
     for maps in sm.measure(_plane_depth(intr, normal, offset_m=1.5)):
         n = maps["normal_map"]
-        assert np.all(np.isnan(n[-1])) and np.all(np.isnan(n[:, -1]))  # last row/column invalid
-        inner = n[margin_px:n.shape[0] - 1 - margin_px, margin_px:n.shape[1] - 1 - margin_px]
+        for border in (n[0], n[-1], n[:, 0], n[:, -1]):  # first and last row and column invalid
+            assert np.all(np.isnan(border))
+        m = 1 + margin_px
+        inner = n[m:n.shape[0] - m, m:n.shape[1] - m]
         assert not np.any(np.isnan(inner))
         assert np.all(_angle_rad(inner, -normal) <= tol_rad)  # faces the camera: -normal
-        assert np.all(np.sum(n[:-1, :-1] * maps["vertex_map"][:-1, :-1], -1) < 0.0)
+        assert np.all(np.sum(n[1:-1, 1:-1] * maps["vertex_map"][1:-1, 1:-1], -1) < 0.0)
 
 
 def test_invalid_propagates(ctx):
@@ -75,10 +77,24 @@ def test_invalid_propagates(ctx):
     assert np.all(np.isnan(maps["vertex_map"][3, 4])) and np.count_nonzero(np.isnan(maps["vertex_map"][..., 0])) == 1
     invalid = np.isnan(maps["normal_map"][..., 0])
     expected = np.zeros((7, 9), bool)
-    expected[-1, :] = expected[:, -1] = True
-    expected[3, 4] = expected[3, 3] = expected[2, 4] = True  # the hole, its left and upper neighbours
+    expected[0, :] = expected[-1, :] = expected[:, 0] = expected[:, -1] = True
+    expected[3, 3:6] = expected[2:5, 4] = True  # the hole and its four neighbours, alike on each side
     np.testing.assert_array_equal(invalid, expected)
     np.testing.assert_allclose(maps["normal_map"][~expected], [[0.0, 0.0, -1.0]] * int((~expected).sum()), atol=1e-6)
+
+
+def test_a_depth_edge_tilts_the_normals_on_both_sides_alike(ctx):
+    """A vertical depth edge between two fronto-parallel planes: the columns either side of it get
+    tilted normals (which ICP's angle test leaves out), left and right alike, and the others face
+    the camera (forward differences tilted only the column left of the edge, a bias in yaw)."""
+    intr = _intrinsics(10, 7)
+    depth = np.full((7, 10), 2.0, np.float32)
+    depth[:, 5:] = 1.0
+    n = SurfaceMeasurement(intr, levels=1, radius_px=0, device=ctx).measure(depth)[0]["normal_map"]
+    tilt_deg = np.degrees(_angle_rad(n[1:-1, 1:-1], np.array([0.0, 0.0, -1.0])))  # columns 1..8
+    tilted = [u + 1 for u in range(8) if np.all(tilt_deg[:, u] > 45.0)]
+    assert tilted == [4, 5], tilted
+    assert np.all(tilt_deg[:, [0, 1, 2, 5, 6, 7]] < 1e-3)
 
 
 def test_all_invalid(ctx):
@@ -100,8 +116,9 @@ def test_native_maps_use_w_flag(ctx):
     np.testing.assert_array_equal(vertices[0, 0], [0.0, 0.0, 0.0, 0.0])
     assert np.all(vertices.reshape(-1, 4)[1:, 3] == 1.0)
     normals = sm.native.normal_map(0).download(6 * 4 * 16).view(np.float32).reshape(4, 6, 4)
-    np.testing.assert_array_equal(normals[-1], np.zeros((6, 4)))
-    assert np.all(normals[1:-1, :-1, 3] == 1.0)
+    for border in (normals[0], normals[-1], normals[:, 0], normals[:, -1]):
+        np.testing.assert_array_equal(border, np.zeros_like(border))
+    assert np.all(normals[1:-1, 1:-1, 3] == 1.0)
 
 
 def test_whole_stage_matches_reference_chain(ctx):

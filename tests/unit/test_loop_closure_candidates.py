@@ -98,8 +98,8 @@ def test_at_most_verify_candidates_and_none_without_valid_depth():
 
 def test_keyframe_maps_are_its_stored_depth_in_the_world():
     """A keyframe of a wall 2 m ahead, stored at level 1, measured at level 2 from T_key: every
-    valid vertex lies on the wall where T_key puts it, with the wall's normal; below the store's
-    level there are no maps."""
+    pixel but the border (no central difference) is valid, every vertex lies on the wall where
+    T_key puts it, with the wall's normal; below the store's level there are no maps."""
     T_key = yaw_pose((1.0, 0.5, -0.2), 30.0)
     wall = np.full((INTR.height, INTR.width), 2.0, np.float32)
     config = FusionConfig()
@@ -107,7 +107,8 @@ def test_keyframe_maps_are_its_stored_depth_in_the_world():
     vertex_w, normal_w = loops.keyframe_maps(0, T_key, INTR, 2, config)
     assert vertex_w.shape == normal_w.shape == (INTR.height // 4, INTR.width // 4, 3)
     valid = np.isfinite(vertex_w).all(axis=-1)
-    assert valid.mean() > 0.9 and np.array_equal(valid, np.isfinite(normal_w).all(axis=-1))
+    assert valid[1:-1, 1:-1].all() and not valid[[0, -1]].any() and not valid[:, [0, -1]].any()  # the border has no normal
+    assert np.array_equal(valid, np.isfinite(normal_w).all(axis=-1))
     in_camera = (vertex_w[valid] - T_key[:3, 3]) @ T_key[:3, :3]
     np.testing.assert_allclose(in_camera[:, 2], 2.0, atol=1e-4)
     np.testing.assert_allclose(normal_w[valid], np.broadcast_to(-T_key[:3, 2], (valid.sum(), 3)), atol=1e-4)

@@ -46,23 +46,26 @@ def bilateral_filter(depth_m: np.ndarray, sigma_space_px: float, sigma_depth_m: 
 def pyramid_down(depth_m: np.ndarray, max_diff_m: float) -> np.ndarray:
     """One pyramid step: (H, W) -> (H // 2, W // 2) float32, a 2x2 block average that respects edges.
 
-    Block pixels are visited in the order (0,0), (1,0), (0,1), (1,1) as (du, dv); the first valid
-    one is the reference and the output is the float32 mean (summed in that order) of the valid
-    pixels within max_diff_m of it (KinFu uses 3 sigma_depth); 0 when the block has no valid pixel.
+    The output is the float32 mean of the block's valid pixels (> 0), summed in the order (0,0),
+    (1,0), (0,1), (1,1) as (du, dv), when they all lie within max_diff_m of one another (KinFu uses
+    3 sigma_depth); 0 when the block has no valid pixel or straddles a depth edge (its valid pixels
+    spread wider). The four pixels are treated alike, so no edge moves one way.
     """
     h, w = depth_m.shape[0] // 2, depth_m.shape[1] // 2
     d = depth_m[:2 * h, :2 * w].astype(np.float32)
     block = [d[0::2, 0::2], d[0::2, 1::2], d[1::2, 0::2], d[1::2, 1::2]]
-    ref = np.zeros((h, w), np.float32)
-    for b in block:
-        ref = np.where((ref == 0.0) & (b > 0.0), b, ref)
     total = np.zeros((h, w), np.float32)
     count = np.zeros((h, w), np.float32)
+    lo = np.full((h, w), np.inf, np.float32)
+    hi = np.zeros((h, w), np.float32)
     for b in block:
-        use = (b > 0.0) & (np.abs(b - ref) <= np.float32(max_diff_m))
+        use = b > 0.0
         total = total + np.where(use, b, np.float32(0.0))
         count = count + use.astype(np.float32)
-    return np.where(count > 0, total / np.where(count > 0, count, 1), 0).astype(np.float32)
+        lo = np.where(use, np.minimum(lo, b), lo)
+        hi = np.maximum(hi, b)
+    keep = (count > 0) & (hi - lo <= np.float32(max_diff_m))
+    return np.where(keep, total / np.where(count > 0, count, 1), 0).astype(np.float32)
 
 
 def vertex_map(depth_m: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
@@ -76,23 +79,26 @@ def vertex_map(depth_m: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
 
 
 def normal_map(vertices: np.ndarray) -> np.ndarray:
-    """(H, W, 4) vertices -> (H, W, 4) float32 unit normals, in float64:
-    n = normalize((V(u+1, v) - V) x (V(u, v+1) - V)), negated where n . V > 0 (faces the camera);
-    (0, 0, 0, 0) on the last row/column, where any of the three vertices is invalid (w != 1) or the
-    cross product is zero."""
+    """(H, W, 4) vertices -> (H, W, 4) float32 unit normals, in float64, by central differences:
+    n = normalize((V(u+1, v) - V(u-1, v)) x (V(u, v+1) - V(u, v-1))), negated where n . V > 0
+    (faces the camera); (0, 0, 0, 0) on the first and last row and column, where any of the four
+    neighbours or the vertex itself is invalid (w != 1) or the cross product is zero."""
     vtx = vertices.astype(np.float64)
     h, w = vtx.shape[:2]
     out = np.zeros((h, w, 4))
-    if h < 2 or w < 2:
+    if h < 3 or w < 3:
         return out.astype(np.float32)
-    c, right, down = vtx[:-1, :-1], vtx[:-1, 1:], vtx[1:, :-1]
-    n = np.cross(right[..., :3] - c[..., :3], down[..., :3] - c[..., :3])
+    c, left, right = vtx[1:-1, 1:-1], vtx[1:-1, :-2], vtx[1:-1, 2:]
+    up, down = vtx[:-2, 1:-1], vtx[2:, 1:-1]
+    n = np.cross(right[..., :3] - left[..., :3], down[..., :3] - up[..., :3])
     length = np.linalg.norm(n, axis=-1, keepdims=True)
-    valid = (c[..., 3] == 1.0) & (right[..., 3] == 1.0) & (down[..., 3] == 1.0) & (length[..., 0] > 0.0)
+    valid = (length[..., 0] > 0.0)
+    for x in (c, left, right, up, down):
+        valid &= x[..., 3] == 1.0
     n = n / np.where(length > 0.0, length, 1.0)
     n = np.where((np.sum(n * c[..., :3], -1) > 0.0)[..., None], -n, n)
-    out[:-1, :-1, :3] = np.where(valid[..., None], n, 0.0)
-    out[:-1, :-1, 3] = valid
+    out[1:-1, 1:-1, :3] = np.where(valid[..., None], n, 0.0)
+    out[1:-1, 1:-1, 3] = valid
     return out.astype(np.float32)
 
 
