@@ -35,32 +35,36 @@ def test_matches_reference(ctx, width, height, levels):
 def test_block_rule_by_hand(ctx):
     depth = np.array(
         [
-            [1.0, 1.02, 0.0, 0.0, 0.0, 3.0, 1.0, 1.05],
-            [1.04, 1.06, 0.0, 0.0, 1.0, 1.05, 0.0, 1.1],
+            [1.0, 1.02, 0.0, 0.0, 0.0, 3.0, 2.0, 1.05],
+            [1.04, 2.0, 0.0, 0.0, 1.0, 1.05, 0.0, 1.1],
         ],
         np.float32,
     )
     coarse = _levels(ctx, depth, levels=2, radius_px=0)[1]  # radius 0: level 0 is the input
-    # block 0: all four within 0.09 m: their mean; block 1: no valid pixel; block 2: 3.0 and 1.0
-    # straddle an edge (> 0.09 m apart): invalid, whichever pixel comes first; block 3: three
-    # valid pixels spread 0.1 m: invalid
+    # block 0: reference 1.0 (the nearest), 2.0 is an edge (> 0.09 m away): mean of 1.0, 1.02, 1.04;
+    # block 1: no valid pixel; block 2: the nearest (1.0) is the reference though 3.0 comes first,
+    # 3.0 rejected; block 3: reference 1.05 in the top-right pixel, 1.1 kept, 2.0 rejected
     f = np.float32
-    expected = np.array([[(f(1.0) + f(1.02) + f(1.04) + f(1.06)) / f(4), 0.0, 0.0, 0.0]])
+    expected = np.array([[(f(1.0) + f(1.02) + f(1.04)) / f(3), 0.0, (f(1.0) + f(1.05)) / f(2),
+                          (f(1.05) + f(1.1)) / f(2)]])
     np.testing.assert_allclose(coarse, expected, rtol=0, atol=1e-7)  # 1e-7 m: one float32 rounding
 
 
-def test_an_edge_is_left_out_alike_from_either_side(ctx):
-    """A block across a depth edge is invalid however the edge is mirrored: the coarse image of a
-    mirrored depth image is the mirror of the coarse image (a rule that let one pixel of the block
-    choose the side of the edge moved every edge the same way)."""
+def test_an_edge_moves_alike_from_either_side(ctx):
+    """The coarse image of a mirrored depth image is the mirror of the coarse image, edges
+    included (the paper's rule, the block's first pixel as the reference, moved every edge the
+    same way), and a block across the edge takes its near side."""
     depth = ref.smooth_scene_depth_m(48, 64, seed=3, hole_fraction=0.1)
-    depth[:, 21:] += 0.5  # an edge inside the blocks of columns 20 and 21
+    depth[:, 21:] += np.where(depth[:, 21:] > 0.0, 0.5, 0.0)  # an edge inside the blocks of columns 20, 21
     coarse = _levels(ctx, depth, levels=2, radius_px=0)[1]
     mirrored = _levels(ctx, np.ascontiguousarray(depth[:, ::-1]), levels=2, radius_px=0)[1]
     np.testing.assert_array_equal(coarse == 0.0, mirrored[:, ::-1] == 0.0)
     np.testing.assert_allclose(coarse, mirrored[:, ::-1], rtol=0, atol=1e-6)  # 1e-6 m: the sum's order
-    straddling = np.all(depth[:48, 20:22].reshape(24, 2, 2) > 0.0, axis=(1, 2))  # both sides valid
-    assert straddling.sum() >= 10 and np.all(coarse[straddling, 10] == 0.0)
+    blocks = depth[:, 20:22].reshape(24, 2, 2)  # (block row, pixel row, column 20 / 21)
+    straddling = np.all(blocks > 0.0, axis=(1, 2))
+    assert straddling.sum() >= 10
+    near_side = blocks[straddling][:, :, 0].mean(axis=1)  # column 20's two pixels
+    np.testing.assert_allclose(coarse[straddling, 10], near_side, rtol=0, atol=1e-6)
 
 
 def test_all_invalid_and_single_valid(ctx):

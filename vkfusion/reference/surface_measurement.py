@@ -46,26 +46,24 @@ def bilateral_filter(depth_m: np.ndarray, sigma_space_px: float, sigma_depth_m: 
 def pyramid_down(depth_m: np.ndarray, max_diff_m: float) -> np.ndarray:
     """One pyramid step: (H, W) -> (H // 2, W // 2) float32, a 2x2 block average that respects edges.
 
-    The output is the float32 mean of the block's valid pixels (> 0), summed in the order (0,0),
-    (1,0), (0,1), (1,1) as (du, dv), when they all lie within max_diff_m of one another (KinFu uses
-    3 sigma_depth); 0 when the block has no valid pixel or straddles a depth edge (its valid pixels
-    spread wider). The four pixels are treated alike, so no edge moves one way.
+    The nearest valid pixel of the block (smallest depth > 0) is the reference, and the output is
+    the float32 mean of the valid pixels within max_diff_m of it (KinFu uses 3 sigma_depth),
+    summed in the order (0,0), (1,0), (0,1), (1,1) as (du, dv); 0 when the block has no valid
+    pixel. The four pixels are treated alike: across a depth edge the near side wins wherever it is.
     """
     h, w = depth_m.shape[0] // 2, depth_m.shape[1] // 2
     d = depth_m[:2 * h, :2 * w].astype(np.float32)
     block = [d[0::2, 0::2], d[0::2, 1::2], d[1::2, 0::2], d[1::2, 1::2]]
+    ref = np.full((h, w), np.inf, np.float32)
+    for b in block:
+        ref = np.where(b > 0.0, np.minimum(ref, b), ref)
     total = np.zeros((h, w), np.float32)
     count = np.zeros((h, w), np.float32)
-    lo = np.full((h, w), np.inf, np.float32)
-    hi = np.zeros((h, w), np.float32)
     for b in block:
-        use = b > 0.0
+        use = (b > 0.0) & (b - ref <= np.float32(max_diff_m))
         total = total + np.where(use, b, np.float32(0.0))
         count = count + use.astype(np.float32)
-        lo = np.where(use, np.minimum(lo, b), lo)
-        hi = np.maximum(hi, b)
-    keep = (count > 0) & (hi - lo <= np.float32(max_diff_m))
-    return np.where(keep, total / np.where(count > 0, count, 1), 0).astype(np.float32)
+    return np.where(count > 0, total / np.where(count > 0, count, 1), 0).astype(np.float32)
 
 
 def vertex_map(depth_m: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
