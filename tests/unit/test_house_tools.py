@@ -1,5 +1,6 @@
 """tools/make_house.py writes a house walk the TUM loader reads, with house.json naming its layout;
-tools/house_eval.py scores a run against that layout's surface."""
+tools/house_eval.py scores a run against that layout's surface; tools/mirror_walk.py mirrors a walk
+and tells a bias that does not mirror from drift that does."""
 from __future__ import annotations
 
 import shutil
@@ -17,6 +18,8 @@ if str(TOOLS) not in sys.path:
 
 import house_eval  # noqa: E402
 import make_house  # noqa: E402
+import mirror_walk  # noqa: E402
+from vkfusion.io.trajectory import read_trajectory, write_tum  # noqa: E402
 from vkfusion.loaders import open as open_data  # noqa: E402
 from vkfusion.synthetic.house import HOUSE_INFO_FILE, house_scene, house_walk, layout_of_folder  # noqa: E402
 
@@ -57,3 +60,48 @@ def test_house_eval_scores_the_mesh_against_the_folder_s_layout(hall_folder, tmp
         assert house_eval.mesh_accuracy(hall_folder, run, samples=2000)["anchored"]["p90_m"] > 0.2
     finally:
         (tmp_path / "info").rename(hall_folder / HOUSE_INFO_FILE)
+
+
+def test_mirror_walk_writes_the_walk_mirrored_left_to_right(hall_folder, tmp_path):
+    fx, fy, cx, cy = mirror_walk.write(hall_folder, tmp_path, frames=2)
+    walk_fx_fy_cx_cy = tuple(float(v) for v in (hall_folder / "intrinsics.txt").read_text().splitlines()[1].split(","))
+    assert (fx, fy, cx, cy) == pytest.approx((walk_fx_fy_cx_cy[0], walk_fx_fy_cx_cy[1], 31 - walk_fx_fy_cx_cy[2],
+                                              walk_fx_fy_cx_cy[3]), abs=1e-6)
+    with open_data(str(hall_folder), intrinsics=walk_fx_fy_cx_cy) as walk, \
+            open_data(str(tmp_path), intrinsics=(fx, fy, cx, cy)) as mirrored:
+        pairs = list(zip(walk, mirrored))
+    assert len(pairs) == 2
+    S = np.diag([-1.0, 1.0, 1.0, 1.0])
+    for a, b in pairs:
+        np.testing.assert_array_equal(b.depth_m, a.depth_m[:, ::-1])
+        np.testing.assert_array_equal(b.color, a.color[:, ::-1])
+        np.testing.assert_allclose(b.T_world_cam_gt, S @ a.T_world_cam_gt @ S, atol=1e-6)
+        assert np.linalg.det(b.T_world_cam_gt[:3, :3]) == pytest.approx(1.0)
+
+
+def _run_with_yaw_error(house, run, deg_per_frame, mirrored_error):
+    """A run of `house` whose frame k is off by k * deg_per_frame about the scene's z; the mirror
+    image of that error when mirrored_error (what an unbiased tracker gives on the mirrored walk)."""
+    run.mkdir()
+    t, poses = read_trajectory(house / "groundtruth.txt")
+    sign = -1.0 if mirrored_error else 1.0
+    est = []
+    for k, T in enumerate(poses):
+        a = np.radians(sign * deg_per_frame * k)
+        R = np.eye(4)
+        R[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        est.append(R @ T)
+    write_tum(run / "trajectory.txt", t, np.array(est))
+
+
+@pytest.mark.parametrize("mirrored_error, bias_deg", [(True, 0.0), (False, 0.2)])
+def test_mirror_walk_compare_tells_bias_from_drift(hall_folder, tmp_path, mirrored_error, bias_deg):
+    mirror = tmp_path / "mirror"
+    mirror_walk.write(hall_folder, mirror, frames=None)
+    _run_with_yaw_error(hall_folder, tmp_path / "run", 0.1, mirrored_error=False)
+    _run_with_yaw_error(mirror, tmp_path / "mirror_run", 0.1, mirrored_error=mirrored_error)
+    rows = mirror_walk.compare(hall_folder, tmp_path / "run", mirror, tmp_path / "mirror_run", step=1)
+    assert [r["frame"] for r in rows] == [0, 1, 2]
+    assert rows[2]["yaw_deg"] == pytest.approx(0.2, abs=1e-6)
+    assert rows[2]["mirror_yaw_deg"] == pytest.approx(-0.2 if mirrored_error else 0.2, abs=1e-6)
+    assert rows[2]["bias_deg"] == pytest.approx(bias_deg, abs=1e-6)
