@@ -95,6 +95,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         c.add_argument(name, type=Path)
     c.add_argument("--step", type=int, default=150)
     args = ap.parse_args(argv)
+    if args.command == "write" and args.frames is not None and args.frames < 1:
+        ap.error(f"--frames must be a positive number of frames, got {args.frames}")
+    if args.command == "compare" and args.step < 1:
+        ap.error(f"--step must be a positive number of frames, got {args.step}")
     if args.command == "write":
         print("mirrored; run it with --intrinsics " + ",".join(f"{v:g}" for v in write(args.house, args.out, args.frames)))
         return 0

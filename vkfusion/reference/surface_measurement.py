@@ -90,7 +90,7 @@ def normal_map(vertices: np.ndarray) -> np.ndarray:
     up, down = vtx[:-2, 1:-1], vtx[2:, 1:-1]
     n = np.cross(right[..., :3] - left[..., :3], down[..., :3] - up[..., :3])
     length = np.linalg.norm(n, axis=-1, keepdims=True)
-    valid = (length[..., 0] > 0.0)
+    valid = length[..., 0] > 0.0
     for x in (c, left, right, up, down):
         valid &= x[..., 3] == 1.0
     n = n / np.where(length > 0.0, length, 1.0)
