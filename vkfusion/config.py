@@ -86,9 +86,48 @@ class HealthThresholds:
     max_free_directions: int = 3  # more directions unconstrained by the geometry (a plane: 3) and the frame is lost
     max_translation_step_m: float = 0.15  # jump between consecutive tracked poses
     max_rotation_step_deg: float = 20.0
-    # a frame re-acquired or relocalised after lost ones needs this share of the inlier ratio of
-    # the last tracked frame: a wide search can settle on the wrong wall of a room with fewer inliers
+    # a frame re-acquired or relocalised after lost ones needs this share of the median inlier ratio
+    # of the last tracked frames: a wide search can settle on the wrong wall of a room with fewer inliers
     min_reacquire_inlier_share: float = 0.5
+    recent_frames: int = 10  # tracked frames whose inlier ratios make that median
+    # a tracked frame with less than this share of that median is checked (a second ICP start, features)
+    doubt_inlier_share: float = 0.7
+    # a step (per source frame) beyond plausible_step_factor times the largest of the last
+    # plausible_window_s plus a floor is checked (features, a second ICP start) before it is accepted
+    plausible_step_factor: float = 3.0
+    plausible_step_floor_m: float = 0.01
+    plausible_step_floor_deg: float = 1.0
+    plausible_window_s: float = 1.0
+    # without features, such a step is confirmed when a re-acquisition from the last good pose ends within both of these
+    starts_agreement_m: float = 0.01
+    starts_agreement_deg: float = 0.5
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """Sparse features beside ICP on frames with registered colour (vkfusion.tracking.features):
+    ORB keypoints matched to the last tracked frame's, a RANSAC PnP pose for ICP's start and check."""
+
+    enabled: bool = True
+    max_features: int = 1000  # ORB keypoints per frame
+    match_ratio: float = 0.8  # Lowe's ratio test on Hamming distances
+    ransac_reprojection_px: float = 3.0  # PnP inlier tolerance
+    ransac_iterations: int = 200
+    min_inliers: int = 30  # a fit with fewer inliers says nothing
+    # the features' pose this close to the motion prior: ICP starts from the prior, else from the features
+    prior_agreement_m: float = 0.02
+    prior_agreement_deg: float = 1.5
+    # ICP's pose this far from the features' (either bound) is not tracked
+    icp_agreement_m: float = 0.05
+    icp_agreement_deg: float = 3.0
+
+    def __post_init__(self) -> None:
+        if not (1 <= self.max_features <= 100_000 and 0 < self.match_ratio <= 1 and self.ransac_reprojection_px > 0
+                and 1 <= self.ransac_iterations <= 100_000 and 4 <= self.min_inliers):
+            raise ValueError("FeatureConfig: need 1 <= max_features <= 100000, 0 < match_ratio <= 1, "
+                             "ransac_reprojection_px > 0, 1 <= ransac_iterations <= 100000, min_inliers >= 4")
+        if min(self.prior_agreement_m, self.prior_agreement_deg, self.icp_agreement_m, self.icp_agreement_deg) <= 0:
+            raise ValueError("FeatureConfig: agreement bounds must be positive")
 
 
 @dataclass(frozen=True)
@@ -216,6 +255,7 @@ class FusionConfig:
     tracking: str = "model"  # "model" (frame-to-model, the paper) or "frame" (frame-to-frame)
     constant_velocity: bool = True  # start ICP from the last motion applied again (False: last pose, the paper)
     health: HealthThresholds = field(default_factory=HealthThresholds)
+    features: FeatureConfig = field(default_factory=FeatureConfig)
     reacquire_threshold_scale: float = 2.0  # ICP thresholds are widened by this while re-acquiring
     relocalisation: RelocalisationConfig = field(default_factory=RelocalisationConfig)
     loop_closure: LoopClosureConfig = field(default_factory=LoopClosureConfig)

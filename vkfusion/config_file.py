@@ -1,7 +1,7 @@
 """FusionConfig as a TOML file: `vkfusion config` writes the defaults, `--config FILE` reads one.
 
 The file holds FusionConfig's fields under the same names and units (metres, degrees, MiB), the
-`health`, `relocalisation` and `loop_closure` sections as tables. A field left out takes its default; one whose
+`health`, `features`, `relocalisation` and `loop_closure` sections as tables. A field left out takes its default; one whose
 default is automatic (None: the truncation, the map budget, the dense box) is written as a comment
 saying so, since TOML has no null. Flags on the command line override the file.
 """
@@ -16,11 +16,12 @@ from typing import Any
 
 from .config import (DEFAULT_MAP_BUDGET_CAP_MB, DEFAULT_MAP_BUDGET_SHARE, DEFAULT_VOXEL_SIZE_M,
                      DENSE_DEFAULT_RESOLUTION, DENSE_DEFAULT_SIZE_M, MIN_TRUNCATION_M, PREDICTION_MIN_WIDTH_PX,
-                     TRUNCATION_VOXELS, FusionConfig, HealthThresholds, LoopClosureConfig,
+                     TRUNCATION_VOXELS, FeatureConfig, FusionConfig, HealthThresholds, LoopClosureConfig,
                      RelocalisationConfig)
 from .errors import DataError
 
-SECTIONS = {"health": HealthThresholds, "relocalisation": RelocalisationConfig, "loop_closure": LoopClosureConfig}
+SECTIONS = {"health": HealthThresholds, "features": FeatureConfig, "relocalisation": RelocalisationConfig,
+            "loop_closure": LoopClosureConfig}
 
 
 def _value(v: Any) -> str:

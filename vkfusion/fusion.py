@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
@@ -17,6 +18,7 @@ from .icp import ICP
 from .surface_measurement import SurfaceMeasurement
 from .maps import make_map
 from .tracking.loop_closure import ClosedLoop, LoopClosure
+from .tracking.features import FeatureMatcher
 from .tracking.pose_graph import information_of
 from .tracking.relocalisation import KeyframeDatabase
 from .tracking.tracker import Tracker
@@ -46,6 +48,12 @@ class TrackingResult:
     first (those below icp_degeneracy_ratio were held at the motion prior); (0, 6) unless state is
     "degenerate". photometric_pixels: pixels of the photometric term in ICP's last iteration (0
     without it: config.icp_photometric off, no colour, or no reference from a tracked previous frame).
+    feature_matches, feature_inliers: of the feature fit against the last tracked frame
+    (vkfusion.tracking.features; 0 without registered colour or when the fit failed);
+    feature_disagreement_m / _deg: how far the pose is from that fit (NaN without one);
+    icp_starts: ICP starts tried (1 when the first was taken; 0 without tracking); doubt: why the
+    first start's result was not taken as it was (disagreed with the features, or a step beyond
+    the recent motion), None when it was.
     """
 
     frame_index: int
@@ -65,6 +73,12 @@ class TrackingResult:
     stage_ms: dict[str, float] = field(default_factory=dict)
     weak_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     photometric_pixels: int = 0
+    feature_matches: int = 0
+    feature_inliers: int = 0
+    feature_disagreement_m: float = float("nan")
+    feature_disagreement_deg: float = float("nan")
+    icp_starts: int = 0
+    doubt: Optional[str] = None
 
 
 INTEGRATED_STATES = ("initialised", "tracked", "degenerate", "known")  # the others only move the prediction
@@ -134,8 +148,11 @@ class KinectFusion:
         r = c.relocalisation
         keyframes = KeyframeDatabase(intrinsics, r, c.depth_min_m, c.depth_max_m) if r.enabled else None
         candidate_model = _native.RaycastTargets(self.context, pred.width, pred.height) if r.enabled else None
+        self._features = FeatureMatcher(intrinsics, c.features, (c.depth_min_m, c.depth_max_m)) \
+            if c.features.enabled else None
+        self._feature_worker = ThreadPoolExecutor(1, "vkfusion-features") if self._features is not None else None
         self.tracker = Tracker(c, self._icp, self._live_maps, self._model, (self._prev_v, self._prev_n),
-                               self._predict, keyframes, candidate_model)
+                               self._predict, keyframes, candidate_model, self._features)
         self.loop_closure = LoopClosure(c.loop_closure, intrinsics) if r.enabled and c.loop_closure.enabled else None
         # called with (frames re-fused, frames to re-fuse) after each frame re-fused after a loop closure
         self.on_refuse: Optional[Callable[[int, int], None]] = None
@@ -281,14 +298,16 @@ class KinectFusion:
             T_world_cam = check_rigid("T_world_cam", T_world_cam, tol=1e-3)
         self._upload_depth(frame)
         has_color = self._upload_color(frame)
+        detecting = self._detect_features(frame)  # on the host while the device measures
         stage_ms = self._measure_frame(has_color and frame.color_registered)  # 1. surface measurement
+        features = None if detecting is None else detecting.result()
         fuse_color = has_color and self.config.color
-        result = self._pose(frame, T_world_cam, stage_ms)                   # 2. pose estimation
+        result = self._pose(frame, T_world_cam, stage_ms, features)         # 2. pose estimation
         if result.tracked:
             if result.state in ("tracked", "degenerate"):
                 result.T_world_cam = self._close_loop(frame, result.T_world_cam, stage_ms)  # may re-fuse the map
             T = result.T_world_cam
-            self.tracker.accept(T, result.state, result.inlier_ratio)
+            self.tracker.accept(T, result.state, result.inlier_ratio, frame.index, frame.timestamp_s, features)
             result.integrated = result.state in INTEGRATED_STATES
             stage_ms.update(self.volume.prepare_view(self.intrinsics, T, self.config.depth_max_m,
                                                      lambda: frame.depth_m))
@@ -302,6 +321,14 @@ class KinectFusion:
         result.stage_ms = stage_ms
         self.trajectory.append((frame.timestamp_s, result.T_world_cam))
         return result
+
+    def _detect_features(self, frame: Frame) -> Optional[Future]:
+        """The frame's keypoints (vkfusion.tracking.features), detected on a worker thread: None
+        without registered colour or with config.features off. A known pose needs none but keeps
+        them as the next frame's reference."""
+        if self._features is None or frame.color is None or not frame.color_registered:
+            return None
+        return self._feature_worker.submit(self._features.detect, frame.color, frame)
 
     def _keep(self, frame: Frame, T: np.ndarray, has_color: bool, tracked: bool) -> None:
         """A fused frame: a keyframe when it was tracked (its ICP is the odometry edge's
@@ -343,22 +370,28 @@ class KinectFusion:
         """The loops closed so far (empty without loop closure)."""
         return [] if self.loop_closure is None else list(self.loop_closure.loops)
 
-    def _pose(self, frame: Frame, T_world_cam: Optional[np.ndarray], stage_ms: dict[str, float]) -> TrackingResult:
+    def _pose(self, frame: Frame, T_world_cam: Optional[np.ndarray], stage_ms: dict[str, float],
+              features) -> TrackingResult:
         """The frame's pose: given, the first (identity), or estimated by the tracker."""
         if T_world_cam is not None:
             return TrackingResult(frame.index, frame.timestamp_s, np.array(T_world_cam, np.float64), True, "known")
         if not self.tracker.has_pose:
             return TrackingResult(frame.index, frame.timestamp_s, np.eye(4), True, "initialised")
-        est = self.tracker.estimate(frame.depth_m, stage_ms)
-        icp, tracked = est.icp, est.reason is None
+        est = self.tracker.estimate(frame.index, frame.depth_m, stage_ms, features)
+        icp, tracked, fit = est.icp, est.reason is None, est.features
         stage_ms["icp"] = icp.stage_ms
         T = icp.T_world_cam if tracked else self.tracker.T_good.copy()
+        gap_m, gap_deg = est.feature_disagreement
         return TrackingResult(frame.index, frame.timestamp_s, T, tracked, est.state, est.reason,
                               inliers=icp.inliers, inlier_ratio=icp.inlier_ratio, rms_residual_m=icp.rms_residual_m,
                               condition_number=icp.condition_number, update_norm=icp.update_norm,
                               icp_iterations=icp.iterations, icp_steps=icp.steps,
                               weak_directions=icp.weak_directions if tracked else np.zeros((0, 6)),
-                              photometric_pixels=icp.photometric_pixels)
+                              photometric_pixels=icp.photometric_pixels,
+                              feature_matches=0 if fit is None else fit.matches,
+                              feature_inliers=0 if fit is None else fit.inliers,
+                              feature_disagreement_m=gap_m, feature_disagreement_deg=gap_deg,
+                              icp_starts=est.starts, doubt=est.doubt)
 
     def prediction_coverage(self) -> float:
         """Share of the last frame's valid depth pixels at the prediction level (the filtered pyramid)

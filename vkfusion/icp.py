@@ -23,7 +23,7 @@ import numpy as np
 from .camera import Intrinsics
 from .checks import check_positive
 from .config import FusionConfig
-from .se3 import check_rigid, exp_so3, orthonormalize
+from .se3 import check_rigid, exp_se3, orthonormalize
 from .tracking.degeneracy import ConstrainedSolve, solve_constrained
 from .tracking.health import rotation_angle_deg
 
@@ -130,22 +130,6 @@ def solve_increment(eq: NormalEquations, degeneracy_ratio: float, weak_ratio: fl
     """The increment of one reduction, solved in float64 in the directions the geometry
     constrains (vkfusion.tracking.degeneracy.solve_constrained; x None when singular)."""
     return solve_constrained(eq.A, eq.b, eq.inliers, degeneracy_ratio, weak_ratio)
-
-
-def exp_se3(x: np.ndarray) -> np.ndarray:
-    """(4, 4) exact SE(3) exponential of the twist x = (w, v): R = exp_so3(w), t = V(w) v."""
-    x = np.asarray(x, np.float64)
-    w, v = x[:3], x[3:]
-    theta = float(np.linalg.norm(w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    if theta < 1e-8:
-        V = np.eye(3) + 0.5 * K
-    else:
-        V = np.eye(3) + (1.0 - np.cos(theta)) / theta**2 * K + (theta - np.sin(theta)) / theta**3 * (K @ K)
-    T = np.eye(4)
-    T[:3, :3] = exp_so3(w)
-    T[:3, 3] = V @ v
-    return T
 
 
 def apply_increment(T_est: np.ndarray, x: np.ndarray, centre: np.ndarray) -> np.ndarray:

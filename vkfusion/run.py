@@ -206,7 +206,9 @@ def _mesh_picture(mesh_path: Path, eye: np.ndarray, centre: np.ndarray, view: di
 
 
 FRAME_LOG_FIELDS = ("index", "timestamp_s", "state", "reason", "inliers", "inlier_ratio", "rms_residual_m",
-                    "condition_number", "weak_directions", "icp_iterations", "photometric_pixels")
+                    "condition_number", "weak_directions", "icp_iterations", "photometric_pixels",
+                    "feature_matches", "feature_inliers", "feature_disagreement_m", "feature_disagreement_deg",
+                    "icp_starts", "doubt")
 
 
 def write_frame_log(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -229,7 +231,10 @@ def frame_row(result) -> dict[str, Any]:
             "reason": result.reason, "inliers": result.inliers, "inlier_ratio": result.inlier_ratio,
             "rms_residual_m": result.rms_residual_m, "condition_number": result.condition_number,
             "weak_directions": len(result.weak_directions), "icp_iterations": result.icp_iterations,
-            "photometric_pixels": result.photometric_pixels,
+            "photometric_pixels": result.photometric_pixels, "feature_matches": result.feature_matches,
+            "feature_inliers": result.feature_inliers, "feature_disagreement_m": result.feature_disagreement_m,
+            "feature_disagreement_deg": result.feature_disagreement_deg, "icp_starts": result.icp_starts,
+            "doubt": result.doubt,
             "stage_ms": {k: float(v) for k, v in (result.stage_ms or {}).items() if isinstance(v, (int, float))}}
 
 

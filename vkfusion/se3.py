@@ -48,3 +48,19 @@ def orthonormalize(R: np.ndarray) -> np.ndarray:
     U, _, Vt = np.linalg.svd(R)
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
     return U @ D @ Vt
+
+
+def exp_se3(x: np.ndarray) -> np.ndarray:
+    """(4, 4) exact SE(3) exponential of the twist x = (w, v): R = exp_so3(w), t = V(w) v."""
+    x = np.asarray(x, np.float64)
+    w, v = x[:3], x[3:]
+    theta = float(np.linalg.norm(w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if theta < 1e-8:
+        V = np.eye(3) + 0.5 * K
+    else:
+        V = np.eye(3) + (1.0 - np.cos(theta)) / theta**2 * K + (theta - np.sin(theta)) / theta**3 * (K @ K)
+    T = np.eye(4)
+    T[:3, :3] = exp_so3(w)
+    T[:3, 3] = V @ v
+    return T

@@ -19,7 +19,7 @@ import pytest
 from vkfusion import FusionConfig, KinectFusion
 from vkfusion.config import LoopClosureConfig
 from vkfusion.eval.metrics import ate
-from vkfusion.icp import exp_se3
+from vkfusion.se3 import exp_se3
 from vkfusion.synthetic.sequence import fast_motion_sequence
 from vkfusion.synthetic.trajectory import fast_orbit
 
@@ -40,8 +40,8 @@ def drifting(fusion: KinectFusion) -> KinectFusion:
     """Turns every frame tracking estimates by DRIFT_DEG about its camera's y axis."""
     estimate, turn = fusion.tracker.estimate, exp_se3(np.array([0.0, np.radians(DRIFT_DEG), 0.0, 0.0, 0.0, 0.0]))
 
-    def biased(depth_m, stage_ms):
-        est = estimate(depth_m, stage_ms)
+    def biased(*args, **kwargs):
+        est = estimate(*args, **kwargs)
         if est.reason is None:
             est.icp = dataclasses.replace(est.icp, T_world_cam=est.icp.T_world_cam @ turn)
         return est

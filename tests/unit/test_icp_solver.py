@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from vkfusion.icp import NormalEquations, apply_increment, exp_se3, solve_increment, unpack_terms
+from vkfusion.icp import NormalEquations, apply_increment, solve_increment, unpack_terms
+from vkfusion.se3 import exp_se3
 from vkfusion.se3 import check_rigid, exp_so3
 
 

@@ -10,7 +10,7 @@ import pytest
 from vkfusion.camera import Intrinsics
 from vkfusion.config import FusionConfig, LoopClosureConfig, RelocalisationConfig
 from vkfusion.frame import Frame
-from vkfusion.icp import exp_se3
+from vkfusion.se3 import exp_se3
 from vkfusion.reference.surface_measurement import smooth_scene_depth_m
 from vkfusion.tracking.loop_closure import LoopClosure
 from vkfusion.tracking.relocalisation import KeyframeDatabase

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vkfusion.icp import apply_increment, exp_se3
+from vkfusion.icp import apply_increment
+from vkfusion.se3 import exp_se3
 from vkfusion.tracking.pose_graph import PoseGraph, icp_information
 
 

@@ -51,7 +51,8 @@ def camera_rays(intrinsics: Intrinsics) -> np.ndarray:
 
 
 @lru_cache(maxsize=8)
-def _ray_lengths(intrinsics: Intrinsics) -> np.ndarray:
+def ray_lengths(intrinsics: Intrinsics) -> np.ndarray:
+    """(H*W,) float64 lengths of the z = 1 camera rays, row-major: distance = depth * length."""
     rays = camera_rays(intrinsics)
     return np.sqrt(rays[:, 0] ** 2 + rays[:, 1] ** 2 + 1.0)
 
@@ -71,7 +72,7 @@ def render(scene: RoomScene, intrinsics: Intrinsics, T_world_cam: np.ndarray) ->
     depth, label = scene.intersect(origin, rays_world, subsets)
     normal, color = _shade(scene, origin + depth[:, None] * rays_world, label, R)
     dot = normal[:, 0] * rays[:, 0] + normal[:, 1] * rays[:, 1] + normal[:, 2]
-    cos = np.minimum(np.abs(dot) / _ray_lengths(intrinsics), 1.0)
+    cos = np.minimum(np.abs(dot) / ray_lengths(intrinsics), 1.0)
     shape = (intrinsics.height, intrinsics.width)
     return Render(depth_m=depth.reshape(shape), color=color.reshape(shape + (3,)),
                   normal_cam=normal.reshape(shape + (3,)),

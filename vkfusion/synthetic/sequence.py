@@ -18,7 +18,9 @@ from ..frame import Frame
 from ..se3 import check_rigid, inverse
 from . import trajectory
 from .noise import NoiseModel
-from .render import Render, render
+from . import lighting
+from .lighting import CameraLight, ExposureChange
+from .render import Render, ray_lengths, render
 from .scene import FAST_MOTION_ROOM_M, RoomScene, default_scene
 
 MIN_CLEARANCE_M = 0.05
@@ -70,6 +72,8 @@ class SyntheticSequence:
     noise: NoiseModel applied to rendered depth, or None for exact depth.
     intrinsics: default fx = fy = 525 * width / 640, principal point ((width-1)/2, (height-1)/2);
         when given, width and height are taken from it.
+    light: a CameraLight that shades the colour (None: unlit albedo); exposure: an ExposureChange
+        of the recorded colour (None: fixed exposure).
     Frame i is a pure function of (constructor arguments, i): its noise generator is seeded with
     (seed, 0, i), the burst mask with (seed, 2, i), the trajectory jitter with (seed, 1).
     """
@@ -77,7 +81,8 @@ class SyntheticSequence:
     def __init__(self, n_frames: int = 60, width: int = 640, height: int = 480, seed: int = 0,
                  noise: Optional[NoiseModel] = NoiseModel(), trajectory: TrajectoryArg = "orbit",
                  fps: float = 30.0, failure: Optional[FailureSpec] = None,
-                 scene: Optional[RoomScene] = None, intrinsics: Optional[Intrinsics] = None):
+                 scene: Optional[RoomScene] = None, intrinsics: Optional[Intrinsics] = None,
+                 light: Optional[CameraLight] = None, exposure: Optional[ExposureChange] = None):
         if int(n_frames) != n_frames or n_frames < 1:
             raise ValueError(f"n_frames must be a positive integer, got {n_frames!r}")
         if int(seed) != seed or seed < 0:
@@ -86,6 +91,7 @@ class SyntheticSequence:
             raise ValueError(f"fps must be positive, got {fps}")
         self.n_frames, self.seed, self.fps = int(n_frames), int(seed), float(fps)
         self.noise, self.failure = noise, failure
+        self.light, self.exposure = light, exposure
         self.scene = default_scene() if scene is None else scene
         self.intrinsics = intrinsics or Intrinsics(width, height, 525.0 * width / 640, 525.0 * width / 640,
                                                    (width - 1) / 2, (height - 1) / 2)
@@ -171,7 +177,18 @@ class SyntheticSequence:
         if self.failure is not None and self.failure.in_burst(i):
             keep = np.random.default_rng([self.seed, 2, i]).random(depth.shape) < self.failure.keep_fraction
             depth = np.where(keep, depth, np.float32(0.0))
-        return depth, view.color, self._poses[i].copy(), i / self.fps
+        return depth, self._color(view, i), self._poses[i].copy(), i / self.fps
+
+    def _color(self, view: Render, index: int) -> np.ndarray:
+        """The recorded colour of a view: albedo, lit and exposed as the sequence says."""
+        if self.light is None and self.exposure is None:
+            return view.color
+        shading = None
+        if self.light is not None:
+            distance = view.depth_m * ray_lengths(self.intrinsics).reshape(view.depth_m.shape)
+            shading = self.light.shading(distance, view.cos_incidence)
+        gain, bias = (1.0, 0.0) if self.exposure is None else self.exposure.gain_bias(index)
+        return lighting.apply(view.color, shading, gain, bias)
 
     def as_frame(self, index: int) -> Frame:
         """Frame `index` as a `vkfusion.Frame` (ground truth in scene coordinates)."""
@@ -199,10 +216,11 @@ FAST_MOTION_NOISE = NoiseModel(missing_fraction=0.005, grazing_angle_deg=83.0, d
 
 
 def fast_motion_sequence(poses: np.ndarray, width: int, height: int, seed: int,
-                         failure: Optional[FailureSpec] = None,
-                         scene: Optional[RoomScene] = None) -> SyntheticSequence:
+                         failure: Optional[FailureSpec] = None, scene: Optional[RoomScene] = None,
+                         light: Optional[CameraLight] = None,
+                         exposure: Optional[ExposureChange] = None) -> SyntheticSequence:
     """`scene` (default: the 5 x 5 x 3 m room with the default objects) seen along `poses` (e.g.
-    trajectory.fast_orbit) with FAST_MOTION_NOISE."""
+    trajectory.fast_orbit) with FAST_MOTION_NOISE, its colour lit and exposed as given."""
     scene = RoomScene(room_size_m=FAST_MOTION_ROOM_M) if scene is None else scene
     return SyntheticSequence(n_frames=len(poses), width=width, height=height, seed=seed, trajectory=poses,
-                             scene=scene, noise=FAST_MOTION_NOISE, failure=failure)
+                             scene=scene, noise=FAST_MOTION_NOISE, failure=failure, light=light, exposure=exposure)

@@ -18,18 +18,27 @@ import numpy as np
 
 from ..config import FusionConfig
 from ..icp import ICP, IcpResult
+from .features import FeatureMatcher, FeaturePose, FrameFeatures
 from .health import assess
+from .motion import Doubt, RecentMotion, constrained_distance, pose_distance
 from .relocalisation import KeyframeDatabase
 
 
 @dataclass
 class Estimate:
-    """One frame's tracking outcome: the ICP result, why the frame is lost (None = tracked), and
-    its state ("tracked", "degenerate", "reacquired", "relocalised" or "lost")."""
+    """One frame's tracking outcome: the ICP result, why the frame is lost (None = tracked), its
+    state ("tracked", "degenerate", "reacquired", "relocalised" or "lost"), the feature fit it was
+    checked against (None: no colour, or too few feature inliers), ICP's distance from that fit
+    (metres, degrees; NaN without one), how many ICP starts were tried, and why the first start's
+    result was doubted (None: it was not)."""
 
     icp: IcpResult
     reason: Optional[str]
     state: str
+    features: Optional[FeaturePose] = None
+    feature_disagreement: tuple[float, float] = (float("nan"), float("nan"))
+    starts: int = 1
+    doubt: Optional[str] = None
 
 
 class Tracker:
@@ -39,11 +48,17 @@ class Tracker:
     model: RaycastTargets of the prediction from the last good pose (frame-to-model); previous:
     (vertex, normal) Buffers of the previous frame's maps (frame-to-frame); predict(targets, T):
     raycasts the map from T into targets and returns GPU ms (for relocalisation candidates);
-    candidate_model: RaycastTargets for those raycasts (None without relocalisation).
+    candidate_model: RaycastTargets for those raycasts (None without relocalisation);
+    features: a FeatureMatcher for frames with registered colour (None: depth only).
+
+    Steps are measured per source frame (frame indices count the frames a stride skipped), so the
+    health step limits and the plausibility test follow a camera read with --stride as they follow
+    one at its own rate.
     """
 
     def __init__(self, config: FusionConfig, icp: ICP, live_maps: Callable, model, previous,
-                 predict: Callable, keyframes: Optional[KeyframeDatabase], candidate_model) -> None:
+                 predict: Callable, keyframes: Optional[KeyframeDatabase], candidate_model,
+                 features: Optional[FeatureMatcher] = None) -> None:
         self.config = config
         self.icp = icp
         self._live_maps = live_maps
@@ -52,6 +67,7 @@ class Tracker:
         self._predict = predict
         self.keyframes = keyframes
         self._candidate_model = candidate_model
+        self.features = features
         self.reset()
 
     def reset(self) -> None:
@@ -61,7 +77,9 @@ class Tracker:
         self.T_good: Optional[np.ndarray] = None  # the last tracked pose
         self.velocity = np.eye(4)  # last tracked frame-to-frame motion (T_prev^-1 T), for the ICP start
         self.since_good = 0  # frames since the last tracked one (1: the previous frame was tracked)
-        self._last_inlier_ratio = 0.0  # of the last tracked frame, for re-acquisitions
+        self._good_index: Optional[int] = None  # source frame index of the last tracked frame
+        self._good_features: Optional[FrameFeatures] = None  # its features (seen from T_good)
+        self.motion = RecentMotion(self.config.health)
         self.last_icp: Optional[IcpResult] = None  # of the last estimate
 
     @property
@@ -72,48 +90,144 @@ class Tracker:
         """Go on from a saved pose and motion (KinectFusion.load_map)."""
         self.T_good, self.velocity = T_world_cam, velocity
         self.since_good = 1
+        self._good_index, self._good_features = None, None
+        self.motion.clear()
 
     # -- the track step ---------------------------------------------------------------------------
 
-    def estimate(self, depth_m: np.ndarray, stage_ms: dict[str, float]) -> Estimate:
-        """Track the live frame (its maps are on the GPU; depth_m: its (H, W) metres image, read only
-        for relocalisation). After lost frames, re-acquisition from the last good pose and
-        relocalisation from the keyframes (its ms in stage_ms["relocalise"]) compete: the passing
+    def estimate(self, frame_index: int, depth_m: np.ndarray, stage_ms: dict[str, float],
+                 features: Optional[FrameFeatures] = None) -> Estimate:
+        """Track the live frame (its maps are on the GPU; frame_index: its source frame index;
+        depth_m: its (H, W) metres image, read only for relocalisation; features: its keypoints,
+        None without registered colour). After lost frames, re-acquisition from the last good pose
+        (and from the features' pose) and relocalisation from the keyframes compete: the passing
         result with the most inliers wins, as a wide search from the last good pose may settle on
         a wrong wall of a room the camera was carried across."""
-        est = self._estimate(depth_m, stage_ms)
+        elapsed = 1 if self._good_index is None else max(1, frame_index - self._good_index)
+        fit = self._feature_fit(features)
+        if fit is not None:
+            stage_ms["features"] = stage_ms.get("features", 0.0) + fit.ms
+        est = self._tracked(fit, elapsed) if self.since_good == 1 else self._recovered(fit, depth_m, elapsed, stage_ms)
         self.last_icp = est.icp
         return est
 
-    def _estimate(self, depth_m: np.ndarray, stage_ms: dict[str, float]) -> Estimate:
-        if self.since_good == 1:
-            icp = self._track(wide=False)
-            reason = assess(icp, self.T_good, self.config.health)
-            return Estimate(icp, reason, self._state(icp, reason, "tracked"))
-        icp, reason = self._reacquire(self.T_good, frames_since=self.since_good)
+    def _feature_fit(self, features: Optional[FrameFeatures]) -> Optional[FeaturePose]:
+        if self.features is None or features is None or self._good_features is None:
+            return None
+        return self.features.pose(features, self._good_features, self.T_good)
+
+    def _starts(self, fit: Optional[FeaturePose]) -> list[tuple[np.ndarray, bool]]:
+        """ICP's starts in the order tried, (pose, wide): the prior, then the features' pose, or the
+        features' first when they disagree with the prior; without features the prior, then a
+        re-acquisition from the last good pose."""
+        prior = self.prior()
+        if fit is None:
+            return [(prior, False), (self.T_good, True)]
+        c = self.config.features
+        m, deg = pose_distance(prior, fit.T_world_cam)
+        if m <= c.prior_agreement_m and deg <= c.prior_agreement_deg:
+            return [(prior, False), (fit.T_world_cam, False)]
+        return [(fit.T_world_cam, False), (prior, False)]
+
+    def _tracked(self, fit: Optional[FeaturePose], elapsed: int) -> Estimate:
+        """The previous frame was tracked: ICP from each start in turn (`_starts`) until a result
+        passes health and is not doubted (`_doubt`); without features, a doubted first result may
+        stand after the second start (`_confirmed`). Otherwise the frame is lost with the first
+        start's reason."""
+        tried = []
+        for T_start, wide in self._starts(fit):
+            if wide:
+                icp, reason = self._reacquire(T_start, frames_since=elapsed)
+            else:
+                icp = self._track(wide=False, T_init=T_start)
+                reason = assess(icp, self.T_good, self.config.health, elapsed)
+            doubt = None if reason is not None else self._doubt(icp, fit, elapsed)
+            tried.append((icp, reason, doubt))
+            if reason is None and doubt is None:
+                return self._estimate(icp, None, "tracked", fit, tried)
+        icp, reason, doubt = tried[0]
+        if fit is None and reason is None and self._confirmed(icp, doubt, tried[1]):
+            return self._estimate(icp, None, "tracked", fit, tried)
+        return self._estimate(icp, reason or doubt.text, "lost", fit, tried)
+
+    def _confirmed(self, icp: IcpResult, doubt: Doubt, second: tuple) -> bool:
+        """Without features, whether a doubted healthy result stands after the second start: a
+        step beyond the recent motion needs the second start to end where it did; a fallen inlier
+        ratio only needs the second start not to end, healthy, elsewhere (`constrained_distance`:
+        along the directions the geometry constrained)."""
+        other, other_reason, _ = second
+        if other_reason is not None:
+            return doubt.kind == "inliers"
+        m, deg = constrained_distance(icp, other.T_world_cam)
+        h = self.config.health
+        return m <= h.starts_agreement_m and deg <= h.starts_agreement_deg
+
+    def _recovered(self, fit: Optional[FeaturePose], depth_m: np.ndarray, elapsed: int,
+                   stage_ms: dict[str, float]) -> Estimate:
+        """After lost frames: re-acquisition from the last good pose, from it moved on by the last
+        motion over the frames since, and from the features' pose; and relocalisation. With a
+        feature fit only results that agree with it count."""
+        starts = [self.T_good]
+        moved_on = self.T_good @ np.linalg.matrix_power(self.velocity, self.since_good)
+        m, deg = pose_distance(self.T_good, moved_on)
+        if m > 1e-3 or deg > 0.05:
+            starts.append(moved_on)
+        if fit is not None:
+            starts.append(fit.T_world_cam)
+        tried = [(*self._reacquire(T, frames_since=elapsed), None) for T in starts]
         found, spent_ms = self._relocalise(depth_m)
         if self.keyframes is not None:
             stage_ms["relocalise"] = spent_ms
-        best = max(found, key=lambda r: r.inliers, default=None)
-        if best is not None and (reason is not None or best.inliers > icp.inliers):
-            return Estimate(best, None, "relocalised")
-        return Estimate(icp, reason, "reacquired" if reason is None else "lost")
+        passing = [(r, "reacquired") for r, why, _ in tried if why is None]
+        passing += [(r, "relocalised") for r in found]
+        if fit is not None:
+            passing = [(r, s) for r, s in passing if self._feature_doubt(r, fit) is None]
+        if passing:
+            best, state = max(passing, key=lambda p: p[0].inliers)
+            return self._estimate(best, None, state, fit, tried)
+        icp, reason, _ = tried[0]
+        if reason is None:
+            reason = self._feature_doubt(icp, fit).text
+        return self._estimate(icp, reason, "lost", fit, tried)
 
-    @staticmethod
-    def _state(icp: IcpResult, reason: Optional[str], tracked: str) -> str:
-        if reason is not None:
-            return "lost"
-        return "degenerate" if icp.degenerate else tracked
+    def _estimate(self, icp: IcpResult, reason: Optional[str], state: str, fit: Optional[FeaturePose],
+                  tried: list) -> Estimate:
+        if reason is None and state == "tracked" and icp.degenerate:
+            state = "degenerate"
+        gap = pose_distance(icp.T_world_cam, fit.T_world_cam) if fit is not None else (float("nan"),) * 2
+        doubt = tried[0][2]
+        return Estimate(icp, reason, state, fit, gap, len(tried), None if doubt is None else doubt.text)
 
-    def accept(self, T_world_cam: np.ndarray, state: str, inlier_ratio: float) -> None:
-        """The frame was tracked (or given) at T_world_cam: it becomes the last good pose; the motion
-        from the previous frame, when that one was tracked too, becomes the prior's velocity."""
+    def _feature_doubt(self, icp: IcpResult, fit: FeaturePose) -> Optional[Doubt]:
+        c = self.config.features
+        m, deg = pose_distance(icp.T_world_cam, fit.T_world_cam)
+        if m > c.icp_agreement_m or deg > c.icp_agreement_deg:
+            return Doubt("features", f"ICP and features ({fit.inliers} inliers) disagree by {100 * m:.1f} cm, {deg:.1f} deg")
+        return None
+
+    def _doubt(self, icp: IcpResult, fit: Optional[FeaturePose], elapsed: int) -> Optional[Doubt]:
+        """Why a healthy ICP result is not taken as it is: it disagrees with the feature fit, or,
+        without one, its inlier ratio fell or its step is beyond the recent motion
+        (RecentMotion.doubt). None: taken."""
+        if fit is not None:
+            return self._feature_doubt(icp, fit)
+        return self.motion.doubt(self.T_good, icp.T_world_cam, icp.inlier_ratio, elapsed)
+
+    def accept(self, T_world_cam: np.ndarray, state: str, inlier_ratio: float, frame_index: Optional[int] = None,
+               timestamp_s: float = 0.0, features: Optional[FrameFeatures] = None) -> None:
+        """The frame was tracked (or given) at T_world_cam: it becomes the last good pose (with its
+        features, the next frame's reference); the motion from the previous frame, when that one
+        was tracked too, becomes the prior's velocity and, per source frame, the recent motion."""
         consecutive = self.T_good is not None and self.since_good == 1
         self.velocity = np.linalg.inv(self.T_good) @ T_world_cam if consecutive else np.eye(4)
+        step_m = step_deg = None
+        if consecutive and state in ("tracked", "degenerate", "known"):
+            elapsed = 1 if self._good_index is None or frame_index is None else max(1, frame_index - self._good_index)
+            step_m, step_deg = (x / elapsed for x in pose_distance(self.T_good, T_world_cam))
+        self.motion.add(timestamp_s, step_m, step_deg, inlier_ratio if state in ("tracked", "degenerate") else None)
         self.T_good = T_world_cam
         self.since_good = 1
-        if state not in ("initialised", "known"):
-            self._last_inlier_ratio = inlier_ratio
+        self._good_index, self._good_features = frame_index, features
 
     def verify(self, T_key: np.ndarray, maps=None) -> tuple[IcpResult, Optional[str], float]:
         """Loop closure's check of a keyframe: the live frame re-acquired from T_key, as relocalisation
@@ -170,7 +284,7 @@ class Tracker:
     def _reacquire(self, T_from: np.ndarray, model=None, frames_since: int = 1) -> tuple[IcpResult, Optional[str]]:
         """Wide-threshold ICP from T_from, refined with the normal thresholds; with the health
         verdict (None = passed) against T_from, which also asks for min_reacquire_inlier_share of the
-        last tracked frame's inlier ratio. model: as `_track` (None: the tracking reference)."""
+        recent tracked frames' median inlier ratio. model: as `_track` (None: the tracking reference)."""
         health = self.config.health
         wide = self._track(wide=True, T_init=T_from, model=model, T_model=T_from)
         reason = assess(wide, T_from, health, frames_since)
@@ -180,10 +294,10 @@ class Tracker:
         fine = dataclasses.replace(fine, stage_ms=fine.stage_ms + wide.stage_ms,
                                    iterations=fine.iterations + wide.iterations, steps=wide.steps + fine.steps)
         reason = assess(fine, T_from, health, frames_since)
-        floor = health.min_reacquire_inlier_share * self._last_inlier_ratio
+        floor = health.min_reacquire_inlier_share * self.motion.inlier_ratio
         if reason is None and fine.inlier_ratio < floor:
             reason = (f"re-acquisition inlier ratio {fine.inlier_ratio:.2f} < {health.min_reacquire_inlier_share} x "
-                      f"the last tracked frame's {self._last_inlier_ratio:.2f}")
+                      f"the recent tracked frames' {self.motion.inlier_ratio:.2f}")
         return fine, reason
 
     def _relocalise(self, depth_m: np.ndarray) -> tuple[list[IcpResult], float]:
