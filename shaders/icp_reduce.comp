@@ -4,9 +4,9 @@
 // Bindings: 0 live vertex (vec4[], camera frame), 1 live normal (vec4[], camera frame),
 //           2 model vertex (vec4[], world), 3 model normal (vec4[], world; both ICP_MODEL_SHIFT
 //           levels coarser than the live maps),
-//           4 partial (float[groups * 32], written), 5 live intensity (float[], this level),
-//           6 reference intensity (vec4[], this level), 7 reference pose (vec4[3], rows of
-//           T_reference^-1; 5-7 read only when ICP_PHOTOMETRIC).
+//           4 partial (float[groups * 32], written), 5 live intensity (float[], this level, band-passed),
+//           6 reference intensity (vec4[], this level), 7 photometric (vec4[4]: rows of
+//           T_reference^-1, then Huber's threshold in x; 5-7 read only when ICP_PHOTOMETRIC).
 // Push constants: vec4 cam_to_world[3]; vec4 world_to_model[3]; vec4 intr; uvec2 size;
 //                 float max_distance_m; float min_cos_angle (128 bytes).
 // Specialisation: 0 ICP_NOISE_WEIGHTS, 1 ICP_MODEL_SHIFT, 2 ICP_PHOTOMETRIC, 3 ICP_PHOTOMETRIC_WEIGHT,

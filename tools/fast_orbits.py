@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 python tools/fast_orbits.py [--seeds 1,2,3] [--frames 300]
         [--path orbit|wall|corridor] [--map sparse|dense] [--radius M] [--step-deg D]
-        [--width 640 --height 480] [--config FILE]
+        [--width 640 --height 480] [--config FILE] [--light camera] [--exposure FRAME]
 
 Each seed renders `vkfusion.synthetic.trajectory.fast_orbit` (a 2 m circle about a 5 x 5 x 3 m
 room's centre at 0.85-1.0 degrees, 3.0-3.8 cm, per frame; start, radius and a bob of eye and
@@ -14,6 +14,11 @@ set. The issue's bar: no lost frame and ATE <= 0.5 cm on every seed.
 
 --config FILE takes FusionConfig fields from a TOML file (as `vkfusion run --config`; --map and
 the 5 m depth range still apply), to compare a setting with the defaults on the same orbits.
+
+--light camera lights the colour from the camera (vkfusion.synthetic.lighting.CameraLight: a
+point's brightness changes with its distance and the angle it is seen at); --exposure FRAME
+steps the exposure at that frame (ExposureChange: gain 0.6, bias 20 over 5 frames). Both make
+colour disagree with geometry, where the photometric term must not make tracking worse.
 
 --path wall walks the same room with furniture against its walls (`scene.wall_room_scene`) at
 1 m/s on a circle 0.8 m from the walls, facing them (`trajectory.wall_walk`; --radius and
@@ -42,7 +47,12 @@ def run_seed(seed: int, args) -> dict:
         poses, room = trajectory.wall_walk(args.frames, seed=seed), scene.wall_room_scene()
     else:
         poses, room = trajectory.corridor_walk(args.frames, seed=seed), scene.corridor_scene()
-    seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed, scene=room)
+    from vkfusion.synthetic.lighting import CameraLight, ExposureChange
+
+    light = CameraLight() if args.light == "camera" else None
+    exposure = None if args.exposure is None else ExposureChange(args.exposure)
+    seq = fast_motion_sequence(poses, width=args.width, height=args.height, seed=seed, scene=room, light=light,
+                               exposure=exposure)
     from vkfusion.config_file import load_config
 
     fields = load_config(args.config) if args.config else {}
@@ -78,6 +88,8 @@ def main() -> int:
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--height", type=int, default=480)
     ap.add_argument("--config", default=None, help="FusionConfig fields from a TOML file (default: the defaults)")
+    ap.add_argument("--light", choices=("none", "camera"), default="none", help="colour lit from the camera")
+    ap.add_argument("--exposure", type=int, default=None, help="an exposure step at this frame")
     args = ap.parse_args()
     reports = [run_seed(int(s), args) for s in args.seeds.split(",")]
     for r in reports:

@@ -59,6 +59,7 @@ def states_of(run: Path) -> dict[float, str]:
 
 def score(data: str, run: Path) -> dict:
     """ATE, lost, largest error and the frames more than OFF_M off (reported tracked / in the trajectory)."""
+    from vkfusion.errors import DataError
     from vkfusion.eval.metrics import matched, umeyama_se3
     from vkfusion.loaders import open as open_data
 
@@ -66,7 +67,11 @@ def score(data: str, run: Path) -> dict:
         gt = loader.ground_truth()
     summary = json.loads((run / "summary.json").read_text())
     states = states_of(run)
-    t, p_gt, p_est = matched(gt, run / "trajectory.txt")
+    try:
+        t, p_gt, p_est = matched(gt, run / "trajectory.txt")
+    except DataError as exc:  # too few tracked poses to score (ICL-NUIM's five frames lose four)
+        return {"run": str(run), "frames": summary["frames"], "lost": summary["lost"], "error": str(exc),
+                "fps": summary.get("fps"), "warnings": summary.get("warnings", [])}
     A = umeyama_se3(p_est[:, :3, 3], p_gt[:, :3, 3])
     err = np.linalg.norm(p_gt[:, :3, 3] - (p_est[:, :3, 3] @ A[:3, :3].T + A[:3, 3]), axis=1)
     state = [states.get(round(float(s), 6), "?") for s in t]
@@ -82,6 +87,9 @@ def score(data: str, run: Path) -> dict:
 def print_table(rows: list[dict]) -> None:
     print(f"{'run':<44} {'frames':>6} {'lost':>5} {'ATE cm':>7} {'max cm':>7} {'>10cm':>6} {'tracked':>8} {'fps':>6}")
     for r in rows:
+        if "error" in r:
+            print(f"{Path(r['run']).name:<44} {r['frames']:>6} {r['lost']:>5}  not scored: {r['error']}")
+            continue
         print(f"{Path(r['run']).name:<44} {r['frames']:>6} {r['lost']:>5} {100 * r['ate_m']:>7.2f} "
               f"{100 * r['max_m']:>7.1f} {r['frames_off']:>6} {r['off_reported_tracked']:>8} {r['fps'] or 0:>6.2f}")
 

@@ -157,7 +157,37 @@ LOSS_ADVICE = {  # what each kind of loss says about the data, when the ground t
     "singular solve": "nothing of the frame matched the model, or its depth is empty",
     "translation jump": "ICP moved the camera implausibly far in one frame: fast motion or too little overlap",
     "rotation jump": "ICP turned the camera implausibly far in one frame: fast motion or too little overlap",
+    "ICP and features": "ICP and the colour features put the camera in different places (fast motion, motion blur, "
+                        "a scene that changed): neither pose was trusted",
+    "step": "ICP moved the camera far beyond its recent motion and a second ICP start did not confirm it (fast "
+            "motion, too little overlap)",
 }
+
+
+def frame_ranges(indices: list[int], most: int = 10) -> str:
+    """'3-7, 12, 40-41' for sorted frame indices, the first `most` ranges then '...'."""
+    ranges, start = [], None
+    for i, k in enumerate(indices):
+        if start is None:
+            start = k
+        if i + 1 == len(indices) or indices[i + 1] != k + 1:
+            ranges.append(f"{start}" if start == k else f"{start}-{k}")
+            start = None
+    return ", ".join(ranges[:most]) + (", ..." if len(ranges) > most else "")
+
+
+def uncertain_frames_warning(uncertain: list[dict]) -> Optional[str]:
+    """Frames whose first ICP result was not taken as it was (summary.json uncertain_frames: its
+    doubt, its state): where they are, why, and how many were lost for it."""
+    if not uncertain:
+        return None
+    n, lost = len(uncertain), sum(f["state"] == "lost" for f in uncertain)
+    kinds = ", ".join(f"{kind} ({k})" for kind, k in Counter(loss_kind(f["doubt"]) for f in uncertain).most_common(3))
+    outcome = ("lost" if lost == n else f"{lost} of them lost, the others tracked from a second ICP start" if lost
+               else "tracked from a second ICP start that confirmed or replaced the first")
+    where = frame_ranges(sorted(f["index"] for f in uncertain))
+    return (f"tracking was uncertain at {n} frame{'s' if n > 1 else ''} ({where}): ICP's first result was doubted "
+            f"({kinds}); {outcome}; each is in summary.json uncertain_frames")
 
 
 def frame_step(T_prev: Optional[np.ndarray], T: Optional[np.ndarray]) -> Optional[tuple[float, float]]:
@@ -235,7 +265,8 @@ def map_warnings(mesh_vertices: Optional[int], volume, depth: Optional[DepthStat
 @dataclass
 class RunEvidence:
     """What a run measured for its checks: depth statistics, the data's depth scale and the one
-    its format defines, the lost frames, and the tracked frames' poses with their ground truth."""
+    its format defines, the lost frames, the tracked frames' poses with their ground truth, and
+    the frames whose tracking was uncertain (summary.json uncertain_frames)."""
 
     depth: DepthStats
     depth_scale: float
@@ -245,6 +276,7 @@ class RunEvidence:
     frames: int = 0
     tracked_poses: list[np.ndarray] = field(default_factory=list)
     tracked_truth: list[Optional[np.ndarray]] = field(default_factory=list)
+    uncertain_frames: list[dict] = field(default_factory=list)
 
 
 def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) -> list[str]:
@@ -253,5 +285,5 @@ def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) ->
     e = evidence
     found = [depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
              depth_range_warning(e.depth, e.depth_scale), lost_frames_warning(e.lost_frames, e.frames, e.depth),
-             trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
+             uncertain_frames_warning(e.uncertain_frames), trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
     return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, e.depth)

@@ -308,8 +308,9 @@ def run_report(s: dict[str, Any]) -> str:
     """The one line `run` prints: frames, tracking, speed, ATE over the frames it covers, and why
     the run stopped early or its result is poor."""
     degenerate = f", {s['degenerate']} of them degenerate" if s.get("degenerate") else ""
+    uncertain = f", {s['uncertain']} uncertain" if s.get("uncertain") else ""
     line = (f"fused {plural(s['frames'], 'frame')} ({s['tracked']} tracked{degenerate}, {s['lost']} lost, "
-            f"{s['skipped']} skipped) at {s['fps']:.2f} fps")
+            f"{s['skipped']} skipped{uncertain}) at {s['fps']:.2f} fps")
     if s.get("loops_closed"):
         line += f", {plural(len(s['loops_closed']), 'loop')} closed"
     if s.get("ate_rmse_m") is not None:

@@ -94,7 +94,7 @@ class HealthThresholds:
     doubt_inlier_share: float = 0.7
     # a step (per source frame) beyond plausible_step_factor times the largest of the last
     # plausible_window_s plus a floor is checked (features, a second ICP start) before it is accepted
-    plausible_step_factor: float = 3.0
+    plausible_step_factor: float = 2.0
     plausible_step_floor_m: float = 0.01
     plausible_step_floor_deg: float = 1.0
     plausible_window_s: float = 1.0
@@ -117,15 +117,18 @@ class FeatureConfig:
     # the features' pose this close to the motion prior: ICP starts from the prior, else from the features
     prior_agreement_m: float = 0.02
     prior_agreement_deg: float = 1.5
-    # ICP's pose this far from the features' (either bound) is not tracked
+    # ICP's pose this far from the features' (either bound) is not tracked; a fit with fewer than
+    # agreement_inliers inliers is less sure of itself: its bounds grow by sqrt(agreement_inliers / inliers)
     icp_agreement_m: float = 0.05
     icp_agreement_deg: float = 3.0
+    agreement_inliers: int = 100
 
     def __post_init__(self) -> None:
         if not (1 <= self.max_features <= 100_000 and 0 < self.match_ratio <= 1 and self.ransac_reprojection_px > 0
-                and 1 <= self.ransac_iterations <= 100_000 and 4 <= self.min_inliers):
+                and 1 <= self.ransac_iterations <= 100_000 and 4 <= self.min_inliers <= self.agreement_inliers):
             raise ValueError("FeatureConfig: need 1 <= max_features <= 100000, 0 < match_ratio <= 1, "
-                             "ransac_reprojection_px > 0, 1 <= ransac_iterations <= 100000, min_inliers >= 4")
+                             "ransac_reprojection_px > 0, 1 <= ransac_iterations <= 100000, "
+                             "4 <= min_inliers <= agreement_inliers")
         if min(self.prior_agreement_m, self.prior_agreement_deg, self.icp_agreement_m, self.icp_agreement_deg) <= 0:
             raise ValueError("FeatureConfig: agreement bounds must be positive")
 
@@ -246,6 +249,12 @@ class FusionConfig:
     icp_photometric: bool = True
     icp_photometric_weight_m: float = 0.05
     icp_max_intensity_difference: float = 0.2
+    # at the finest level ICP iterates at, intensity residuals above this are weighed down (Huber's
+    # kernel); at each pyramid level the intensity structure coarser than blocks of
+    # 2^icp_intensity_band_levels of its pixels (shading that moves with the camera, exposure) is
+    # removed before frames are compared (shaders/icp_intensity_band.comp)
+    icp_intensity_huber: float = 0.05
+    icp_intensity_band_levels: int = 4
     # the photometric reference is an earlier frame's intensity, kept while the camera stays within
     # both of these of it: fewer links in the chain of references, less drift (0 = the previous
     # frame's every frame; docs/benchmarks.md, "A photometric reference that stays")
@@ -331,6 +340,9 @@ class FusionConfig:
         need(self.icp_photometric_reference_max_m >= 0, "icp_photometric_reference_max_m must be >= 0")
         need(self.icp_photometric_reference_max_deg >= 0, "icp_photometric_reference_max_deg must be >= 0")
         need(0 < self.icp_max_intensity_difference <= 1, "icp_max_intensity_difference must be in (0, 1]")
+        need(0 < self.icp_intensity_huber <= 1, "icp_intensity_huber must be in (0, 1]")
+        need(isinstance(self.icp_intensity_band_levels, int) and 1 <= self.icp_intensity_band_levels <= 8,
+             f"icp_intensity_band_levels must be an integer in 1..8, got {self.icp_intensity_band_levels!r}")
         need(self.tracking in ("model", "frame"), f"tracking must be 'model' or 'frame', got {self.tracking!r}")
         need(self.reacquire_threshold_scale >= 1.0, "reacquire_threshold_scale must be >= 1")
 

@@ -128,6 +128,7 @@ class KinectFusion:
                         noise_weights=c.icp_noise_weights, model_level=self._pred_level,
                         photometric=c.icp_photometric, photometric_weight_m=c.icp_photometric_weight_m,
                         max_intensity_difference=c.icp_max_intensity_difference,
+                        intensity_huber=c.icp_intensity_huber, band_levels=c.icp_intensity_band_levels,
                         reference_max_m=c.icp_photometric_reference_max_m,
                         reference_max_deg=c.icp_photometric_reference_max_deg)
         w, h = intrinsics.width, intrinsics.height

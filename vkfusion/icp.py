@@ -192,7 +192,11 @@ class ICP:
         gave the live one, and the model maps were predicted from the previous frame's pose (the
         frame-to-model step; relocalisation and loop verification against other poses go without);
         photometric_weight_m: the point-to-plane residual (m) an intensity difference of 1 counts
-        as; max_intensity_difference: larger intensity residuals are left out.
+        as; max_intensity_difference: larger intensity residuals are left out; intensity_huber:
+        at the finest level iterated, larger ones are weighed down as Huber's kernel weighs them
+        (`huber_at`); band_levels: each level's
+        intensity structure coarser than blocks of 2^band_levels of its pixels is removed before
+        frames are compared (shading that moves with the camera, exposure offsets).
     reference_max_m / reference_max_deg: the reference intensity is an earlier frame's, kept while
         the previous frame's pose lies within both of its pose, replaced by the previous frame's
         once it does not (0: the previous frame's every frame).
@@ -211,6 +215,8 @@ class ICP:
                  model_level: int = 0, photometric: bool = _DEFAULTS.icp_photometric,
                  photometric_weight_m: float = _DEFAULTS.icp_photometric_weight_m,
                  max_intensity_difference: float = _DEFAULTS.icp_max_intensity_difference,
+                 intensity_huber: float = _DEFAULTS.icp_intensity_huber,
+                 band_levels: int = _DEFAULTS.icp_intensity_band_levels,
                  reference_max_m: float = _DEFAULTS.icp_photometric_reference_max_m,
                  reference_max_deg: float = _DEFAULTS.icp_photometric_reference_max_deg) -> None:
         from . import _native
@@ -232,6 +238,7 @@ class ICP:
         self.levels = int(levels)
         self.model_level = int(model_level)
         self.iterations = tuple(int(i) for i in iterations)
+        self._iterated_levels = [l for l, n in enumerate(self.iterations) if n > 0]
         self.distance_threshold_m = check_positive("distance_threshold_m", distance_threshold_m)
         self.angle_threshold_deg = angle
         self.min_rotation_rad = check_positive("min_rotation_rad", min_rotation_rad)
@@ -249,6 +256,10 @@ class ICP:
         self.max_intensity_difference = check_positive("max_intensity_difference", max_intensity_difference)
         if self.max_intensity_difference > 1.0:
             raise ValueError(f"max_intensity_difference must be <= 1, got {max_intensity_difference!r}")
+        self.intensity_huber = check_positive("intensity_huber", intensity_huber)
+        if int(band_levels) != band_levels or not 1 <= band_levels <= 8:
+            raise ValueError(f"band_levels must be an integer in 1..8, got {band_levels!r}")
+        self.band_levels = int(band_levels)
         for name, limit in (("reference_max_m", reference_max_m), ("reference_max_deg", reference_max_deg)):
             if not (limit >= 0.0 and np.isfinite(limit)):
                 raise ValueError(f"{name} must be finite and >= 0, got {limit!r}")
@@ -256,7 +267,7 @@ class ICP:
         self._native = _native.Icp(self.context, intrinsics.width, intrinsics.height, self.levels, use_subgroups,
                                    self.noise_weights, self.model_level,
                                    self.photometric_weight_m if self.photometric else 0.0,
-                                   self.max_intensity_difference)
+                                   self.max_intensity_difference, self.band_levels)
         self._has_live_intensity = False
         self._T_reference: Optional[np.ndarray] = None  # pose of the reference intensity, None = none
         self._T_previous: Optional[np.ndarray] = None  # the previous frame's pose, as record_intensity was given it
@@ -391,11 +402,11 @@ class ICP:
         elif self._T_reference is None or not self._near_reference(T_prev):
             self._T_reference = T_prev.copy() if self._has_live_intensity else None
             if self._has_live_intensity:
-                self._native.record_reference(stream, [l for l, n in enumerate(self.iterations) if n > 0])
+                self._native.record_reference(stream, self._iterated_levels)
         self._has_live_intensity = colour is not None
         if colour is not None:
             stream.barrier()
-            self._native.record_intensity(stream, colour)
+            self._native.record_intensity(stream, colour, self._iterated_levels)
 
     def _near_reference(self, T_world_cam: np.ndarray) -> bool:
         T_ref = self._T_reference
@@ -480,11 +491,18 @@ class ICP:
             prefix(s)
             s.barrier()
         self._native.record_reduce(s, level, live_v, live_n, T_est, T_model, T_ref, self._level_intr[level].as_array(),
-                                   self.distance_threshold_m, self.angle_threshold_deg, photometric)
+                                   self.distance_threshold_m, self.angle_threshold_deg, photometric,
+                                   self.huber_at(level))
         s.submit()
         s.wait()
         self._gpu_ms += sum(s.stage_ms.values())
         return unpack_terms(self._native.read_result())
+
+    def huber_at(self, level: int) -> float:
+        """Huber's threshold of the intensity residual at `level`: intensity_huber at the finest
+        level ICP iterates at, 1 (no kernel) at the coarser ones, which keep the wide reach of the
+        plain sum of squares (a kernel there lost frames the prior cannot predict)."""
+        return self.intensity_huber if level == self._iterated_levels[0] else 1.0
 
     def _photometric_with(self, T_model: np.ndarray) -> bool:
         """The photometric term applies: a live intensity, a reference, and model maps predicted

@@ -238,6 +238,17 @@ def frame_row(result) -> dict[str, Any]:
             "stage_ms": {k: float(v) for k, v in (result.stage_ms or {}).items() if isinstance(v, (int, float))}}
 
 
+def uncertain_entry(result) -> dict[str, Any]:
+    """summary.json's record of a frame whose first ICP result was not taken as it was: why (its
+    doubt), what became of it (state, ICP starts) and its feature figures."""
+    return {"index": result.frame_index, "timestamp_s": result.timestamp_s, "doubt": result.doubt,
+            "state": result.state, "icp_starts": result.icp_starts, "feature_inliers": result.feature_inliers,
+            "feature_disagreement_m": None if np.isnan(result.feature_disagreement_m)
+            else round(result.feature_disagreement_m, 4),
+            "feature_disagreement_deg": None if np.isnan(result.feature_disagreement_deg)
+            else round(result.feature_disagreement_deg, 3)}
+
+
 def degenerate_entry(result) -> dict[str, Any]:
     """summary.json's record of a frame tracked with directions the geometry left unconstrained:
     its index, time and weak directions (TrackingResult.weak_directions, 4 decimals)."""
@@ -388,7 +399,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     if bar:
         fusion.on_refuse = bar.refusing
     stamps, poses, tracked, truth, stage_ms, lost_frames, relocalised, rows = [], [], [], [], [], [], [], []
-    degenerate, photometric = [], 0
+    degenerate, uncertain, photometric, feature_frames = [], [], 0, 0
     box = fusion.volume.bounds_m() if fusion.volume.kind == "dense" else None
     depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics, box)
     bad_frame: Optional[str] = None
@@ -418,7 +429,10 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
                     relocalised.append({"index": frame.index, "timestamp_s": frame.timestamp_s})
                 if result.state == "degenerate":
                     degenerate.append(degenerate_entry(result))
+                if result.doubt is not None:
+                    uncertain.append(uncertain_entry(result))
                 photometric += int(result.photometric_pixels > 0)
+                feature_frames += int(result.feature_inliers > 0)
                 if "refuse" in result.stage_ms:
                     loop = fusion.loops_closed[-1]
                     log.warning("closed a loop at frame %d (the camera moved %.2f m, %.1f deg): re-fused %d frames "
@@ -461,6 +475,9 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "degenerate": len(degenerate),
         "degenerate_frames": degenerate,
         "photometric_frames": photometric,
+        "feature_frames": feature_frames,
+        "uncertain": len(uncertain),
+        "uncertain_frames": uncertain,
         "loops_closed": [loop.as_dict() for loop in fusion.loops_closed],
         "loop_closure_store_mb": (None if fusion.loop_closure is None
                                   else round(fusion.loop_closure.store.nbytes / 2**20, 1)),
@@ -498,7 +515,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
 
     evidence = RunEvidence(depth, loader.depth_scale, loader.format_depth_scale, loader.format_name, lost_frames,
                            len(poses), [poses[i] for i, ok in enumerate(tracked) if ok],
-                           [truth[i] for i, ok in enumerate(tracked) if ok])
+                           [truth[i] for i, ok in enumerate(tracked) if ok], uncertain)
     write_summary(run_warnings(evidence, None, fusion.volume), None)
     first_summary = outputs[summary_path.name]
     if choices.frame_log is not None:

@@ -26,7 +26,7 @@ std::array<double, 16> pose_of(const Pose& T, const char* name) {
 
 IcpParams params_of(const Pose& T_est, const Pose& T_model, const Pose& T_reference,
                     const std::array<float, 4>& intrinsics, float distance_threshold_m, float angle_threshold_deg,
-                    bool photometric) {
+                    bool photometric, float intensity_huber) {
     IcpParams p;
     p.T_world_cam_est = pose_of(T_est, "T_world_cam_est");
     p.T_world_cam_model = pose_of(T_model, "T_world_cam_model");
@@ -35,6 +35,7 @@ IcpParams params_of(const Pose& T_est, const Pose& T_model, const Pose& T_refere
     p.distance_threshold_m = distance_threshold_m;
     p.angle_threshold_deg = angle_threshold_deg;
     p.photometric = photometric;
+    p.intensity_huber = intensity_huber;
     return p;
 }
 
@@ -43,10 +44,11 @@ IcpParams params_of(const Pose& T_est, const Pose& T_model, const Pose& T_refere
 void register_icp(py::module_& m) {
     m.attr("ICP_TERMS") = kIcpTerms;
     py::class_<Icp, std::shared_ptr<Icp>>(m, "Icp")
-        .def(py::init<std::shared_ptr<Context>, uint32_t, uint32_t, uint32_t, bool, bool, uint32_t, float, float>(),
+        .def(py::init<std::shared_ptr<Context>, uint32_t, uint32_t, uint32_t, bool, bool, uint32_t, float, float,
+                      uint32_t>(),
              py::arg("context"), py::arg("width"), py::arg("height"), py::arg("levels"), py::arg("use_subgroups"),
              py::arg("noise_weights"), py::arg("model_level"), py::arg("photometric_weight_m"),
-             py::arg("max_intensity_difference"))
+             py::arg("max_intensity_difference"), py::arg("band_shift"))
         .def_property_readonly("has_photometric", &Icp::has_photometric)
         .def_property_readonly("levels", &Icp::levels)
         .def_property_readonly("model_level", &Icp::model_level)
@@ -58,21 +60,21 @@ void register_icp(py::module_& m) {
             "record_reduce",
             [](Icp& icp, CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                const Pose& T_est, const Pose& T_model, const Pose& T_reference, const std::array<float, 4>& intrinsics,
-               float distance_m, float angle_deg, bool photometric) {
+               float distance_m, float angle_deg, bool photometric, float intensity_huber) {
                 icp.record_reduce(stream, level, live_vertex, live_normal,
                                   params_of(T_est, T_model, T_reference, intrinsics, distance_m, angle_deg,
-                                            photometric));
+                                            photometric, intensity_huber));
             },
             py::arg("stream"), py::arg("level"), py::arg("live_vertex"), py::arg("live_normal"),
             py::arg("T_world_cam_est"), py::arg("T_world_cam_model"), py::arg("T_world_cam_reference"),
-            py::arg("intrinsics"),
-            py::arg("distance_threshold_m"), py::arg("angle_threshold_deg"), py::arg("photometric"))
+            py::arg("intrinsics"), py::arg("distance_threshold_m"), py::arg("angle_threshold_deg"),
+            py::arg("photometric"), py::arg("intensity_huber"))
         .def("read_result",
              [](const Icp& icp) {
                  auto r = icp.read_result();
                  return py::array_t<float>(static_cast<py::ssize_t>(r.size()), r.data());
              })
-        .def("record_intensity", &Icp::record_intensity, py::arg("stream"), py::arg("colour"))
+        .def("record_intensity", &Icp::record_intensity, py::arg("stream"), py::arg("colour"), py::arg("levels"))
         .def("record_reference", &Icp::record_reference, py::arg("stream"), py::arg("levels"))
         .def("live_intensity", &Icp::live_intensity, py::arg("level"))
         .def("reference_intensity", &Icp::reference_intensity, py::arg("level"))

@@ -48,6 +48,15 @@ struct SizePush {
 };
 static_assert(sizeof(SizePush) == 8, "SizePush must match icp_intensity_downsample.comp and icp_intensity_gradient.comp");
 
+struct BandPush {
+    uint32_t width;
+    uint32_t height;
+    uint32_t coarse_width;
+    uint32_t coarse_height;
+    uint32_t shift;
+};
+static_assert(sizeof(BandPush) == 20, "BandPush must match icp_intensity_band.comp");
+
 uint32_t float_bits(float value) {
     uint32_t bits;
     std::memcpy(&bits, &value, sizeof(bits));
@@ -99,8 +108,9 @@ IcpPush make_icp_push(const IcpParams& params, uint32_t width, uint32_t height) 
 }
 
 Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels, bool use_subgroups,
-         bool noise_weights, uint32_t model_level, float photometric_weight_m, float max_intensity_difference)
-    : context_(std::move(context)), model_level_(model_level) {
+         bool noise_weights, uint32_t model_level, float photometric_weight_m, float max_intensity_difference,
+         uint32_t band_shift)
+    : context_(std::move(context)), model_level_(model_level), band_shift_(band_shift) {
     if (width == 0 || height == 0) throw std::invalid_argument("Icp: width and height must be > 0");
     if (levels == 0 || levels > 16) throw std::invalid_argument("Icp: levels must be in 1..16");
     if (model_level >= levels)
@@ -112,6 +122,8 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
     bool photometric = photometric_weight_m > 0.0f;
     if (photometric && !(max_intensity_difference > 0.0f && max_intensity_difference <= 1.0f))
         throw std::invalid_argument("Icp: max_intensity_difference must be in (0, 1]");
+    if (photometric && (band_shift < 1 || band_shift > 8))
+        throw std::invalid_argument("Icp: band_shift must be in 1..8, got " + std::to_string(band_shift));
     uses_subgroups_ = use_subgroups && context_->selected().subgroup_arithmetic;
     auto reduce = [&](const std::vector<uint32_t>& specialization) {
         return load_kernel(context_, uses_subgroups_ ? "icp_reduce" : "icp_reduce_shared", sizeof(IcpPush),
@@ -131,11 +143,17 @@ Icp::Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint
                                         "icp partial sums");
     result_ = std::make_shared<Buffer>(context_, uint64_t(kIcpTerms) * 4, MemoryKind::Readback, "icp result");
     no_intensity_ = std::make_shared<Buffer>(context_, kVec4Bytes, MemoryKind::Device, "icp no intensity");
-    reference_pose_ = std::make_shared<Buffer>(context_, 3 * kVec4Bytes, MemoryKind::Upload, "icp reference pose");
+    reference_pose_ = std::make_shared<Buffer>(context_, 4 * kVec4Bytes, MemoryKind::Upload, "icp photometric");
     if (photometric) {
         intensity_convert_ = load_kernel(context_, "icp_intensity_convert", sizeof(CountPush));
         intensity_downsample_ = load_kernel(context_, "icp_intensity_downsample", sizeof(SizePush));
         intensity_gradient_ = load_kernel(context_, "icp_intensity_gradient", sizeof(SizePush));
+        intensity_band_ = load_kernel(context_, "icp_intensity_band", sizeof(BandPush));
+        for (uint32_t l = 0; l < levels + band_shift; ++l) {
+            uint64_t pixels = uint64_t(std::max(1u, width >> l)) * std::max(1u, height >> l);
+            pyramid_.push_back(std::make_shared<Buffer>(context_, pixels * 4, MemoryKind::Device,
+                                                        "icp intensity pyramid level " + std::to_string(l)));
+        }
         for (uint32_t l = 0; l < levels; ++l) {
             std::string tag = " level " + std::to_string(l);
             uint64_t pixels = uint64_t(sizes_[l][0]) * sizes_[l][1];
@@ -196,9 +214,12 @@ void Icp::record_reduce(CommandStream& stream, uint32_t level, const Buffer& liv
     const Buffer* live_i = params.photometric ? live_intensity_[level].get() : no_intensity_.get();
     const Buffer* reference = params.photometric ? reference_[level].get() : no_intensity_.get();
     if (params.photometric) {
-        float rows[12];
-        rows_3x4(rigid_inverse(params.T_world_cam_reference), rows);
-        reference_pose_->upload(rows, sizeof(rows));
+        if (!(params.intensity_huber > 0.0f && params.intensity_huber <= 1.0f))
+            throw std::invalid_argument("Icp: intensity_huber must be in (0, 1]");
+        float block[16] = {};
+        rows_3x4(rigid_inverse(params.T_world_cam_reference), block);
+        block[12] = params.intensity_huber;
+        reference_pose_->upload(block, sizeof(block));
     }
     stream.begin_stage("icp");
     stream.dispatch(kernel,
@@ -216,19 +237,33 @@ std::array<float, kIcpTerms> Icp::read_result() const {
     return out;
 }
 
-void Icp::record_intensity(CommandStream& stream, const Buffer& colour) const {
+void Icp::record_intensity(CommandStream& stream, const Buffer& colour, const std::vector<uint32_t>& levels) const {
     if (!has_photometric()) throw std::invalid_argument("Icp: record_intensity without the photometric term");
+    for (uint32_t l : levels) level_size(l);
     uint64_t pixels = uint64_t(sizes_[0][0]) * sizes_[0][1];
     require_bytes(colour, pixels * 4, "colour");
     CountPush count{static_cast<uint32_t>(pixels)};
+    auto size_of = [&](uint32_t l) {
+        return std::array<uint32_t, 2>{std::max(1u, sizes_[0][0] >> l), std::max(1u, sizes_[0][1] >> l)};
+    };
     stream.begin_stage("icp_intensity");
-    stream.dispatch_threads(*intensity_convert_, {&colour, live_intensity_[0].get()}, &count, sizeof(count),
-                            count.count);
-    for (uint32_t l = 1; l < levels(); ++l) {
+    uint32_t coarsest = 0;
+    for (uint32_t l : levels) coarsest = std::max(coarsest, l + band_shift_);
+    stream.dispatch_threads(*intensity_convert_, {&colour, pyramid_[0].get()}, &count, sizeof(count), count.count);
+    for (uint32_t l = 1; l <= coarsest; ++l) {
         stream.barrier();
-        SizePush size{sizes_[l - 1][0], sizes_[l - 1][1]};
-        stream.dispatch_threads(*intensity_downsample_, {live_intensity_[l - 1].get(), live_intensity_[l].get()},
-                                &size, sizeof(size), sizes_[l][0], sizes_[l][1]);
+        auto src = size_of(l - 1), dst = size_of(l);
+        SizePush size{src[0], src[1]};
+        stream.dispatch_threads(*intensity_downsample_, {pyramid_[l - 1].get(), pyramid_[l].get()}, &size,
+                                sizeof(size), dst[0], dst[1]);
+    }
+    stream.barrier();
+    for (uint32_t l : levels) {
+        auto coarse = size_of(l + band_shift_);
+        BandPush band{sizes_[l][0], sizes_[l][1], coarse[0], coarse[1], band_shift_};
+        stream.dispatch_threads(*intensity_band_, {pyramid_[l].get(), pyramid_[l + band_shift_].get(),
+                                                   live_intensity_[l].get()},
+                                &band, sizeof(band), band.width, band.height);
     }
     stream.end_stage();
 }

@@ -10,8 +10,9 @@
 // (J^T J) x = -(J^T r) and is applied as T_new = Tr(c) exp(x) Tr(-c) T_est.
 //
 // Also records the model pyramid (icp_downsample), rigid map transforms (icp_transform) and, for
-// the photometric term, the live intensity pyramid (icp_intensity_convert, icp_intensity_downsample) and
-// the reference maps made from it (icp_intensity_gradient).
+// the photometric term, the live intensity pyramid (icp_intensity_convert, icp_intensity_downsample)
+// band_shift levels below the coarsest level asked for, the band-passed intensity of the levels ICP iterates at
+// (icp_intensity_band) and the reference maps made from it (icp_intensity_gradient).
 #pragma once
 
 #include <array>
@@ -45,6 +46,7 @@ struct IcpParams {
     float distance_threshold_m = 0.0f;           // > 0
     float angle_threshold_deg = 0.0f;            // in (0, 180]
     bool photometric = false;                    // add the photometric term (needs photometric_weight_m > 0)
+    float intensity_huber = 1.0f;                // photometric residuals above it are weighed down (Huber), in (0, 1]
 };
 
 // Mirrors the push block of shaders/include/icp_terms.glsl.
@@ -70,10 +72,12 @@ public:
     // associate against it (ICP_MODEL_SHIFT), coarser levels are downsampled from it.
     // photometric_weight_m: metres of point-to-plane residual one unit of intensity weighs as in the
     // photometric term (0: no photometric term, and no intensity maps are allocated);
-    // max_intensity_difference: photometric residuals above it (intensity in [0, 1]) are left out.
+    // max_intensity_difference: photometric residuals above it (intensity in [0, 1]) are left out;
+    // band_shift: each level's compared intensity is the level minus the one band_shift levels
+    // coarser (its block means, icp_intensity_band; 1..8).
     Icp(std::shared_ptr<Context> context, uint32_t width, uint32_t height, uint32_t levels,
         bool use_subgroups, bool noise_weights, uint32_t model_level, float photometric_weight_m,
-        float max_intensity_difference);
+        float max_intensity_difference, uint32_t band_shift);
 
     uint32_t levels() const { return static_cast<uint32_t>(sizes_.size()); }
     uint32_t model_level() const { return model_level_; }
@@ -86,21 +90,22 @@ public:
     void record_model_pyramid(CommandStream& stream, std::shared_ptr<Buffer> model_vertex,
                               std::shared_ptr<Buffer> model_normal, float max_spread_m);
     // One reduction at `level` into the result buffer (stage "icp"); read it after stream.wait().
-    // With params.photometric it writes T_world_cam_reference into a host-visible buffer the
-    // kernel reads: no reduction recorded earlier may still be in flight.
+    // With params.photometric it writes T_world_cam_reference and intensity_huber into a
+    // host-visible buffer the kernel reads: no reduction recorded earlier may still be in flight.
     void record_reduce(CommandStream& stream, uint32_t level, const Buffer& live_vertex, const Buffer& live_normal,
                        const IcpParams& params);
     std::array<float, kIcpTerms> read_result() const;
 
-    // The live intensity pyramid from a packed RGBA8 colour image of the level-0 size (stage
-    // "icp_intensity"): icp_intensity_convert, then icp_intensity_downsample level by level.
-    void record_intensity(CommandStream& stream, const Buffer& colour) const;
+    // The live intensity of `levels` from a packed RGBA8 colour image of the level-0 size (stage
+    // "icp_intensity"): icp_intensity_convert, icp_intensity_downsample level by level down to
+    // band_shift levels below the coarsest of `levels`, then icp_intensity_band for each of them.
+    void record_intensity(CommandStream& stream, const Buffer& colour, const std::vector<uint32_t>& levels) const;
     // The reference maps (intensity and gradient, icp_intensity_gradient) of `levels` from the live
     // intensity pyramid as it stands (stage "icp_intensity"): record it before the next frame's
     // record_intensity to keep that frame as the reference (only the levels ICP iterates at are read).
     void record_reference(CommandStream& stream, const std::vector<uint32_t>& levels) const;
-    // Level `level` of the live intensity (float) and reference (vec4) maps; throws without the
-    // photometric term.
+    // Level `level` of the live band-passed intensity (float) and reference (vec4) maps; throws
+    // without the photometric term.
     std::shared_ptr<Buffer> live_intensity(uint32_t level) const;
     std::shared_ptr<Buffer> reference_intensity(uint32_t level) const;
 
@@ -123,10 +128,13 @@ private:
     std::shared_ptr<Kernel> intensity_convert_;
     std::shared_ptr<Kernel> intensity_downsample_;
     std::shared_ptr<Kernel> intensity_gradient_;
-    std::vector<std::shared_ptr<Buffer>> live_intensity_;  // per level (float); empty without the term
+    std::shared_ptr<Kernel> intensity_band_;
+    uint32_t band_shift_ = 0;
+    std::vector<std::shared_ptr<Buffer>> pyramid_;  // intensity levels 0..levels - 1 + band_shift_ (float)
+    std::vector<std::shared_ptr<Buffer>> live_intensity_;  // band-passed, per ICP level (float); empty without the term
     std::vector<std::shared_ptr<Buffer>> reference_;       // per level (vec4)
     std::shared_ptr<Buffer> no_intensity_;  // bound for the unused intensity bindings without the term
-    std::shared_ptr<Buffer> reference_pose_;  // rows of T_world_cam_reference^-1 (3 vec4, host-visible)
+    std::shared_ptr<Buffer> reference_pose_;  // rows of T_world_cam_reference^-1, Huber's threshold (4 vec4, host-visible)
     std::shared_ptr<Kernel> reduce_final_;
     std::shared_ptr<Kernel> downsample_;
     std::shared_ptr<Kernel> transform_;

@@ -19,8 +19,10 @@
 // a = R_ref^T (J_pi(p)^T grad I_ref(q)), p the point in the reference camera and J_pi the 2x3
 // Jacobian of the projection: the same form as the point-to-plane term with a for n. Both terms
 // share the sums, r_I weighted by ICP_PHOTOMETRIC_WEIGHT^2 (constant_id 3, metres of
-// point-to-plane residual per unit intensity), and pixels with |r_I| above ICP_MAX_INTENSITY_DIFF
-// (constant_id 4) are left out (occlusion, specular highlights, exposure change). The reference
+// point-to-plane residual per unit intensity) times Huber's weight min(1, k / |r_I|) (k from
+// binding 7, per level), and pixels with |r_I| above ICP_MAX_INTENSITY_DIFF (constant_id 4) are
+// left out (occlusion, specular highlights). Both intensities are band-passed
+// (icp_intensity_band.comp: slow shading and exposure changes removed). The reference
 // map is an earlier frame's intensity (icp_intensity_gradient.comp) seen from T_reference, which
 // may differ from T_model (vkfusion.icp keeps a reference while the camera stays near it); the
 // live intensity is this frame's, both at the live level's size.
@@ -42,7 +44,10 @@ layout(std430, binding = 3) readonly buffer ModelNormal { vec4 model_normal[]; }
 layout(std430, binding = 4) writeonly buffer Partial { float partial[]; };
 layout(std430, binding = 5) readonly buffer LiveIntensity { float live_intensity[]; };
 layout(std430, binding = 6) readonly buffer ReferenceIntensity { vec4 reference_intensity[]; };
-layout(std430, binding = 7) readonly buffer ReferencePose { vec4 world_to_reference[3]; };  // rows of T_ref^-1
+layout(std430, binding = 7) readonly buffer Photometric {
+    vec4 world_to_reference[3];  // rows of T_ref^-1
+    vec4 photometric_kernel;     // x: Huber's threshold of the intensity residual at this level
+};
 
 layout(push_constant) uniform Push {
     vec4 cam_to_world[3];    // rows of T_est (live camera -> world)
@@ -156,7 +161,8 @@ void add_photometric(inout Sums s, uint i, vec3 v_w, vec3 centre, bool ok) {
                    -(pc.intr.x * ref.y * p.x + pc.intr.y * ref.z * p.y) / (z * z));
     vec3 a = use ? linear_transposed(world_to_reference, jp) : vec3(0.0);
     r = use ? r : 0.0;
-    add_term(s, cross(v_w - centre, a), a, r, ICP_PHOTOMETRIC_WEIGHT * ICP_PHOTOMETRIC_WEIGHT);
+    float huber = min(1.0, photometric_kernel.x / max(abs(r), 1e-12));
+    add_term(s, cross(v_w - centre, a), a, r, ICP_PHOTOMETRIC_WEIGHT * ICP_PHOTOMETRIC_WEIGHT * huber);
     s.photometric_r2_count += vec2(r * r, use ? 1.0 : 0.0);
 }
 

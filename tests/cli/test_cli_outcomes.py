@@ -12,7 +12,7 @@ import pytest
 from data_paths import dataset
 from fake_data import depth_raw, seven_scenes_folder, tum_folder, write_png16
 
-from vkfusion.checks import lost_frames_warning
+from vkfusion.checks import frame_ranges, lost_frames_warning, uncertain_frames_warning
 from vkfusion.cli import main
 from vkfusion.cli_fusion import BAD_FRAME_EXIT, POOR_RESULT_EXIT, run_report
 from vkfusion.config import FusionConfig
@@ -90,6 +90,38 @@ def test_lost_frame_advice_follows_the_evidence():
     assert "constrains the pose in too few directions" in lost_frames_warning(near, 5)
     unknown = [{"reason": "too few inliers (12 < 300)"}] * 4
     assert "moved too far between frames" in lost_frames_warning(unknown, 5)
+
+
+def test_uncertain_frames_are_named_with_why_and_what_became_of_them():
+    assert frame_ranges([3, 4, 5, 9, 11, 12]) == "3-5, 9, 11-12"
+    assert frame_ranges(list(range(0, 40, 2)), most=3) == "0, 2, 4, ..."
+    assert uncertain_frames_warning([]) is None
+    doubted = [{"index": 52, "doubt": "ICP and features (80 inliers) disagree by 9.6 cm, 1.2 deg", "state": "lost"},
+               {"index": 53, "doubt": "ICP and features (75 inliers) disagree by 13.6 cm, 2.0 deg", "state": "tracked"},
+               {"index": 90, "doubt": "inlier ratio 0.30 < 0.7 x the recent 0.55", "state": "tracked"}]
+    text = uncertain_frames_warning(doubted)
+    assert text.startswith("tracking was uncertain at 3 frames (52-53, 90)"), text
+    assert "ICP and features (2)" in text and "inlier ratio (1)" in text and "1 of them lost" in text
+    assert "1 frame (90)" in uncertain_frames_warning(doubted[2:])
+
+
+def test_the_frame_log_and_summary_carry_the_feature_figures(tmp_path):
+    """A synthetic run with registered colour: every tracked frame has a feature fit, its
+    disagreement with ICP in centimetres, one ICP start, no doubt (the prior predicts the orbit)."""
+    import csv
+
+    out, log = tmp_path / "out", tmp_path / "frames.csv"
+    assert main(["run", "synthetic:frames=4,width=320,height=240,seed=2", "--out", str(out), "--log", str(log),
+                 "--no-mesh", "--no-picture"]) == 0
+    s = _summary(out)
+    assert s["feature_frames"] == 3 and s["uncertain"] == 0 and s["uncertain_frames"] == []
+    with log.open() as f:
+        rows = list(csv.DictReader(f))
+    for r in rows[1:]:
+        assert int(r["feature_inliers"]) >= 30 and int(r["feature_matches"]) >= int(r["feature_inliers"])
+        assert 0.0 <= float(r["feature_disagreement_m"]) < 0.01 and float(r["feature_disagreement_deg"]) < 0.5
+        assert r["icp_starts"] == "1" and r["doubt"] == ""
+    assert rows[0]["feature_disagreement_m"] == "nan" and rows[0]["icp_starts"] == "0"
 
 
 @pytest.mark.realdata

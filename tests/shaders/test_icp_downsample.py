@@ -40,7 +40,7 @@ def download_map(buf: Buffer, shape) -> np.ndarray:
 def gpu_downsample(ctx, vert, nrm, max_spread_m):
     h, w = vert.shape[:2]
     dh, dw = max(1, h // 2), max(1, w // 2)
-    icp = _native.Icp(ctx, w, h, 1, True, True, 0, 0.0, 0.0)
+    icp = _native.Icp(ctx, w, h, 1, True, True, 0, 0.0, 0.0, 0)
     src_v, src_n = map_buffer(ctx, vert), map_buffer(ctx, nrm)
     out_v, out_n = Buffer(ctx, dw * dh * 16), Buffer(ctx, dw * dh * 16)
     stream = CommandStream(ctx)
@@ -78,7 +78,7 @@ def test_downsample_all_invalid(ctx):
 
 
 def test_downsample_rejects_small_output(ctx):
-    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0)
+    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0, 0)
     src, small = Buffer(ctx, 64 * 16), Buffer(ctx, 15 * 16)
     stream = CommandStream(ctx)
     stream.begin()

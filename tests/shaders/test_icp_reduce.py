@@ -84,13 +84,14 @@ def _drop_borderline(maps, T_est, T_model, intr, margin=1e-5, model_shift=0):
 
 
 def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weights=True, model_shift=0,
-               intensity=None, weight_m=0.0, max_difference=0.0, T_reference=None):
+               intensity=None, weight_m=0.0, max_difference=0.0, T_reference=None, huber=1.0):
     """One level-0 reduction on the GPU (model maps `model_shift` levels coarser; intensity: (live
     (H, W), reference (H, W, 4)) for the photometric term, the reference seen from T_reference,
-    default T_model); returns the 32 result floats (as float64) and the stream."""
+    default T_model, residuals Huber-weighted at `huber`); returns the 32 result floats (as
+    float64) and the stream."""
     h, w = maps[0].shape[:2]
     icp = _native.Icp(ctx, w, h, model_shift + 1, use_subgroups, noise_weights, model_shift, weight_m,
-                      max_difference)
+                      max_difference, 1)
     if intensity is not None:
         icp.live_intensity(0).upload(np.ascontiguousarray(intensity[0], np.float32))
         icp.reference_intensity(0).upload(np.ascontiguousarray(intensity[1], np.float32))
@@ -104,7 +105,7 @@ def run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups=True, noise_weight
     stream.begin()
     icp.record_model_pyramid(stream, bufs[2], bufs[3], SPREAD_M)
     icp.record_reduce(stream, 0, bufs[0], bufs[1], T_est, T_model, T_model if T_reference is None else T_reference,
-                      intr, 0.1, 20.0, intensity is not None)
+                      intr, 0.1, 20.0, intensity is not None, huber)
     stream.submit()
     stream.wait()
     return icp.read_result().astype(np.float64), stream
@@ -167,17 +168,23 @@ PHOTOMETRIC_SIZES = [(1, 1), (2, 2), (7, 5), (33, 17), (160, 120)]
 
 @pytest.mark.parametrize("size", PHOTOMETRIC_SIZES, ids=[f"{w}x{h}" for w, h in PHOTOMETRIC_SIZES])
 @pytest.mark.parametrize("use_subgroups", [True, False], ids=["subgroup", "shared"])
-def test_reduce_with_photometric_term_matches_reference(ctx, size, use_subgroups):
-    """The photometric term (weight 0.05 m, differences above 0.2 left out) beside the
-    point-to-plane one; tolerances as test_reduce_matches_reference, the photometric pixel count exact."""
+@pytest.mark.parametrize("huber", [1.0, 0.01], ids=["no-kernel", "huber"])
+def test_reduce_with_photometric_term_matches_reference(ctx, size, use_subgroups, huber):
+    """The photometric term (weight 0.05 m, differences above 0.2 left out, Huber's kernel at
+    `huber`: 1 leaves every residual its full weight) beside the point-to-plane one; tolerances as
+    test_reduce_matches_reference, the photometric pixel count exact."""
     w, h = size
     maps, T_est, T_model, intr = random_pair(w, h, seed=w * 1000 + h + 5)
     intensity = random_intensity(maps, T_est, T_model, intr, 0.2, seed=w + h)
     gpu, _ = run_reduce(ctx, maps, T_est, T_model, intr, use_subgroups, intensity=intensity, weight_m=0.05,
-                        max_difference=0.2)
+                        max_difference=0.2, huber=huber)
     ref = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, live_intensity=intensity[0], reference=intensity[1],
-                     photometric_weight_m=0.05, max_intensity_difference=0.2)
+                     photometric_weight_m=0.05, max_intensity_difference=0.2, intensity_huber=huber)
     plain = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0)
+    if huber < 1.0 and w * h >= 160 * 120:  # the kernel weighs the term down
+        full = icp_reduce(*maps, T_est, T_model, intr, 0.1, 20.0, live_intensity=intensity[0],
+                          reference=intensity[1], photometric_weight_m=0.05, max_intensity_difference=0.2)
+        assert _rel(ref[:21] - plain[:21], full[:21] - plain[:21]) > 0.1
     assert gpu[29] == ref[29] and gpu[28] == ref[28] and gpu[31] == ref[31]
     if w * h >= 160 * 120:  # the term is there, leaves some pixels out, and changes the system
         assert 0.5 * ref[28] < ref[31] < 0.95 * ref[28]
@@ -357,19 +364,19 @@ def test_invalid_model_only_counts_live(ctx):
 
 
 def test_reduce_rejects_small_buffers(ctx):
-    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0)
+    icp = _native.Icp(ctx, 8, 8, 1, True, True, 0, 0.0, 0.0, 0)
     small = Buffer(ctx, 16 * 63)
     good = Buffer(ctx, 16 * 64)
     stream = CommandStream(ctx)
     stream.begin()
     with pytest.raises(RuntimeError, match="before record_model_pyramid"):
-        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 0, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False, 1.0)
     with pytest.raises(ValueError, match="needs 1024"):
         icp.record_model_pyramid(stream, small, good, SPREAD_M)
     icp.record_model_pyramid(stream, good, good, SPREAD_M)
     with pytest.raises(ValueError, match="live vertex"):
-        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 0, small, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False, 1.0)
     with pytest.raises(ValueError, match="out of range"):
-        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False)
+        icp.record_reduce(stream, 1, good, good, np.eye(4), np.eye(4), np.eye(4), [1, 1, 0, 0], 0.1, 20.0, False, 1.0)
     stream.submit()
     stream.wait()

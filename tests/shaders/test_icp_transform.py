@@ -24,7 +24,7 @@ def test_transform_matches_reference(ctx, size):
     w, h = size
     vert, nrm = smooth_maps(w, h, seed=w * h)
     T = _pose(w + h)
-    icp = _native.Icp(ctx, w, h, 1, True, True, 0, 0.0, 0.0)
+    icp = _native.Icp(ctx, w, h, 1, True, True, 0, 0.0, 0.0, 0)
     src_v, src_n = map_buffer(ctx, vert), map_buffer(ctx, nrm)
     out_v, out_n = Buffer(ctx, vert.nbytes), Buffer(ctx, nrm.nbytes)
     stream = CommandStream(ctx)
@@ -41,7 +41,7 @@ def test_transform_matches_reference(ctx, size):
 def test_transform_all_invalid(ctx):
     vert, nrm = smooth_maps(7, 5, seed=2)
     vert[:] = 0.0
-    icp = _native.Icp(ctx, 7, 5, 1, True, True, 0, 0.0, 0.0)
+    icp = _native.Icp(ctx, 7, 5, 1, True, True, 0, 0.0, 0.0, 0)
     out_v, out_n = Buffer(ctx, vert.nbytes), Buffer(ctx, nrm.nbytes)
     for b in (out_v, out_n):
         b.upload(np.full(35 * 4, 7.0, np.float32))

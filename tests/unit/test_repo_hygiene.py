@@ -45,8 +45,9 @@ def test_every_loaded_kernel_has_its_shader_and_the_shader_names_itself():
 
 
 def test_icp_kernels_are_named_for_their_stage():
-    assert sorted(loaded_kernels("icp")) == ["icp_downsample", "icp_intensity_convert", "icp_intensity_downsample",
-                                             "icp_intensity_gradient", "icp_reduce", "icp_reduce_final",
+    assert sorted(loaded_kernels("icp")) == ["icp_downsample", "icp_intensity_band", "icp_intensity_convert",
+                                             "icp_intensity_downsample", "icp_intensity_gradient", "icp_reduce",
+                                             "icp_reduce_final",
                                              "icp_reduce_shared", "icp_transform"]
 
 

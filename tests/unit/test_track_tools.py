@@ -39,7 +39,7 @@ def test_level_figures_keep_the_first_and_last_step_of_each_level():
 
 def test_fast_orbits_reports_each_seed(capsys):
     args = SimpleNamespace(frames=6, radius=2.0, step_deg=1.0, width=160, height=120, map="sparse", path="orbit",
-                           config=None)
+                           config=None, light="none", exposure=None)
     report = fast_orbits.run_seed(2, args)
     assert report["seed"] == 2 and report["frames"] == 6 and report["lost"] == []
     assert 3.0 <= report["step_cm"][0] <= report["step_cm"][1] <= 4.0 and report["ate_cm"] < 1.0
@@ -50,7 +50,7 @@ def test_fast_orbits_takes_fields_from_a_config_file(tmp_path):
     path = tmp_path / "old_reference.toml"
     path.write_text("icp_photometric_reference_max_m = 0.0\nicp_photometric_reference_max_deg = 0.0\n")
     args = SimpleNamespace(frames=3, radius=2.0, step_deg=1.0, width=80, height=60, map="sparse", path="orbit",
-                           config=str(path))
+                           config=str(path), light="none", exposure=None)
     report = fast_orbits.run_seed(1, args)
     assert report["config_file_fields"] == ["icp_photometric_reference_max_deg", "icp_photometric_reference_max_m"]
 
@@ -58,6 +58,20 @@ def test_fast_orbits_takes_fields_from_a_config_file(tmp_path):
 def test_fast_orbits_walks_the_wall_room_and_the_corridor():
     for path in ("wall", "corridor"):
         args = SimpleNamespace(frames=3, radius=2.0, step_deg=1.0, width=80, height=60, map="sparse", path=path,
-                               config=None)
+                               config=None, light="none", exposure=None)
         report = fast_orbits.run_seed(1, args)
         assert report["frames"] == 3 and 3.3 <= report["step_cm"][0] <= report["step_cm"][1] <= 4.0, report
+
+
+def test_fast_orbits_lights_the_colour_from_the_camera_and_steps_the_exposure(monkeypatch):
+    """--light camera and --exposure FRAME reach the sequence (the colour it renders changes)."""
+    from vkfusion.synthetic import sequence
+
+    made = []
+    original = sequence.fast_motion_sequence
+    monkeypatch.setattr(sequence, "fast_motion_sequence", lambda *a, **k: made.append(k) or original(*a, **k))
+    args = SimpleNamespace(frames=3, radius=2.0, step_deg=1.0, width=80, height=60, map="sparse", path="orbit",
+                           config=None, light="camera", exposure=1)
+    report = fast_orbits.run_seed(1, args)
+    assert report["frames"] == 3
+    assert made[0]["light"] is not None and made[0]["exposure"].start == 1

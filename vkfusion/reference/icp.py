@@ -83,7 +83,7 @@ def noise_weight(p_cam: np.ndarray, n_cam: np.ndarray) -> np.ndarray:
 def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_reference, intrinsics,
                       max_intensity_difference, centre=None):
     """The photometric term of the inliers (shaders/include/icp_terms.glsl): (use (N,) bool,
-    r_I (M,), J_I (M, 6)) for the M used pixels, float64.
+    r_I (M,), J_I (M, 6)) for the M used pixels, float64 (huber_weights gives their kernel's weights).
 
     v_w: (N, 3) live points in world; inlier: (N,) point-to-plane inliers; live_intensity: (H, W)
     intensity of the live level; reference: (H, W, 4) (I, dI/du, dI/dv, 1) of the same size
@@ -120,10 +120,15 @@ def photometric_terms(v_w, inlier, live_intensity, reference, T_world_cam_refere
     return use, r, J
 
 
+def huber_weights(r: np.ndarray, huber: float) -> np.ndarray:
+    """(M,) Huber kernel weights min(1, huber / |r|) of residuals r (M,)."""
+    return np.minimum(1.0, huber / np.maximum(np.abs(r), 1e-12))
+
+
 def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam_est, T_world_cam_model,
                intrinsics, distance_threshold_m, angle_threshold_deg, noise_weights=True,
                model_shift=0, live_intensity=None, reference=None, photometric_weight_m=0.0,
-               max_intensity_difference=1.0, T_world_cam_reference=None) -> np.ndarray:
+               max_intensity_difference=1.0, T_world_cam_reference=None, intensity_huber=1.0) -> np.ndarray:
     """The 32 reduction terms (float64): J^T W J upper triangle (21), J^T W r (6), sum r^2
     (unweighted), inliers, valid live, sum r_I^2, photometric pixels.
 
@@ -132,7 +137,8 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
     with c the model camera centre (world); W = noise_weight(live camera point, model normal in the
     live camera frame) or 1 without noise_weights. With live_intensity and reference (see
     photometric_terms; seen from T_world_cam_reference, default T_world_cam_model) the photometric
-    term adds photometric_weight_m^2 J_I^T J_I and photometric_weight_m^2 J_I^T r_I.
+    term adds photometric_weight_m^2 J_I^T H J_I and photometric_weight_m^2 J_I^T H r_I, H the
+    Huber weights at intensity_huber (huber_weights).
     """
     valid_live, ok, v_w, _, vm, nm = associate(live_vertex, live_normal, model_vertex, model_normal,
                                                T_world_cam_est, T_world_cam_model, intrinsics,
@@ -150,8 +156,9 @@ def icp_reduce(live_vertex, live_normal, model_vertex, model_normal, T_world_cam
         T_ref = T_world_cam_model if T_world_cam_reference is None else T_world_cam_reference
         _, r_i, J_i = photometric_terms(v_all, ok, live_intensity, reference, T_ref, intrinsics,
                                         max_intensity_difference, centre=c)
-        A = A + photometric_weight_m**2 * (J_i.T @ J_i)
-        b = b + photometric_weight_m**2 * (J_i.T @ r_i)
+        h = photometric_weight_m**2 * huber_weights(r_i, intensity_huber)
+        A = A + J_i.T @ (h[:, None] * J_i)
+        b = b + J_i.T @ (h * r_i)
         out[30], out[31] = r_i @ r_i, len(r_i)
     out[:21] = A[UPPER]
     out[21:27] = b

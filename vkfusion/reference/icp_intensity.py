@@ -1,7 +1,7 @@
 """References for the intensity kernels of ICP's photometric term (shaders/icp_intensity_*.comp).
 
-Intensity images are (H, W) float32 in [0, 1]; reference maps (H, W, 4) float32 (I, dI/du, dI/dv, 1),
-gradients in intensity per pixel.
+Intensity images are (H, W) float32 in [0, 1] (band-passed ones about 0.5); reference maps
+(H, W, 4) float32 (I, dI/du, dI/dv, 1), gradients in intensity per pixel.
 """
 from __future__ import annotations
 
@@ -38,6 +38,31 @@ def icp_intensity_pyramid(intensity: np.ndarray, levels: int) -> list[np.ndarray
     for _ in range(1, levels):
         out.append(icp_intensity_downsample(out[-1]))
     return out
+
+
+def icp_intensity_band(intensity: np.ndarray, coarse: np.ndarray, shift: int) -> np.ndarray:
+    """(H, W) float32: intensity minus the coarse band level (`shift` levels coarser, (CH, CW))
+    sampled bilinearly at each pixel's centre ((x + 0.5) / 2^shift - 0.5, clamped to the coarse
+    image), plus 0.5."""
+    src, low = np.asarray(intensity, np.float64), np.asarray(coarse, np.float64)
+    h, w = src.shape
+    ch, cw = low.shape
+    s = float(1 << shift)
+    x = np.clip((np.arange(w) + 0.5) / s - 0.5, 0.0, cw - 1.0)
+    y = np.clip((np.arange(h) + 0.5) / s - 0.5, 0.0, ch - 1.0)
+    x0, y0 = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    x1, y1 = np.minimum(x0 + 1, cw - 1), np.minimum(y0 + 1, ch - 1)
+    fx, fy = (x - x0)[None, :], (y - y0)[:, None]
+    top = low[y0][:, x0] * (1 - fx) + low[y0][:, x1] * fx
+    bottom = low[y1][:, x0] * (1 - fx) + low[y1][:, x1] * fx
+    return (src - (top * (1 - fy) + bottom * fy) + 0.5).astype(np.float32)
+
+
+def icp_intensity_bands(intensity: np.ndarray, levels: int, band_shift: int) -> list[np.ndarray]:
+    """Band-passed intensity of levels 0..levels-1 of a level-0 intensity image: each level of the
+    pyramid (icp_intensity_pyramid) minus the one band_shift levels coarser (icp_intensity_band)."""
+    pyramid = icp_intensity_pyramid(intensity, levels + band_shift)
+    return [icp_intensity_band(pyramid[l], pyramid[l + band_shift], band_shift) for l in range(levels)]
 
 
 def icp_intensity_gradient(intensity: np.ndarray) -> np.ndarray:

@@ -169,6 +169,22 @@ def hand_shake(poses: np.ndarray, seed: int, fps: float = 30.0, trans_m: float =
     return out
 
 
+def sudden_turn(poses: np.ndarray, start: int, frames: int, deg_per_frame: float) -> np.ndarray:
+    """(n, 4, 4) poses with a turn no motion prior predicts: from frame `start` the camera turns
+    about its own vertical (y) axis by an extra deg_per_frame for `frames` frames, then back at the
+    same rate, and follows `poses` again. A constant-velocity prior misses by deg_per_frame where
+    the turn starts and by twice that where it reverses (TUM fr1's hand-held turns: 3-4 degrees a
+    frame)."""
+    offsets = np.zeros(len(poses))
+    for k in range(1, 2 * frames + 1):
+        if start + k - 1 < len(poses):
+            offsets[start + k - 1] = deg_per_frame * (k if k <= frames else 2 * frames - k)
+    out = np.array(poses, dtype=np.float64, copy=True)
+    for i, deg in enumerate(offsets):
+        out[i, :3, :3] = poses[i, :3, :3] @ exp_so3([0.0, np.radians(deg), 0.0])
+    return out
+
+
 def prior_miss(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """How far the constant-velocity prior (the last frame-to-frame motion applied again) lands from
     each pose 2..n-1: ((n - 2,) metres, (n - 2,) degrees)."""

@@ -30,7 +30,8 @@ class Estimate:
     state ("tracked", "degenerate", "reacquired", "relocalised" or "lost"), the feature fit it was
     checked against (None: no colour, or too few feature inliers), ICP's distance from that fit
     (metres, degrees; NaN without one), how many ICP starts were tried, and why the first start's
-    result was doubted (None: it was not)."""
+    healthy result was doubted (None: it was not; a result that failed health is the reason or
+    the next start's business)."""
 
     icp: IcpResult
     reason: Optional[str]
@@ -195,13 +196,16 @@ class Tracker:
         if reason is None and state == "tracked" and icp.degenerate:
             state = "degenerate"
         gap = pose_distance(icp.T_world_cam, fit.T_world_cam) if fit is not None else (float("nan"),) * 2
-        doubt = tried[0][2]
-        return Estimate(icp, reason, state, fit, gap, len(tried), None if doubt is None else doubt.text)
+        first_doubt = tried[0][2]
+        return Estimate(icp, reason, state, fit, gap, len(tried), None if first_doubt is None else first_doubt.text)
 
     def _feature_doubt(self, icp: IcpResult, fit: FeaturePose) -> Optional[Doubt]:
+        """Why ICP's result disagrees with the feature fit (None: it agrees): farther than the
+        agreement bounds, widened for a fit of fewer than agreement_inliers inliers."""
         c = self.config.features
         m, deg = pose_distance(icp.T_world_cam, fit.T_world_cam)
-        if m > c.icp_agreement_m or deg > c.icp_agreement_deg:
+        widen = max(1.0, np.sqrt(c.agreement_inliers / max(fit.inliers, 1)))
+        if m > c.icp_agreement_m * widen or deg > c.icp_agreement_deg * widen:
             return Doubt("features", f"ICP and features ({fit.inliers} inliers) disagree by {100 * m:.1f} cm, {deg:.1f} deg")
         return None
 
