@@ -42,8 +42,10 @@ class TrackingResult:
     reason: why the frame was lost (None otherwise). inliers, inlier_ratio, rms_residual_m,
     condition_number, update_norm, icp_iterations: ICP health of the last iteration (0/NaN on the
     first frame); icp_steps: every ICP reduction (vkfusion.icp.IcpStep). stage_ms: GPU
-    milliseconds per stage. weak_directions: (k, 6) unit directions (wx, wy, wz in rad times the
-    lever arm IcpResult.length_scale_m, tx, ty, tz in m; world frame, about the model camera centre)
+    milliseconds per stage ("features": host milliseconds of the feature detection, on a worker
+    thread beside surface measurement, and of the fit). weak_directions: (k, 6) unit directions
+    (wx, wy, wz in rad times the lever arm IcpResult.length_scale_m, tx, ty, tz in m; world frame,
+    about the model camera centre)
     whose information in ICP's last iteration was below icp_weak_ratio of the strongest's, weakest
     first (those below icp_degeneracy_ratio were held at the motion prior); (0, 6) unless state is
     "degenerate". photometric_pixels: pixels of the photometric term in ICP's last iteration (0
@@ -52,8 +54,8 @@ class TrackingResult:
     (vkfusion.tracking.features; 0 without registered colour or when the fit failed);
     feature_disagreement_m / _deg: how far the pose is from that fit (NaN without one);
     icp_starts: ICP starts tried (1 when the first was taken; 0 without tracking); doubt: why the
-    first start's result was not taken as it was (disagreed with the features, or a step beyond
-    the recent motion), None when it was.
+    first start's healthy result was doubted (it disagreed with the features, stepped beyond the
+    recent motion, or its inlier ratio fell: vkfusion.tracking.tracker), None when it was not.
     """
 
     frame_index: int
@@ -302,6 +304,8 @@ class KinectFusion:
         detecting = self._detect_features(frame)  # on the host while the device measures
         stage_ms = self._measure_frame(has_color and frame.color_registered)  # 1. surface measurement
         features = None if detecting is None else detecting.result()
+        if features is not None:
+            stage_ms["features"] = features.ms
         fuse_color = has_color and self.config.color
         result = self._pose(frame, T_world_cam, stage_ms, features)         # 2. pose estimation
         if result.tracked:
@@ -381,6 +385,8 @@ class KinectFusion:
         est = self.tracker.estimate(frame.index, frame.depth_m, stage_ms, features)
         icp, tracked, fit = est.icp, est.reason is None, est.features
         stage_ms["icp"] = icp.stage_ms
+        if fit is not None:
+            stage_ms["features"] = stage_ms.get("features", 0.0) + fit.ms
         T = icp.T_world_cam if tracked else self.tracker.T_good.copy()
         gap_m, gap_deg = est.feature_disagreement
         return TrackingResult(frame.index, frame.timestamp_s, T, tracked, est.state, est.reason,

@@ -31,11 +31,13 @@ EDGE_SPREAD = 0.03  # a keypoint whose 3x3 depth spreads over this share of its 
 class FrameFeatures:
     """One frame's keypoints: pixels (N, 2) float32 positions in pixels; descriptors (N, 32) uint8
     ORB; points_cam (N, 3) float64 camera-frame metres, NaN where the depth gives no point (no
-    measurement, outside the depth range, or a depth edge within a pixel)."""
+    measurement, outside the depth range, or a depth edge within a pixel); ms: host milliseconds
+    of their detection."""
 
     pixels: np.ndarray
     descriptors: np.ndarray
     points_cam: np.ndarray
+    ms: float = 0.0
 
     def __len__(self) -> int:
         return len(self.pixels)
@@ -133,11 +135,13 @@ class FeatureMatcher:
 
     def detect(self, color: np.ndarray, frame: Frame) -> FrameFeatures:
         """Keypoints of an (H, W, 3) uint8 RGB image registered to frame's depth."""
+        start = time.perf_counter()
         cv2, k = self._cv2, self.intrinsics
         gray = cv2.cvtColor(np.ascontiguousarray(color), cv2.COLOR_RGB2GRAY)
         keypoints, descriptors = self._orb.detectAndCompute(gray, None)
         if descriptors is None or not keypoints:
-            return FrameFeatures(np.zeros((0, 2), np.float32), np.zeros((0, 32), np.uint8), np.zeros((0, 3)))
+            return FrameFeatures(np.zeros((0, 2), np.float32), np.zeros((0, 32), np.uint8), np.zeros((0, 3)),
+                                 1000.0 * (time.perf_counter() - start))
         pixels = np.array([p.pt for p in keypoints], np.float32)
         u = np.clip(np.rint(pixels[:, 0]).astype(np.intp), 1, k.width - 2)
         v = np.clip(np.rint(pixels[:, 1]).astype(np.intp), 1, k.height - 2)
@@ -150,7 +154,7 @@ class FeatureMatcher:
         y = (pixels[:, 1] - k.cy) / k.fy
         points = np.stack([x * z, y * z, z], axis=1)
         points[~ok] = np.nan
-        return FrameFeatures(pixels, descriptors, points)
+        return FrameFeatures(pixels, descriptors, points, 1000.0 * (time.perf_counter() - start))
 
     def pose(self, live: FrameFeatures, reference: FrameFeatures, T_world_reference: np.ndarray) -> Optional[FeaturePose]:
         """The live camera's pose from matches of its keypoints to the reference's 3-D points (the

@@ -1,10 +1,13 @@
 """Pose estimation's decisions (KinectFusion §3.5 and what a hand-held camera needs beyond it).
 
 `Tracker.estimate` is the paper's "track" step for one frame: ICP of the live maps against the
-tracking reference from the motion prior; after lost frames, re-acquisition from the last good
-pose with widened thresholds and relocalisation from the keyframes. Each result is judged by
-`health.assess`. Directions the geometry leaves unconstrained stay at the motion prior
-(vkfusion.tracking.degeneracy, inside ICP) and the frame is reported "degenerate".
+tracking reference, started from the motion prior or from the sparse features' fit
+(vkfusion.tracking.features), its result taken only when it agrees with that fit or, without
+one, when its step and inliers fit the recent motion (vkfusion.tracking.motion) or a second
+start confirms it; after lost frames, re-acquisition with widened thresholds and relocalisation
+from the keyframes. Each result is judged by `health.assess`. Directions the geometry leaves
+unconstrained stay at the motion prior (vkfusion.tracking.degeneracy, inside ICP) and the frame
+is reported "degenerate".
 `Tracker.accept` takes the pose the frame was fused at and updates the prior.
 """
 from __future__ import annotations
@@ -100,14 +103,13 @@ class Tracker:
                  features: Optional[FrameFeatures] = None) -> Estimate:
         """Track the live frame (its maps are on the GPU; frame_index: its source frame index;
         depth_m: its (H, W) metres image, read only for relocalisation; features: its keypoints,
-        None without registered colour). After lost frames, re-acquisition from the last good pose
-        (and from the features' pose) and relocalisation from the keyframes compete: the passing
-        result with the most inliers wins, as a wide search from the last good pose may settle on
-        a wrong wall of a room the camera was carried across."""
+        None without registered colour; they are fitted to the last tracked frame's). A tracked
+        previous frame: `_tracked`. After lost frames, re-acquisition from the last good pose (and
+        from it moved on, and from the features' pose) and relocalisation from the keyframes
+        compete: the passing result with the most inliers wins, as a wide search from the last
+        good pose may settle on a wrong wall of a room the camera was carried across."""
         elapsed = 1 if self._good_index is None else max(1, frame_index - self._good_index)
         fit = self._feature_fit(features)
-        if fit is not None:
-            stage_ms["features"] = stage_ms.get("features", 0.0) + fit.ms
         est = self._tracked(fit, elapsed) if self.since_good == 1 else self._recovered(fit, depth_m, elapsed, stage_ms)
         self.last_icp = est.icp
         return est
