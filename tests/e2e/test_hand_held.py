@@ -1,10 +1,11 @@
 """Real hand-held cameras (issue: fast rotation tracked, no jump reported "tracked"), on synthetic
 sequences made hard on purpose (320 x 240, Kinect-like depth noise, textured room, depth to 5 m):
 
-- a sudden turn no motion prior predicts (synthetic.trajectory.sudden_turn: 4 degrees a frame
-  more for 4 frames, then back; the prior misses by up to 8 degrees, 25-30 cm at the walls):
-  with the features ICP starts where the camera is and every frame is tracked; without them
-  (depth only) frames may be lost, but none more than 10 cm off is reported tracked;
+- a sudden turn no motion prior predicts (synthetic.trajectory.sudden_turn: 7 degrees a frame
+  more for 4 frames, then back; the prior misses by up to 14 degrees, 50 cm at the walls): with
+  the features ICP starts where the camera is and every frame is tracked within 1 cm; without
+  them, colour and depth alone do not track it within 1 cm (the case is hard), and depth only
+  may lose frames, but reports none more than 10 cm off tracked;
 - an ICP that jumps (its result moved 10 cm across the path on one frame, a step of 10.5 cm
   where the camera moves 3.4 cm, within the 15 cm health limit, as TUM fr1's 9.6 cm step): the
   jump is never taken, with features (the fit disagrees) or without (a step beyond the recent
@@ -31,7 +32,7 @@ from vkfusion.synthetic.trajectory import fast_orbit, prior_miss, sudden_turn
 
 pytestmark = pytest.mark.e2e
 
-FRAMES, TURN_START, TURN_FRAMES, TURN_DEG = 36, 12, 4, 4.0
+FRAMES, TURN_START, TURN_FRAMES, TURN_DEG = 36, 12, 4, 7.0
 DEFAULTS = FusionConfig(depth_max_m=5.0)
 DEPTH_ONLY = FusionConfig(depth_max_m=5.0, icp_photometric=False, features=FeatureConfig(enabled=False))
 OFF_M = 0.10  # no frame this far off may be reported tracked
@@ -89,6 +90,8 @@ def test_the_turn_is_one_the_prior_cannot_predict():
     seq, _ = frames_of("turn")
     _, miss_deg = prior_miss(seq.poses)
     assert miss_deg.max() >= 1.9 * TURN_DEG  # where the turn reverses
+    without_features, frames = run("turn", dataclasses.replace(DEFAULTS, features=FeatureConfig(enabled=False)))
+    assert errors_m(without_features, frames).max() > 0.01 or not all(r.tracked for r in without_features)
 
 
 def test_features_track_the_sudden_turn():
