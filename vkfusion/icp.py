@@ -194,9 +194,9 @@ class ICP:
         photometric_weight_m: the point-to-plane residual (m) an intensity difference of 1 counts
         as; max_intensity_difference: larger intensity residuals are left out; intensity_huber:
         at the finest level iterated, larger ones are weighed down as Huber's kernel weighs them
-        (`huber_at`); band_levels: each level's
-        intensity structure coarser than blocks of 2^band_levels of its pixels is removed before
-        frames are compared (shading that moves with the camera, exposure offsets).
+        (`huber_at`); band_levels: each level's intensity structure coarser than blocks of
+        2^band_levels of its pixels is removed before frames are compared (shading that moves
+        with the camera, exposure offsets).
     reference_max_m / reference_max_deg: the reference intensity is an earlier frame's, kept while
         the previous frame's pose lies within both of its pose, replaced by the previous frame's
         once it does not (0: the previous frame's every frame).

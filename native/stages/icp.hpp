@@ -11,8 +11,8 @@
 //
 // Also records the model pyramid (icp_downsample), rigid map transforms (icp_transform) and, for
 // the photometric term, the live intensity pyramid (icp_intensity_convert, icp_intensity_downsample)
-// band_shift levels below the coarsest level asked for, the band-passed intensity of the levels ICP iterates at
-// (icp_intensity_band) and the reference maps made from it (icp_intensity_gradient).
+// down to band_shift levels coarser than the coarsest level asked for, the band-passed intensity of the
+// levels ICP iterates at (icp_intensity_band) and the reference maps made from it (icp_intensity_gradient).
 #pragma once
 
 #include <array>
