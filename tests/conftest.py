@@ -3,17 +3,25 @@
 Validation is on unless VKFUSION_VALIDATION=0 is set explicitly; every test that touched Vulkan
 fails if the Khronos validation layer reported anything during it. A run that changed the
 checkout (a tracked file, a new file, or any file written under it, ignored or not: see
-tests/checkout.py) fails at the end, naming the files; tests write to tmp_path.
+tests/checkout.py) fails at the end, naming the files; tests write to tmp_path, Hypothesis to a
+temporary folder.
 """
 from __future__ import annotations
 
+import atexit
 import os
 import pathlib
+import shutil
+import tempfile
 import time
 
 import pytest
+from hypothesis import configuration as hypothesis_configuration
 
 os.environ.setdefault("VKFUSION_VALIDATION", "1")
+_HYPOTHESIS_HOME = tempfile.mkdtemp(prefix="vkfusion-hypothesis-")  # its caches, outside the checkout
+hypothesis_configuration.set_hypothesis_home_dir(_HYPOTHESIS_HOME)
+atexit.register(shutil.rmtree, _HYPOTHESIS_HOME, True)
 
 import data_paths
 from checkout import checkout_state, files_written_since

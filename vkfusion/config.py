@@ -30,6 +30,7 @@ DEFAULT_MAX_WEIGHT = 128.0  # cap of the running TSDF weight
 DEFAULT_INITIAL_BLOCKS = 8192  # sparse map: pool capacity (blocks) at construction and after reset; it grows
 MAX_VOXEL_SIZE_M = 0.5  # larger voxels cannot resolve a depth camera's surfaces: FusionConfig refuses them
 MIN_TRUNCATION_VOXELS = 2.0  # a truncation under this many voxels lets the surface fall between voxels
+MAX_ICP_ITERATIONS = 100  # per pyramid level: ICP converges in far fewer; more only stalls a frame that does not
 # Sparse map device memory budget when FusionConfig.map_budget_mb is None: this share of the
 # device's largest device-local memory heap, at most DEFAULT_MAP_BUDGET_CAP_MB.
 DEFAULT_MAP_BUDGET_SHARE = 0.25
@@ -102,6 +103,22 @@ class HealthThresholds:
     starts_agreement_m: float = 0.01
     starts_agreement_deg: float = 0.5
 
+    def __post_init__(self) -> None:
+        shares = (self.min_inlier_ratio, self.min_reacquire_inlier_share, self.doubt_inlier_share)
+        if not all(0.0 <= x <= 1.0 for x in shares):
+            raise ValueError("HealthThresholds: min_inlier_ratio, min_reacquire_inlier_share and doubt_inlier_share "
+                             "must be in [0, 1]")
+        if not (0 <= self.min_inliers <= 100_000_000 and 0 <= self.max_free_directions <= 6
+                and 1 <= self.recent_frames <= 10_000):
+            raise ValueError("HealthThresholds: need 0 <= min_inliers <= 1e8, 0 <= max_free_directions <= 6, "
+                             "1 <= recent_frames <= 10000")
+        positive = (self.max_rms_residual_m, self.max_translation_step_m, self.max_rotation_step_deg,
+                    self.plausible_window_s, self.starts_agreement_m, self.starts_agreement_deg)
+        if min(positive) <= 0 or self.plausible_step_factor < 1 or min(self.plausible_step_floor_m,
+                                                                      self.plausible_step_floor_deg) < 0:
+            raise ValueError("HealthThresholds: the residual, step limits, window and agreements must be positive, "
+                             "plausible_step_factor >= 1 and the floors >= 0")
+
 
 @dataclass(frozen=True)
 class FeatureConfig:
@@ -155,8 +172,10 @@ class RelocalisationConfig:
                 raise ValueError(f"RelocalisationConfig: {what}")
 
         need(self.keyframe_translation_m > 0 and self.keyframe_rotation_deg > 0, "keyframe spacing must be positive")
-        need(self.max_keyframes >= 1 and self.candidates >= 1, "max_keyframes and candidates must be >= 1")
-        need(self.code_width_cells >= 1 and self.ferns >= 1, "code_width_cells and ferns must be >= 1")
+        need(1 <= self.max_keyframes <= 1_000_000 and 1 <= self.candidates <= 100,
+             "max_keyframes must be in 1..1000000 and candidates in 1..100")
+        need(1 <= self.code_width_cells <= 640 and 1 <= self.ferns <= 100_000,
+             "code_width_cells must be in 1..640 and ferns in 1..100000")
         need(1 <= self.fern_bits <= 16, f"fern_bits must be 1..16, got {self.fern_bits}")
         need(0.0 <= self.min_valid_fraction <= 1.0 and 0.0 <= self.max_dissimilarity <= 1.0,
              "min_valid_fraction and max_dissimilarity must be in [0, 1]")
@@ -189,9 +208,9 @@ class LoopClosureConfig:
 
     def __post_init__(self) -> None:
         if (self.min_keyframes_apart < 1 or self.min_frames_between_tries < 1 or self.min_frames_between_loops < 1
-                or self.verify_candidates < 1):
-            raise ValueError("LoopClosureConfig: min_keyframes_apart, verify_candidates and the frames between tries "
-                             "and loops must be >= 1")
+                or not 1 <= self.verify_candidates <= 100):
+            raise ValueError("LoopClosureConfig: min_keyframes_apart and the frames between tries and loops must be "
+                             ">= 1, verify_candidates in 1..100")
         if not 0.0 <= self.max_dissimilarity <= 1.0:
             raise ValueError("LoopClosureConfig: max_dissimilarity must be in [0, 1]")
         if self.min_correction_m < 0 or self.min_correction_deg < 0 or not 0 <= self.store_level <= 3:
@@ -323,9 +342,11 @@ class FusionConfig:
         need(isinstance(self.bilateral_radius_px, int) and 0 <= self.bilateral_radius_px <= 15,
              "bilateral_radius_px must be an integer in 0..15")
         need(self.bilateral_sigma_space_px > 0 and self.bilateral_sigma_depth_m > 0, "bilateral sigmas must be positive")
-        need(1 <= self.pyramid_levels <= 5, f"pyramid_levels must be 1..5, got {self.pyramid_levels}")
+        need(isinstance(self.pyramid_levels, int) and 1 <= self.pyramid_levels <= 5,
+             f"pyramid_levels must be an integer in 1..5, got {self.pyramid_levels!r}")
         need(len(self.icp_iterations) == self.pyramid_levels, f"icp_iterations needs one count per pyramid level ({self.pyramid_levels}), got {self.icp_iterations}")
-        need(all(i >= 0 for i in self.icp_iterations), "icp_iterations must be >= 0")
+        need(all(0 <= i <= MAX_ICP_ITERATIONS for i in self.icp_iterations),
+             f"icp_iterations must be in 0..{MAX_ICP_ITERATIONS} per level, got {self.icp_iterations}")
         need(self.prediction_level is None or (isinstance(self.prediction_level, int)
                                                and 0 <= self.prediction_level < self.pyramid_levels),
              f"prediction_level must be None or an integer in 0..pyramid_levels - 1, got {self.prediction_level!r}")
