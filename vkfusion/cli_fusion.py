@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from .errors import DataError
 from .io.mesh import MESH_FORMATS
 from .loaders.detect import FORMATS
 from .config import (DEFAULT_MAP_BUDGET_CAP_MB, DEFAULT_MAP_BUDGET_SHARE, DEFAULT_VOXEL_SIZE_M,
@@ -342,17 +343,16 @@ def saved_map_fields(args: argparse.Namespace) -> dict[str, Any]:
     cap); ValueError when the file is not a saved map or a flag asks for other values."""
     if args.load_map is None:
         return {}
-    import numpy as np
+    from .io.map_file import read_map_file
 
     file_fields(args)
     if args.map != "sparse":
         raise ValueError("--load-map needs the sparse map")
-    try:
-        with np.load(args.load_map) as f:
-            saved = {"voxel_size_m": float(f["voxel_size_m"]), "truncation_m": float(f["truncation_m"]),
-                     "max_weight": float(f["max_weight"])}
-    except (OSError, KeyError, ValueError) as exc:
-        raise ValueError(f"--load-map {args.load_map}: not a saved vkfusion map ({exc})") from None
+    f = read_map_file(args.load_map, arrays=False)
+    if "map" not in f or str(f["map"]) != "sparse":
+        raise DataError(args.load_map, "holds a dense map; --load-map goes on from a sparse one")
+    saved = {"voxel_size_m": float(f["voxel_size_m"]), "truncation_m": float(f["truncation_m"]),
+             "max_weight": float(f["max_weight"])}
     for flag, name in (("voxel_size", "voxel_size_m"), ("truncation", "truncation_m")):
         given = getattr(args, flag)
         if given is not None and not math.isclose(given, saved[name], rel_tol=1e-6):

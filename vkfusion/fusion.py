@@ -13,8 +13,10 @@ from . import _native
 from .camera import Intrinsics
 from .config import FusionConfig
 from .engine import Buffer, CommandStream, default_context
+from .errors import DataError
 from .frame import Frame
 from .icp import ICP
+from .io.map_file import read_map_file
 from .surface_measurement import SurfaceMeasurement
 from .maps import make_map
 from .tracking.loop_closure import ClosedLoop, LoopClosure
@@ -454,11 +456,13 @@ class KinectFusion:
                                    ("max_weight", c.max_weight, vol.max_weight)):
             if not np.isclose(mine, theirs, rtol=1e-6):
                 raise ValueError(f"{path}: the saved map has {name} {theirs:g}, this configuration {mine:g}")
-        with np.load(path) as f:
-            has_pose = bool(f["fusion_has_pose"]) if "fusion_has_pose" in f.files else False
-            T = np.asarray(f["fusion_T_world_cam"], np.float64) if has_pose else None
-            velocity = np.asarray(f["fusion_velocity"], np.float64) if has_pose else np.eye(4)
-            self.color_frames = int(f["fusion_color_frames"]) if "fusion_color_frames" in f.files else 0
+        f = read_map_file(path, arrays=False)
+        has_pose = bool(f["fusion_has_pose"]) if "fusion_has_pose" in f else False
+        if has_pose and not {"fusion_T_world_cam", "fusion_velocity"} <= set(f):
+            raise DataError(path, "fusion_has_pose: true, but there is no fusion_T_world_cam or fusion_velocity")
+        T = np.asarray(f["fusion_T_world_cam"], np.float64) if has_pose else None
+        velocity = np.asarray(f["fusion_velocity"], np.float64) if has_pose else np.eye(4)
+        self.color_frames = max(0, int(f["fusion_color_frames"])) if "fusion_color_frames" in f else 0
         self.volume = vol
         self.loop_closure = None
         self.tracker.restore(T, velocity)

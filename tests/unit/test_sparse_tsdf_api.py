@@ -82,7 +82,7 @@ def test_save_load_round_trip(ctx, tmp_path):
     for region in ("tsdf_region", "weight_region", "color_region"):
         np.testing.assert_array_equal(getattr(loaded, region)(lo, shape), getattr(vol, region)(lo, shape))
     assert len(loaded.extract_mesh().faces) == len(vol.extract_mesh().faces) > 0
-    with pytest.raises(ValueError, match="not a saved SparseTSDFVolume"):
+    with pytest.raises(ValueError, match="not a saved vkfusion map"):
         np.savez(tmp_path / "other.npz", x=1)
         SparseTSDFVolume.load(tmp_path / "other.npz")
 

@@ -91,5 +91,5 @@ def test_reset_and_save_load_round_trip(vol, tmp_path):
     vol.reset()
     assert np.all(vol.weight() == 0) and np.all(vol.tsdf() == 1) and np.all(vol.color() == 0)
     np.savez(tmp_path / "other.npz", a=1)
-    with pytest.raises(ValueError, match="missing"):
+    with pytest.raises(ValueError, match="not a saved vkfusion map: no "):
         TSDFVolume.load(tmp_path / "other.npz")

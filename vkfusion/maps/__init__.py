@@ -34,9 +34,7 @@ def map_budget_mb(config, device=None) -> float:
 
 
 def load_map(path, device=None) -> TSDFMap:
-    """A map written by TSDFVolume.save or SparseTSDFVolume.save."""
-    import numpy as np
+    """A map written by TSDFVolume.save or SparseTSDFVolume.save (DataError for anything else)."""
+    from ..io.map_file import saved_map_kind
 
-    with np.load(path) as f:
-        kind = str(f["map"]) if "map" in f.files else "dense"
-    return (SparseTSDFVolume if kind == "sparse" else TSDFVolume).load(path, device=device)
+    return (SparseTSDFVolume if saved_map_kind(path) == "sparse" else TSDFVolume).load(path, device=device)

@@ -12,8 +12,7 @@ from typing import Optional
 
 import numpy as np
 
-BLOCK_VOXELS = 512
-KEY_RANGE = 1 << 20  # |block coordinate| < KEY_RANGE
+from ..io.map_file import BLOCK_VOXELS, KEY_RANGE  # |block coordinate| < KEY_RANGE
 
 
 def pack_keys(keys: np.ndarray) -> np.ndarray:

@@ -18,7 +18,6 @@ native/stages/sparse_tsdf_volume.hpp and block_map.hpp; values and rules as vkfu
 """
 from __future__ import annotations
 
-import os
 from typing import Any, Optional
 
 import numpy as np
@@ -26,7 +25,9 @@ import numpy as np
 from .. import _native
 from ..checks import check_positive
 from ..config import DEFAULT_INITIAL_BLOCKS, DEFAULT_MAX_WEIGHT, default_truncation_m
+from ..errors import DataError
 from ..io.files import atomic_output
+from ..io.map_file import MAP_FORMAT_VERSION, read_map_file
 from ..voxel_grid import EMPTY_VOXEL, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap
 from .host_blocks import lookup
@@ -34,7 +35,6 @@ from .streaming import BlockStreamer
 
 BLOCK_SIZE = 8  # voxels per block edge
 BLOCK_VOXELS = BLOCK_SIZE**3
-SAVE_FIELDS = {"map", "voxel_size_m", "truncation_m", "max_weight", "color", "block_keys", "tsdf_packed"}
 LOAD_TO_DEVICE = 0.5  # load(): the blocks go to the device when at most this share of its capacity
 
 
@@ -314,7 +314,8 @@ class SparseTSDFVolume(TSDFMap):
         keys, tsdf, color = self._all_blocks()
         arrays = dict(map=self.kind, voxel_size_m=self.voxel_size_m, truncation_m=self.truncation_m,
                       max_weight=self.max_weight, color=self.has_color,
-                      device_budget_bytes=self.device_budget_bytes or 0, block_keys=keys, tsdf_packed=tsdf, **extra)
+                      device_budget_bytes=self.device_budget_bytes or 0, block_keys=keys, tsdf_packed=tsdf,
+                      format_version=MAP_FORMAT_VERSION, **extra)
         if color is not None:
             arrays["color_packed"] = color
         with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: no ".npz" appended
@@ -325,25 +326,20 @@ class SparseTSDFVolume(TSDFMap):
              device_budget_bytes: Optional[int] = None) -> "SparseTSDFVolume":
         """Map written by save() (device_budget_bytes None: the file's); the blocks go to the device
         when they fit well within its budget, else to host memory, from where views bring them back.
-        ValueError when the file lacks a field or sizes disagree."""
-        with np.load(path) as f:
-            missing = SAVE_FIELDS - set(f.files)
-            if missing or str(f["map"]) != "sparse":
-                raise ValueError(f"path {os.fspath(path)!r} is not a saved SparseTSDFVolume "
-                                 f"(missing {sorted(missing)})" if missing else
-                                 f"path {os.fspath(path)!r} holds a {str(f['map'])!r} map, not a sparse one")
-            if device_budget_bytes is None and "device_budget_bytes" in f.files:
-                device_budget_bytes = int(f["device_budget_bytes"]) or None
-            n = len(f["block_keys"])
-            vol = cls(float(f["voxel_size_m"]), float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]),
-                      block_capacity, device, initial_blocks=max(1, min(n, DEFAULT_INITIAL_BLOCKS)),
-                      device_budget_bytes=device_budget_bytes)
-            keys = np.ascontiguousarray(f["block_keys"], np.int32)
-            tsdf = np.ascontiguousarray(f["tsdf_packed"], np.uint32)
-            color = np.ascontiguousarray(f["color_packed"], np.uint32) if vol.has_color else None
-        if keys.ndim != 2 or keys.shape[1] != 3 or tsdf.shape != (len(keys), BLOCK_VOXELS) or \
-                (color is not None and color.shape != tsdf.shape):
-            raise ValueError(f"path {os.fspath(path)!r}: block_keys {keys.shape} and voxels {tsdf.shape} disagree")
+        DataError naming the file and the field for anything a map file cannot hold
+        (vkfusion.io.map_file)."""
+        f = read_map_file(path)
+        if "map" not in f or str(f["map"]) != "sparse":
+            raise DataError(path, "holds a dense map, not a sparse one")
+        if device_budget_bytes is None and "device_budget_bytes" in f:
+            device_budget_bytes = int(f["device_budget_bytes"]) or None
+        n = len(f["block_keys"])
+        vol = cls(float(f["voxel_size_m"]), float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]),
+                  block_capacity, device, initial_blocks=max(1, min(n, DEFAULT_INITIAL_BLOCKS)),
+                  device_budget_bytes=device_budget_bytes)
+        keys = np.ascontiguousarray(f["block_keys"], np.int32)
+        tsdf = np.ascontiguousarray(f["tsdf_packed"], np.uint32)
+        color = np.ascontiguousarray(f["color_packed"], np.uint32) if vol.has_color else None
         if len(keys) <= LOAD_TO_DEVICE * vol.block_capacity:
             vol._native.upload(keys.ravel(), tsdf.ravel(), None if color is None else color.ravel())
         else:

@@ -7,7 +7,6 @@ vkfusion.maps.base says.
 """
 from __future__ import annotations
 
-import os
 from typing import Any, Optional, Sequence, Union
 
 import numpy as np
@@ -15,7 +14,9 @@ import numpy as np
 from .. import _native
 from ..checks import check_positive
 from ..config import DEFAULT_MAX_WEIGHT, default_truncation_m
+from ..errors import DataError
 from ..io.files import atomic_output
+from ..io.map_file import MAP_FORMAT_VERSION, read_map_file
 from ..voxel_grid import EMPTY_VOXEL, to_grid, unpack_colors, unpack_voxels
 from .base import PathLike, TSDFMap, check_resolution, vec3
 
@@ -162,7 +163,8 @@ class TSDFVolume(TSDFMap):
         exactly (no ".npz" appended), atomically."""
         arrays = dict(map=self.kind, resolution=np.array(self.resolution), voxel_size_m=self.voxel_size_m,
                       origin_m=np.array(self.origin_m), truncation_m=self.truncation_m,
-                      max_weight=self.max_weight, color=self.has_color, tsdf_packed=self.grid.download_tsdf())
+                      max_weight=self.max_weight, color=self.has_color, tsdf_packed=self.grid.download_tsdf(),
+                      format_version=MAP_FORMAT_VERSION)
         if self.has_color:
             arrays["color_packed"] = self.grid.download_color()
         with atomic_output(path) as tmp, open(tmp, "wb") as f:  # a file object: no ".npz" appended
@@ -170,17 +172,17 @@ class TSDFVolume(TSDFMap):
 
     @classmethod
     def load(cls, path: PathLike, device=None) -> "TSDFVolume":
-        """Volume written by save(); ValueError when the file lacks a field or sizes disagree."""
-        with np.load(path) as f:
-            missing = {"resolution", "voxel_size_m", "origin_m", "truncation_m", "max_weight", "color",
-                       "tsdf_packed"} - set(f.files)
-            if missing:
-                raise ValueError(f"path {os.fspath(path)!r} is not a saved TSDFVolume (missing {sorted(missing)})")
-            vol = cls(tuple(int(n) for n in f["resolution"]), float(f["voxel_size_m"]), tuple(f["origin_m"]),
-                      float(f["truncation_m"]), float(f["max_weight"]), bool(f["color"]), device)
-            vol.grid.upload_tsdf(f["tsdf_packed"].astype(np.uint32))
-            if vol.has_color:
-                vol.grid.upload_color(f["color_packed"].astype(np.uint32))
+        """Volume written by save(); DataError naming the file and the field for anything a map
+        file cannot hold (vkfusion.io.map_file)."""
+        f = read_map_file(path)
+        if "map" in f and str(f["map"]) != "dense":
+            raise DataError(path, "holds a sparse map, not a dense one")
+        vol = cls(tuple(int(n) for n in f["resolution"]), float(f["voxel_size_m"]),
+                  tuple(float(x) for x in f["origin_m"]), float(f["truncation_m"]), float(f["max_weight"]),
+                  bool(f["color"]), device)
+        vol.grid.upload_tsdf(f["tsdf_packed"].astype(np.uint32))
+        if vol.has_color:
+            vol.grid.upload_color(f["color_packed"].astype(np.uint32))
         return vol
 
     def extract_mesh(self, min_weight: float = 0.0):
