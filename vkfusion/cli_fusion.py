@@ -271,9 +271,43 @@ def print_setup(args: argparse.Namespace, loader, config: FusionConfig) -> None:
             print(f"vkfusion: config: {key} = {value}", file=sys.stderr)
 
 
+RUN_OUTPUT_NAMES = ("mesh.ply", "mesh.obj", "mesh.glb", "points.ply", "render.png", "trajectory.txt", "summary.json")
+
+
+def check_output_files(args: argparse.Namespace) -> None:
+    """Before the run: --save-map and --log can be written where they are asked for (their folder
+    exists and is writable, they are not folders, not one of the run's own outputs in --out, and
+    --save-map replaces nothing but a saved map); ValueError naming the flag otherwise."""
+    import os
+
+    from .io.map_file import read_map_file
+
+    out = Path(args.out).resolve()
+    for flag, path in (("--save-map", args.save_map), ("--log", args.log)):
+        if path is None:
+            continue
+        path = Path(path)
+        folder = path.resolve().parent
+        if path.is_dir():
+            raise ValueError(f"{flag} {path}: is a folder; give a file name")
+        if folder == out and path.name in RUN_OUTPUT_NAMES:
+            raise ValueError(f"{flag} {path}: the run writes its own {path.name} there; give another name")
+        if folder != out and not folder.is_dir():
+            raise ValueError(f"{flag} {path}: no folder {folder}")
+        if folder.is_dir() and not os.access(folder, os.W_OK):
+            raise ValueError(f"{flag} {path}: the folder {folder} is not writable")
+    if args.save_map is not None and Path(args.save_map).exists():
+        try:
+            read_map_file(args.save_map, arrays=False)
+        except DataError:
+            raise ValueError(f"--save-map {args.save_map}: the file exists and is not a saved vkfusion map; "
+                             f"it is not replaced (give another name)") from None
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .run import OutputChoices, run_sequence
 
+    check_output_files(args)
     config = config_from_args(args, **saved_map_fields(args))
     with open_loader(args.data, args) as loader:
         print_setup(args, loader, config)

@@ -222,6 +222,44 @@ def c_bad_device(t):
     return _run(f, "--device", "no-such-gpu"), "", "no-such-gpu"
 
 
+SYNTHETIC = "synthetic:frames=2,width=96,height=72"
+
+
+def c_save_map_into_a_missing_folder(t):
+    return ["run", SYNTHETIC, "--out", "OUT", "--save-map", str(t / "nope" / "m.npz")], t / "nope", "no folder"
+
+
+def c_log_into_a_missing_folder(t):
+    return ["run", SYNTHETIC, "--out", "OUT", "--log", str(t / "nope" / "f.csv")], t / "nope", "no folder"
+
+
+def c_save_map_over_another_file(t):
+    (t / "mine.ply").write_text("ply\n")
+    return ["run", SYNTHETIC, "--out", "OUT", "--save-map", str(t / "mine.ply")], t / "mine.ply", \
+        "exists and is not a saved vkfusion map"
+
+
+def c_log_over_a_run_output(t):
+    return ["run", SYNTHETIC, "--out", "OUT", "--log", str(t / "out" / "summary.json")], t / "out", \
+        "the run writes its own summary.json"
+
+
+def c_load_map_of_a_toml(t):
+    (t / "c.toml").write_text("voxel_size_m = 0.01\n")
+    return ["run", SYNTHETIC, "--out", "OUT", "--load-map", str(t / "c.toml")], t / "c.toml", \
+        "not a saved vkfusion map"
+
+
+def c_load_map_missing(t):
+    return ["run", SYNTHETIC, "--out", "OUT", "--load-map", str(t / "none.npz")], t / "none.npz", "no such map file"
+
+
+def c_config_of_the_wrong_type(t):
+    (t / "c.toml").write_text('[relocalisation]\nenabled = "no"\n')
+    return ["run", SYNTHETIC, "--out", "OUT", "--config", str(t / "c.toml")], t / "c.toml", \
+        "relocalisation.enabled must be true or false"
+
+
 CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_unreadable_png, c_truncated_png,
          c_eight_bit_depth, c_rgb_as_depth, c_missing_intrinsics, c_k_does_not_fit,
          c_intrinsics_flag_does_not_fit, c_non_rigid_pose, c_pose_too_few_numbers, c_tum_gt_short_line,
@@ -229,7 +267,9 @@ CASES = [c_missing_folder, c_empty_folder, c_unknown_format, c_unknown_file, c_u
          c_log_truncated, c_start_past_end, c_eval_bad_quaternion, c_eval_empty, c_eval_unrecognised,
          c_inconsistent_volume, c_non_cubic_voxels, c_volume_flags_with_sparse_map, c_non_cubic_size_alone,
          c_synthetic_unknown_option, c_synthetic_non_integer, c_synthetic_bad_noise, c_out_is_a_file,
-         c_out_under_a_file, c_bad_device]
+         c_out_under_a_file, c_bad_device, c_save_map_into_a_missing_folder, c_log_into_a_missing_folder,
+         c_save_map_over_another_file, c_log_over_a_run_output, c_load_map_of_a_toml, c_load_map_missing,
+         c_config_of_the_wrong_type]
 
 
 @pytest.mark.parametrize("make", CASES, ids=[c.__name__[2:] for c in CASES])
@@ -239,8 +279,9 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, make):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("vkfusion: error: "), err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "pickle" not in err
     assert message in err and str(path) in err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())  # nothing written
 
 
 def test_real_process_exit_status_and_message(tmp_path):
