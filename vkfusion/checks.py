@@ -190,6 +190,15 @@ def uncertain_frames_warning(uncertain: list[dict]) -> Optional[str]:
             f"({kinds}); {outcome}; each is in summary.json uncertain_frames")
 
 
+def ate_frames_warning(ate_frames: Optional[int], written_poses: int) -> Optional[str]:
+    """When the ATE was measured over fewer poses than trajectory.txt holds: how many had no
+    ground-truth pose within the association window."""
+    if ate_frames is None or ate_frames >= written_poses:
+        return None
+    return (f"the ATE is over {ate_frames} of the {written_poses} written poses: the other "
+            f"{written_poses - ate_frames} have no ground-truth pose stamped within 0.02 s of them")
+
+
 def frame_step(T_prev: Optional[np.ndarray], T: Optional[np.ndarray]) -> Optional[tuple[float, float]]:
     """(degrees, metres) of the ground-truth motion between two camera-to-world poses, or None."""
     if T_prev is None or T is None:
@@ -277,6 +286,8 @@ class RunEvidence:
     tracked_poses: list[np.ndarray] = field(default_factory=list)
     tracked_truth: list[Optional[np.ndarray]] = field(default_factory=list)
     uncertain_frames: list[dict] = field(default_factory=list)
+    ate_frames: Optional[int] = None  # poses the ATE matched to ground truth (None: no ATE)
+    written_poses: int = 0  # poses in trajectory.txt
 
 
 def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) -> list[str]:
@@ -285,5 +296,6 @@ def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) ->
     e = evidence
     found = [depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
              depth_range_warning(e.depth, e.depth_scale), lost_frames_warning(e.lost_frames, e.frames, e.depth),
-             uncertain_frames_warning(e.uncertain_frames), trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
+             uncertain_frames_warning(e.uncertain_frames), ate_frames_warning(e.ate_frames, e.written_poses),
+             trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
     return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, e.depth)

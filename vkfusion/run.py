@@ -505,7 +505,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     ground_truth = loader.ground_truth()
     summary.update(accuracy(ground_truth, kept_stamps, kept_poses) if kept_poses else {})
     if ground_truth is not None:
-        summary["ate_frames"] = len(kept_poses) if summary.get("ate_rmse_m") is not None else 0
+        summary["ate_frames"] = summary["ate"]["pairs"] if summary.get("ate_rmse_m") is not None else 0
 
     def write_summary(checks: list[str], mesh_vertices: Optional[int]) -> None:
         others = {name: status for name, status in outputs.items() if name != summary_path.name}
@@ -515,7 +515,9 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
 
     evidence = RunEvidence(depth, loader.depth_scale, loader.format_depth_scale, loader.format_name, lost_frames,
                            len(poses), [poses[i] for i, ok in enumerate(tracked) if ok],
-                           [truth[i] for i, ok in enumerate(tracked) if ok], uncertain)
+                           [truth[i] for i, ok in enumerate(tracked) if ok], uncertain,
+                           summary["ate_frames"] if summary.get("ate_rmse_m") is not None else None,
+                           len(kept_poses))
     write_summary(run_warnings(evidence, None, fusion.volume), None)
     first_summary = outputs[summary_path.name]
     if choices.frame_log is not None:

@@ -12,7 +12,7 @@ import pytest
 from data_paths import dataset
 from fake_data import depth_raw, seven_scenes_folder, tum_folder, write_png16
 
-from vkfusion.checks import frame_ranges, lost_frames_warning, uncertain_frames_warning
+from vkfusion.checks import ate_frames_warning, frame_ranges, lost_frames_warning, uncertain_frames_warning
 from vkfusion.cli import main
 from vkfusion.cli_fusion import BAD_FRAME_EXIT, POOR_RESULT_EXIT, run_report
 from vkfusion.config import FusionConfig
@@ -133,6 +133,18 @@ def test_icl_frames_far_apart_are_said_to_be_far_apart(tmp_path):
     lost = [w for w in s["warnings"] if "frames were lost" in w]
     assert len(lost) == 1 and "the ground truth has the camera move" in lost[0], s["warnings"]
     assert "check the depth scale" not in lost[0]
+
+
+@pytest.mark.realdata
+def test_the_ate_says_over_how_many_poses_it_was_measured(tmp_path, capsys):
+    assert ate_frames_warning(None, 16) is None and ate_frames_warning(16, 16) is None
+    out = tmp_path / "out"
+    main(["run", str(dataset("tum-fr3-long-office-household-16")), "--out", str(out), "--no-mesh", "--no-picture"])
+    s = _summary(out)
+    assert s["ate_frames"] == s["ate"]["pairs"] < s["trajectory_frames"] == 16  # frames before the first true pose
+    skipped = 16 - s["ate_frames"]
+    assert f"the ATE is over {s['ate_frames']} of the 16 written poses: the other {skipped}" in " ".join(s["warnings"])
+    assert f"over {s['ate_frames']} of 16 frames" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("flags, message", [
