@@ -329,17 +329,6 @@ class KnownPoses:
         return self._poses[j]
 
 
-def _fuse_known(fusion, frame, known: KnownPoses, last_T: np.ndarray):
-    """`fusion.process` at the frame's known pose, or a lost result when none is known."""
-    from .fusion import TrackingResult
-
-    T = known.pose_for(frame)
-    if T is None:
-        return TrackingResult(frame.index, frame.timestamp_s, last_T.copy(), False, "lost",
-                              f"no pose in {known.source} for this frame", stage_ms={})
-    return fusion.process(frame, T)
-
-
 def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike | str, *,
                  device: Optional[str] = None, progress: bool = True, keep_fusion: bool = False,
                  load_map: Optional[os.PathLike | str] = None,
@@ -399,7 +388,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     if bar:
         fusion.on_refuse = bar.refusing
     stamps, poses, tracked, truth, stage_ms, lost_frames, relocalised, rows = [], [], [], [], [], [], [], []
-    degenerate, uncertain, photometric, feature_frames = [], [], 0, 0
+    degenerate, uncertain, no_pose, photometric, feature_frames = [], [], [], 0, 0
     box = fusion.volume.bounds_m() if fusion.volume.kind == "dense" else None
     depth = DepthStats(config.depth_min_m, config.depth_max_m, loader.intrinsics, box)
     bad_frame: Optional[str] = None
@@ -408,8 +397,11 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     with StopOnSignal() as stop:
         try:
             for frame in prefetch(loader):
-                result = (_fuse_known(fusion, frame, known, poses[-1] if poses else np.eye(4)) if known
-                          else fusion.process(frame))
+                T_known = known.pose_for(frame) if known else None
+                if known and T_known is None:  # nothing to fuse it at: skipped, not lost
+                    no_pose.append({"index": frame.index, "problem": f"no pose in {known.source} for this frame"})
+                    continue
+                result = fusion.process(frame, T_known) if known else fusion.process(frame)
                 stamps.append(frame.timestamp_s)
                 poses.append(result.T_world_cam)
                 tracked.append(result.tracked)
@@ -451,6 +443,9 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
     elapsed = time.perf_counter() - start
     if bar:
         bar.close()
+    if not poses and no_pose:
+        raise DataError(known.source, f"none of the {len(no_pose)} frames has a pose stamped within "
+                                      f"{known.max_difference_s} s of it")
     if not poses:
         raise ValueError("the sequence yielded no frames")
     if fusion.loops_closed:  # loop closure moved the frames fused before it
@@ -482,8 +477,9 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
         "loop_closure_store_mb": (None if fusion.loop_closure is None
                                   else round(fusion.loop_closure.store.nbytes / 2**20, 1)),
         "keyframes": None if fusion.keyframes is None else len(fusion.keyframes),
-        "skipped": len(loader.skipped),
-        "skipped_frames": [{"index": i, "problem": p} for i, p in loader.skipped],
+        "skipped": len(loader.skipped) + len(no_pose),
+        "skipped_frames": sorted([{"index": i, "problem": p} for i, p in loader.skipped] + no_pose,
+                                 key=lambda f: f["index"]),
         "interrupted": stop.requested is not None,
         "interrupted_by": stop.requested,
         "stopped_at_bad_frame": bad_frame,

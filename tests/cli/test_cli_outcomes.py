@@ -337,7 +337,18 @@ def test_known_poses_fuse_without_tracking(tmp_path, capsys):
     _, a = read_trajectory(trajectory)
     _, b = read_trajectory(from_file / "trajectory.txt")
     assert np.allclose(a, b, atol=1e-6)
+    partial = tmp_path / "partial.txt"  # frames 0 and 3 without a pose: skipped, not lost
+    rows = [line for line in trajectory.read_text().splitlines(True) if not line.startswith("#")]
+    partial.write_text("".join(line for i, line in enumerate(rows) if i not in (0, 3)))
+    assert main(["run", data, "--out", str(tmp_path / "p"), "--poses", str(partial), "--voxel-size", "0.03"]) == 0
+    s = _summary(tmp_path / "p")
+    assert (s["frames"], s["lost"], s["skipped"]) == (4, 0, 2) and [f["index"] for f in s["skipped_frames"]] == [0, 3]
+    assert all("no pose in" in f["problem"] for f in s["skipped_frames"])
+    far = tmp_path / "far.txt"
+    far.write_text("1000000000.0 0 0 0 0 0 0 1\n")
     capsys.readouterr()
+    assert main(["run", data, "--out", str(tmp_path / "f"), "--poses", str(far), "--voxel-size", "0.03"]) == 2
+    assert "none of the 6 frames has a pose stamped within" in capsys.readouterr().err
     no_gt = tum_folder(tmp_path, n=2, gt=False)
     assert main(["run", str(no_gt), "--out", str(tmp_path / "x"), "--poses", "gt", "--intrinsics", "30,30,15.5,11.5"]) \
         == 2
