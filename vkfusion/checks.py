@@ -190,6 +190,32 @@ def uncertain_frames_warning(uncertain: list[dict]) -> Optional[str]:
             f"({kinds}); {outcome}; each is in summary.json uncertain_frames")
 
 
+FIELD_OF_VIEW_DEG = (20.0, 140.0)  # horizontal field of view of depth cameras a user would have
+CENTRE_SHARE = 0.25  # the principal point lies within this share of the image size of its centre
+ASPECT = 1.25  # |fx| / |fy| within this factor of square pixels
+
+
+def intrinsics_warning(k: Optional[Intrinsics]) -> Optional[str]:
+    """When intrinsics look implausible for a depth camera: a field of view outside
+    FIELD_OF_VIEW_DEG, a principal point far from the image centre, pixels far from square, or a
+    negative fx (which mirrors the image left to right; a negative fy is ICL-NUIM's convention)."""
+    if k is None:
+        return None
+    fov = 2.0 * np.degrees(np.arctan(k.width / (2.0 * abs(k.fx))))
+    problems = []
+    if not FIELD_OF_VIEW_DEG[0] <= fov <= FIELD_OF_VIEW_DEG[1]:
+        problems.append(f"fx {k.fx:g} gives a {fov:.0f} deg field of view over {k.width} pixels")
+    if abs(k.cx - (k.width - 1) / 2) > CENTRE_SHARE * k.width or abs(k.cy - (k.height - 1) / 2) > CENTRE_SHARE * k.height:
+        problems.append(f"the principal point ({k.cx:g}, {k.cy:g}) lies far from the centre of {k.width}x{k.height}")
+    if not 1 / ASPECT <= abs(k.fx) / abs(k.fy) <= ASPECT:
+        problems.append(f"fx {k.fx:g} and fy {k.fy:g} differ by more than {ASPECT:g}x")
+    if k.fx < 0:
+        problems.append(f"a negative fx ({k.fx:g}) mirrors the image left to right")
+    if not problems:
+        return None
+    return f"the intrinsics look implausible for a depth camera: {'; '.join(problems)}; check --intrinsics or the data's file"
+
+
 def ate_frames_warning(ate_frames: Optional[int], written_poses: int) -> Optional[str]:
     """When the ATE was measured over fewer poses than trajectory.txt holds: how many had no
     ground-truth pose within the association window."""
@@ -294,7 +320,7 @@ def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) ->
     """Every check's message, most basic cause first (depth, then tracking, then the map);
     `mesh_vertices` None when no mesh was written."""
     e = evidence
-    found = [depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
+    found = [intrinsics_warning(e.depth.intrinsics), depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
              depth_range_warning(e.depth, e.depth_scale), lost_frames_warning(e.lost_frames, e.frames, e.depth),
              uncertain_frames_warning(e.uncertain_frames), ate_frames_warning(e.ate_frames, e.written_poses),
              trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]

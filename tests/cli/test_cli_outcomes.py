@@ -12,7 +12,9 @@ import pytest
 from data_paths import dataset
 from fake_data import depth_raw, seven_scenes_folder, tum_folder, write_png16
 
-from vkfusion.checks import ate_frames_warning, frame_ranges, lost_frames_warning, uncertain_frames_warning
+from vkfusion.camera import Intrinsics
+from vkfusion.checks import (ate_frames_warning, frame_ranges, intrinsics_warning, lost_frames_warning,
+                             uncertain_frames_warning)
 from vkfusion.cli import main
 from vkfusion.cli_fusion import BAD_FRAME_EXIT, POOR_RESULT_EXIT, run_report
 from vkfusion.config import FusionConfig
@@ -133,6 +135,27 @@ def test_icl_frames_far_apart_are_said_to_be_far_apart(tmp_path):
     lost = [w for w in s["warnings"] if "frames were lost" in w]
     assert len(lost) == 1 and "the ground truth has the camera move" in lost[0], s["warnings"]
     assert "check the depth scale" not in lost[0]
+
+
+@pytest.mark.parametrize("k, said", [
+    ((640, 480, 300, 300, 100, 100), "the principal point (100, 100) lies far from the centre"),
+    ((640, 480, -585, 585, 320, 240), "a negative fx (-585) mirrors the image"),
+    ((640, 480, 60, 60, 320, 240), "fx 60 gives a 159 deg field of view"),
+    ((640, 480, 585, 300, 320, 240), "differ by more than 1.25x"),
+    ((640, 480, 585, 585, 319.5, 239.5), None),
+    ((640, 480, 481.2, -480.0, 319.5, 239.5), None),  # ICL-NUIM's negative fy
+    ((1200, 680, 600, 600, 599.5, 339.5), None),  # Replica
+])
+def test_implausible_intrinsics_are_warned(k, said):
+    text = intrinsics_warning(Intrinsics(*k))
+    assert (text is None) if said is None else said in text, text
+
+
+def test_a_run_with_implausible_intrinsics_says_so(tmp_path):
+    folder = tum_folder(tmp_path, n=2)
+    out = tmp_path / "out"
+    main(["run", str(folder), "--out", str(out), "--intrinsics", "30,30,2,2", "--no-mesh", "--no-picture"])
+    assert any("the intrinsics look implausible" in w for w in _summary(out)["warnings"])
 
 
 @pytest.mark.realdata
