@@ -216,6 +216,27 @@ def intrinsics_warning(k: Optional[Intrinsics]) -> Optional[str]:
     return f"the intrinsics look implausible for a depth camera: {'; '.join(problems)}; check --intrinsics or the data's file"
 
 
+WEAK_SHARE = 0.2  # a run with this share of its frames degenerate is warned
+ATE_VOXELS = 10.0  # an ATE this many voxels or more against the data's own ground truth is warned
+
+
+def weak_tracking_warning(degenerate: int, frames: int) -> Optional[str]:
+    """When the geometry left directions of the pose unconstrained on WEAK_SHARE of the frames or more."""
+    if frames == 0 or degenerate < WEAK_SHARE * frames:
+        return None
+    return (f"tracking was weak on {degenerate} of {frames} frames ({100 * degenerate / frames:.0f} %): the "
+            f"geometry left directions of the pose unconstrained (a floor and one wall, a corridor), which "
+            f"followed the motion prior; the trajectory may have drifted there (summary.json degenerate_frames)")
+
+
+def ate_warning(ate_m: Optional[float], voxel_size_m: Optional[float]) -> Optional[str]:
+    """When the ATE against the data's own ground truth is ATE_VOXELS voxels or more."""
+    if ate_m is None or voxel_size_m is None or ate_m < ATE_VOXELS * voxel_size_m:
+        return None
+    return (f"the ATE against the data's ground truth is {100 * ate_m:.1f} cm, {ate_m / voxel_size_m:.0f} voxels: "
+            f"the trajectory and the map have drifted far; see lost_frames, degenerate_frames and uncertain_frames")
+
+
 def ate_frames_warning(ate_frames: Optional[int], written_poses: int) -> Optional[str]:
     """When the ATE was measured over fewer poses than trajectory.txt holds: how many had no
     ground-truth pose within the association window."""
@@ -314,6 +335,9 @@ class RunEvidence:
     uncertain_frames: list[dict] = field(default_factory=list)
     ate_frames: Optional[int] = None  # poses the ATE matched to ground truth (None: no ATE)
     written_poses: int = 0  # poses in trajectory.txt
+    degenerate_frames: int = 0  # frames tracked with directions the geometry left unconstrained
+    ate_m: Optional[float] = None  # ATE RMSE against the data's ground truth (None: none)
+    voxel_size_m: Optional[float] = None
 
 
 def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) -> list[str]:
@@ -322,6 +346,7 @@ def run_warnings(evidence: RunEvidence, mesh_vertices: Optional[int], volume) ->
     e = evidence
     found = [intrinsics_warning(e.depth.intrinsics), depth_scale_warning(e.depth_scale, e.format_depth_scale, e.format_name),
              depth_range_warning(e.depth, e.depth_scale), lost_frames_warning(e.lost_frames, e.frames, e.depth),
-             uncertain_frames_warning(e.uncertain_frames), ate_frames_warning(e.ate_frames, e.written_poses),
+             uncertain_frames_warning(e.uncertain_frames), weak_tracking_warning(e.degenerate_frames, e.frames),
+             ate_warning(e.ate_m, e.voxel_size_m), ate_frames_warning(e.ate_frames, e.written_poses),
              trajectory_scale_warning(e.tracked_poses, e.tracked_truth)]
     return [w for w in found if w is not None] + map_warnings(mesh_vertices, volume, e.depth)

@@ -513,7 +513,7 @@ def run_sequence(loader: DataLoader, config: FusionConfig, out_dir: os.PathLike 
                            len(poses), [poses[i] for i, ok in enumerate(tracked) if ok],
                            [truth[i] for i, ok in enumerate(tracked) if ok], uncertain,
                            summary["ate_frames"] if summary.get("ate_rmse_m") is not None else None,
-                           len(kept_poses))
+                           len(kept_poses), len(degenerate), summary.get("ate_rmse_m"), fusion.volume.voxel_size_m)
     write_summary(run_warnings(evidence, None, fusion.volume), None)
     first_summary = outputs[summary_path.name]
     if choices.frame_log is not None:

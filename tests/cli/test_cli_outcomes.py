@@ -13,8 +13,8 @@ from data_paths import dataset
 from fake_data import depth_raw, seven_scenes_folder, tum_folder, write_png16
 
 from vkfusion.camera import Intrinsics
-from vkfusion.checks import (ate_frames_warning, frame_ranges, intrinsics_warning, lost_frames_warning,
-                             uncertain_frames_warning)
+from vkfusion.checks import (ate_frames_warning, ate_warning, frame_ranges, intrinsics_warning, lost_frames_warning,
+                             uncertain_frames_warning, weak_tracking_warning)
 from vkfusion.cli import main
 from vkfusion.cli_fusion import BAD_FRAME_EXIT, POOR_RESULT_EXIT, run_report
 from vkfusion.config import FusionConfig
@@ -149,6 +149,13 @@ def test_icl_frames_far_apart_are_said_to_be_far_apart(tmp_path):
 def test_implausible_intrinsics_are_warned(k, said):
     text = intrinsics_warning(Intrinsics(*k))
     assert (text is None) if said is None else said in text, text
+
+
+def test_weak_tracking_and_a_large_ate_are_said():
+    assert weak_tracking_warning(33, 1000) is None  # the kitchen
+    assert "tracking was weak on 706 of 1800 frames (39 %)" in weak_tracking_warning(706, 1800)
+    assert ate_warning(0.0246, 0.01) is None and ate_warning(None, 0.01) is None
+    assert "is 152.0 cm, 152 voxels" in ate_warning(1.52, 0.01)
 
 
 def test_a_run_with_implausible_intrinsics_says_so(tmp_path):
