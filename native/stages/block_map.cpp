@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <iomanip>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -113,9 +115,14 @@ BlockMap::BlockMap(std::shared_ptr<Context> context, const SparseDesc& desc)
     const uint32_t least = desc_.max_blocks ? std::min(kMinBudgetBlocks, desc_.max_blocks) : kMinBudgetBlocks;
     if (desc_.device_budget_bytes && max_capacity() < least) {
         uint64_t need = fixed_bytes() + uint64_t(kMinBudgetBlocks) * slot_bytes();
-        throw std::invalid_argument("a device budget of " + std::to_string(desc_.device_budget_bytes) +
-                                    " bytes is below the " + std::to_string(need) + " bytes the map needs for " +
-                                    std::to_string(kMinBudgetBlocks) + " blocks");
+        auto mib = [](uint64_t bytes) {
+            std::ostringstream text;
+            text << std::fixed << std::setprecision(1) << double(bytes) / double(1u << 20) << " MiB";
+            return text.str();
+        };
+        throw std::invalid_argument("a device budget of " + mib(desc_.device_budget_bytes) + " is below the " +
+                                    mib(need) + " the map needs for " + std::to_string(kMinBudgetBlocks) +
+                                    " blocks");
     }
     allocate(std::min(desc_.initial_blocks, max_capacity()));
 }

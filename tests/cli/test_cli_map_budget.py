@@ -70,3 +70,10 @@ def test_a_loaded_map_fixes_the_voxel_size(tmp_path, capsys):
     assert main(["run", DATA, "--out", str(tmp_path / "x"), "--voxel-size", "0.01", "--load-map",
                  str(tmp_path / "map.npz")]) == 2
     assert "differs from the loaded map's 0.02" in capsys.readouterr().err
+
+
+def test_a_budget_too_small_for_the_map_is_said_in_mib(tmp_path, capsys):
+    assert main(["run", "synthetic:frames=2,width=96,height=72", "--out", str(tmp_path / "out"),
+                 "--map-budget", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "a device budget of 4.0 MiB is below the" in err and " MiB the map needs for " in err, err
