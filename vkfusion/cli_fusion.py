@@ -429,9 +429,14 @@ def add_run_parser(sub) -> None:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    import json
 
-    paths = run_demo(args.out, frames=args.frames, device=args.device)
+    from .demo import demo_loader, run_demo
+
+    loader = demo_loader(args.frames)
+    print(setup_line(loader), flush=True)
+    paths = run_demo(args.out, device=args.device, loader=loader)
+    print(run_report(json.loads(paths["summary"].read_text())))
     for name, path in paths.items():
         print(f"{name}: {path}")
     return 0

@@ -26,24 +26,37 @@ def render_overview(fusion, sequence, path: Path, width: int = 800, height: int 
     return path
 
 
-def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int = 640,
-             height: int = 480) -> dict[str, Path]:
-    """Fuse `frames` synthetic frames (tracking on, ground truth only for evaluation) into `out_dir`.
-
-    Returns the paths of the mesh, trajectory, summary and rendered picture.
-    """
-    from .io.files import record_output
+def demo_loader(frames: int = 60, width: int = 640, height: int = 480):
+    """The built-in synthetic room's loader: `frames` frames, seed 0."""
     from .loaders import SyntheticLoader
-    from .run import OutputChoices, run_sequence
 
     if int(frames) != frames or frames < 2:
         raise ValueError(f"--frames must be an integer >= 2, got {frames!r}")
+    return SyntheticLoader(n_frames=int(frames), width=width, height=height, seed=0)
+
+
+def run_demo(out_dir, frames: int = 60, device: Optional[str] = None, width: int = 640,
+             height: int = 480, loader=None) -> dict[str, Path]:
+    """Fuse `frames` synthetic frames (tracking on, ground truth only for evaluation) into `out_dir`
+    (loader: `demo_loader`'s, None = a new one).
+
+    Returns the paths of the mesh, trajectory, summary and rendered picture; summary.json's
+    outputs name the picture too.
+    """
+    import json
+
+    from .io.files import record_output
+    from .run import OutputChoices, run_sequence, write_json
+
+    loader = demo_loader(frames, width, height) if loader is None else loader
     out = Path(out_dir)
-    loader = SyntheticLoader(n_frames=int(frames), width=width, height=height, seed=0)
     config = FusionConfig()
     result = run_sequence(loader, config, out, device=device, keep_fusion=True,
                           choices=OutputChoices(picture=False))  # the demo renders its own view of the room
     picture = render_overview(result.fusion, loader.sequence, out / "render.png")
     record_output(picture)
+    summary = json.loads(result.summary_path.read_text())
+    summary["outputs"][picture.name] = "written"
+    write_json(result.summary_path, summary)
     return {"mesh": result.mesh_path, "trajectory": result.trajectory_path, "summary": result.summary_path,
             "picture": picture}

@@ -45,6 +45,9 @@ def test_demo_writes_a_picture(tmp_path, capsys):
     printed = capsys.readouterr().out
     for name in ("mesh", "trajectory", "summary", "picture"):
         assert f"{name}: " in printed
+    assert printed.startswith("synthetic: format synthetic, 4 frames; intrinsics 640x480")  # what was detected
+    assert "fused 4 frames (4 tracked, 0 lost" in printed and "ATE RMSE" in printed
+    assert json.loads((tmp_path / "summary.json").read_text())["outputs"]["render.png"] == "written"
     from PIL import Image
 
     image = np.asarray(Image.open(tmp_path / "render.png"))
