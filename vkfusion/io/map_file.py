@@ -117,11 +117,9 @@ def read_map_file(path: PathLike, arrays: bool = True) -> dict[str, Any]:
                 if arrays or np.prod(shape, dtype=object) * dtype.itemsize <= SMALL_BYTES:
                     with archive.open(info) as f:
                         out[name] = np.lib.format.read_array(f, allow_pickle=False)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as exc:
-        raise DataError(path, f"not a readable map file ({' '.join(str(exc).split())})") from None
-    except ValueError as exc:
-        if isinstance(exc, DataError):
-            raise
+    except DataError:
+        raise
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as exc:
         raise DataError(path, f"not a readable map file ({' '.join(str(exc).split())})") from None
     _check_values(path, out, headers)
     return out

@@ -5,8 +5,8 @@ to the last tracked frame's (Hamming distance, Lowe's ratio test); a RANSAC PnP 
 reference's 3-D points to the live keypoints (OpenCV `solvePnPRansac`, refined on its inliers
 with their live depth, `refine`) gives the live camera's pose. Where the motion prior misses (a
 fast turn the projective association of ICP cannot bridge), ICP starts from it; where ICP and it
-disagree, the frame is not tracked (vkfusion.tracking.tracker). BundleFusion (SIFT, Kabsch under RANSAC) and
-ORB-SLAM2 (ORB, PnP) align features this way before or instead of dense alignment.
+disagree, the frame is not tracked (vkfusion.tracking.tracker). BundleFusion (SIFT, Kabsch under
+RANSAC) and ORB-SLAM2 (ORB, PnP) align features this way before or instead of dense alignment.
 
 Pixels are normalised with the intrinsics before the fit (K = I), so a negative focal length
 (ICL-NUIM's fy) needs nothing special.
