@@ -1,35 +1,59 @@
 // block_list: lists for integration the blocks the last allocation rounds marked requested this
-// frame (last_frame == 2 frame, block_alloc.glsl), roughly in slot order, and marks them listed
+// frame (last_frame == 2 frame, block_alloc.glsl) and every other allocated block the frame's
+// free space reaches (view_front.glsl: blocks in view in front of the measured surface, so that
+// what is no longer there is carved away), roughly in slot order, and marks them listed
 // (2 frame + 1): a repeated integration of the same frame (after the pool grew) lists only the
 // blocks it newly reached.
 // Bindings: 0 last_frame (uint[capacity]), 1 visible (uint[capacity]: listed slots, written),
-//   2 stats (uint[16]: STAT_USED slots; STAT_VISIBLE listed, counted).
-// Push constants: uvec4 (frame, 0, 0, 0) (16 bytes).
+//   2 stats (uint[16]: STAT_USED slots; STAT_VISIBLE listed and STAT_VIEW_LISTED those of the free
+//   space, counted), 3 keys (ivec4[capacity]:
+//   block coordinates), 4 depth_m (float[W*H], metres, 0 = invalid).
+// Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, 0, 0, 0);
+//   uvec4 image_frame (W, H, frame, 0) (112 bytes).
 // Local size: 64; the workgroups loop over the slots with a grid stride, one atomicAdd per listed
 // block.
-// Reference: vkfusion.reference.sparse_tsdf.visible_blocks (tests/shaders/test_block_alloc.py)
+// Reference: vkfusion.reference.sparse_tsdf.listed_blocks (tests/shaders/test_block_alloc.py)
 #version 450
 #extension GL_GOOGLE_include_directive : require
 
 layout(local_size_x = 64) in;
 
+#include "camera.glsl"
+#include "view_front.glsl"
 #include "block_stats.glsl"
+
+const float BLOCK_SIDE = 8.0;
 
 layout(std430, binding = 0) buffer LastFrame { uint last_frame[]; };
 layout(std430, binding = 1) writeonly buffer Visible { uint visible[]; };
 layout(std430, binding = 2) buffer Stats { uint stats[]; };
+layout(std430, binding = 3) readonly buffer Keys { ivec4 block_keys[]; };
+layout(std430, binding = 4) readonly buffer Depth { float depth_m[]; };
 
 layout(push_constant) uniform Push {
-    uvec4 params;
+    mat4 T_cam_world;
+    vec4 intr;
+    vec4 geom;
+    uvec4 image_frame;
 } pc;
 
+float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image_frame.x + uint(px.x)]; }
+
 void main() {
-    uint requested = 2u * pc.params.x;
+    uint requested = 2u * pc.image_frame.z;
+    float side = BLOCK_SIDE * pc.geom.x, radius = 0.5 * sqrt(3.0) * side;
+    ivec2 image = ivec2(pc.image_frame.xy);
     uint count = stats[STAT_USED];
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint slot = gl_GlobalInvocationID.x; slot < count; slot += stride) {
-        if (last_frame[slot] != requested) continue;
+        uint last = last_frame[slot];
+        if (last > requested) continue;
+        if (last < requested) {
+            vec3 c_c = transform_point(pc.T_cam_world, (vec3(block_keys[slot].xyz) + 0.5) * side);
+            if (!view_front(c_c, radius, pc.intr, image)) continue;
+        }
         last_frame[slot] = requested + 1u;
         visible[atomicAdd(stats[STAT_VISIBLE], 1u)] = slot;
+        if (last < requested) atomicAdd(stats[STAT_VIEW_LISTED], 1u);
     }
 }

@@ -1,5 +1,6 @@
 // sparse_tsdf_integrate: projective TSDF integration of one depth image (KinectFusion §3.3) into
-// the blocks block_request / block_retry / block_publish listed visible for it, under the rule of
+// the blocks block_list listed for it (those its band reaches, which block_request / block_retry /
+// block_publish allocate, and the allocated ones in front of the surface), under the rule of
 // shaders/include/tsdf_update.glsl (the dense tsdf_integrate's rule, the same voxels updated).
 // Each workgroup takes listed blocks gl_WorkGroupID.x, + gl_NumWorkGroups.x, ...; invocation
 // (x, y) walks the 8 voxels of its block column in z.

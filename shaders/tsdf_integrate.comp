@@ -2,7 +2,8 @@
 // grid as a Curless–Levoy running weighted average over the bricks listed by tsdf_brick_mark /
 // tsdf_brick_compact, under the rule of shaders/include/tsdf_update.glsl (sdf = depth(nearest
 // pixel) - voxel camera z; sdf >= -truncation is averaged with min(sdf / truncation, 1), so free
-// space in front of the band is carved inside the listed bricks; colour inside the band only).
+// space in front of the band is carved inside the listed bricks: those the band reaches and the
+// occupied ones in front of the surface; colour inside the band only).
 // Each workgroup takes bricks gl_WorkGroupID.x, + gl_NumWorkGroups.x, ... below the listed count;
 // invocation (x, y) walks the 8 voxels of its brick column in z. Writing a voxel with weight > 0
 // sets its brick's occupancy flag.

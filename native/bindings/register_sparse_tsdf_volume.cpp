@@ -35,7 +35,8 @@ void register_block_map(py::module_& m) {
         .def_readonly("pool_full", &IntegrationStats::pool_full)
         .def_readonly("claims_full", &IntegrationStats::claims_full)
         .def_readonly("deferred_full", &IntegrationStats::deferred_full)
-        .def_readonly("deferred_left", &IntegrationStats::deferred_left);
+        .def_readonly("deferred_left", &IntegrationStats::deferred_left)
+        .def_readonly("view_listed", &IntegrationStats::view_listed);
     py::class_<BlockMap, std::shared_ptr<BlockMap>>(m, "BlockMap")
         .def_property_readonly("desc", &BlockMap::desc)
         .def_property_readonly("capacity", &BlockMap::capacity)

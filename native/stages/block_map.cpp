@@ -23,6 +23,7 @@ constexpr uint32_t kStatNew = 5;
 constexpr uint32_t kStatPoolFull = 6;
 constexpr uint32_t kStatClaimsFull = 7;
 constexpr uint32_t kStatDeferredFull = 8;
+constexpr uint32_t kStatViewListed = 10;
 constexpr uint32_t kInitialDeferred = 65536;
 constexpr uint64_t kKeyBytes = 16;  // ivec4 per slot
 constexpr uint32_t kMinBudgetBlocks = 1024;  // a budget must hold at least this many blocks
@@ -329,6 +330,7 @@ IntegrationStats BlockMap::read_stats() {
     out.claims_full = s[kStatClaimsFull];
     out.deferred_full = s[kStatDeferredFull];
     out.deferred_left = s[kStatDeferredB];
+    out.view_listed = s[kStatViewListed];
     allocated_ = out.allocated;
     return out;
 }

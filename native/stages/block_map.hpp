@@ -62,6 +62,7 @@ struct IntegrationStats {
     uint32_t claims_full = 0;    // new blocks it dropped: the claims list (as long as the pool) was full
     uint32_t deferred_full = 0;  // requests it dropped: a deferred list was full
     uint32_t deferred_left = 0;  // requests still deferred after the last allocation round
+    uint32_t view_listed = 0;    // of visible: stored blocks listed because the frame's free space reaches them
 };
 
 class BlockMap {

@@ -33,6 +33,14 @@ struct ParamsPush {
 };
 static_assert(sizeof(ParamsPush) == 16);
 
+struct ListPush {
+    float T_cam_world[16];
+    float intr[4];
+    float geom[4];         // voxel_m, 0, 0, 0
+    uint32_t image_frame[4];  // W, H, frame, 0
+};
+static_assert(sizeof(ListPush) == 112);
+
 struct IntegratePush {
     float T_cam_world[16];
     float intr[4];
@@ -68,7 +76,7 @@ static_assert(sizeof(RaycastPush) == 128);
 
 // Counters of shaders/include/block_stats.glsl and their byte offsets in the stats buffer.
 constexpr uint32_t kStatVisible = 1, kStatClaims = 2, kStatDeferredA = 3, kStatDeferredB = 4, kStatNew = 5;
-constexpr uint32_t kStatSlowTiles = 9;
+constexpr uint32_t kStatSlowTiles = 9, kStatViewListed = 10;
 constexpr uint64_t stat_offset(uint32_t stat) { return uint64_t(stat) * 4; }
 constexpr uint32_t kRetryRounds = 3;  // A -> B, B -> A, A -> B: the last round writes list B
 constexpr uint32_t kLoopGroups = 32;  // workgroups of the kernels that loop over a list
@@ -91,7 +99,7 @@ SparseTsdfVolume::SparseTsdfVolume(std::shared_ptr<Context> context, const Spars
       publish_(load_kernel(context_, "block_publish", sizeof(ParamsPush))),
       neighbors_(load_kernel(context_, "block_neighbors", sizeof(ParamsPush))),
       insert_(load_kernel(context_, "block_insert", sizeof(ParamsPush))),
-      list_(load_kernel(context_, "block_list", sizeof(ParamsPush))),
+      list_(load_kernel(context_, "block_list", sizeof(ListPush))),
       range_(load_kernel(context_, "block_range", sizeof(RangePush))),
       integrate_(context_, "sparse_tsdf_integrate", sizeof(IntegratePush)),
       raycast_(context_, "sparse_raycast", sizeof(RaycastPush)),
@@ -125,7 +133,7 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
     const uint32_t mask = map_->table_entries() - 1;
     std::vector<const Buffer*> alloc{&map_->table(),  &map_->keys(),       &map_->last_frame(), &map_->stats(),
                                      &map_->claims(), &map_->deferred(0), &map_->entry_keys()};
-    stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(kStatSlowTiles + 1) - stat_offset(kStatVisible));
+    stream.fill(map_->stats(), 0, stat_offset(kStatVisible), stat_offset(kStatViewListed + 1) - stat_offset(kStatVisible));
     stream.barrier();
     RequestPush r{};
     to_column_major(T_world_cam, r.T_world_cam);
@@ -163,8 +171,15 @@ void SparseTsdfVolume::record_allocation(CommandStream& stream, const Buffer& de
         record_publish(stream);
     }
     record_neighbors(stream);
-    ParamsPush l{{frame_, 0, 0, 0}};
-    stream.dispatch(*list_, {&map_->last_frame(), &map_->visible(), &map_->stats()}, &l, sizeof(l), kListGroups);
+    ListPush l{};
+    to_column_major(rigid_inverse(T_world_cam), l.T_cam_world);
+    std::copy(intrinsics.begin(), intrinsics.end(), l.intr);
+    l.geom[0] = d.voxel_size_m;
+    l.image_frame[0] = width;
+    l.image_frame[1] = height;
+    l.image_frame[2] = frame_;
+    stream.dispatch(*list_, {&map_->last_frame(), &map_->visible(), &map_->stats(), &map_->keys(), &depth_m}, &l,
+                    sizeof(l), kListGroups);
     stream.barrier();
 }
 

@@ -25,9 +25,13 @@ struct BrickMarkPush {
 static_assert(sizeof(BrickMarkPush) == 128);
 
 struct BrickCompactPush {
-    uint32_t brick_count;
+    float T_cam_world[16];
+    float intr[4];
+    float grid[4];        // origin_m xyz, voxel_m
+    uint32_t bricks[4];   // BX, BY, BZ, brick count
+    uint32_t image[4];    // W, H, 0, 0
 };
-static_assert(sizeof(BrickCompactPush) == 4);
+static_assert(sizeof(BrickCompactPush) == 128);
 
 struct IntegratePush {
     float T_cam_world[16];
@@ -112,7 +116,15 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     mark.height = height;
     mark.truncation_m = d.truncation_m;
     const uint64_t bricks = grid_->brick_count();
-    BrickCompactPush compact{static_cast<uint32_t>(bricks)};
+    BrickCompactPush compact{};
+    std::copy(std::begin(p.T_cam_world), std::end(p.T_cam_world), compact.T_cam_world);
+    std::copy(intrinsics.begin(), intrinsics.end(), compact.intr);
+    std::copy(std::begin(p.grid), std::end(p.grid), compact.grid);
+    const std::array<uint32_t, 3> brick_res = grid_->brick_resolution();
+    std::copy(brick_res.begin(), brick_res.end(), compact.bricks);
+    compact.bricks[3] = static_cast<uint32_t>(bricks);
+    compact.image[0] = width;
+    compact.image[1] = height;
 
     std::vector<const Buffer*> buffers{&depth_m, color ? color : &depth_m, brick_list_.get(), brick_count_.get()};
     for (const Buffer* b : grid_->tsdf_bindings()) buffers.push_back(b);
@@ -126,8 +138,9 @@ void TsdfVolume::record_integrate(CommandStream& stream, const Buffer& depth_m, 
     stream.dispatch_threads(*brick_mark_, {&depth_m, brick_marks_.get()}, &mark, sizeof(mark), (width + 1) / 2,
                             (height + 1) / 2);
     stream.barrier();
-    stream.dispatch_threads(*brick_compact_, {brick_marks_.get(), brick_list_.get(), brick_count_.get()}, &compact,
-                            sizeof(compact), compact.brick_count);
+    stream.dispatch_threads(*brick_compact_, {brick_marks_.get(), brick_list_.get(), brick_count_.get(), &depth_m,
+                                              &grid_->brick_flags()},
+                            &compact, sizeof(compact), compact.bricks[3]);
     stream.barrier();
     stream.dispatch(integrate_({grid_->slab_count(), flags}), buffers, &p, sizeof(p),
                     static_cast<uint32_t>(std::min(bricks, kIntegrateGroups)));

@@ -13,6 +13,7 @@ const uint STAT_POOL_FULL = 6u;      // claims refused because the pool was full
 const uint STAT_CLAIMS_FULL = 7u;    // claims dropped because the claims list (as long as the pool) was full
 const uint STAT_DEFERRED_FULL = 8u;  // requests dropped because a deferred list was full
 const uint STAT_SLOW_TILES = 9u;     // pixel blocks block_request hands to its claiming variant
+const uint STAT_VIEW_LISTED = 10u;   // of STAT_VISIBLE: blocks listed because the frame's free space reaches them
 const uint STAT_COUNT = 16u;
 
 #endif

@@ -2,18 +2,23 @@
 // sparse integration kernels. Include after camera.glsl and tsdf_voxel.glsl; the including kernel
 // defines `float depth_at(ivec2 px)` (metres, 0 = invalid) for its depth image.
 //
-// Rule: a voxel of a marked brick / visible block whose centre (camera point p_c, z > 0) projects
-// to a pixel (nearest) with valid depth and sdf = depth - z >= -truncation is averaged into the
-// running Curless–Levoy mean with tsdf_obs = min(sdf / truncation, 1): in the band
-// |sdf| <= truncation it is the truncated distance; in front of it +1 (free space is carved within
-// the bricks the band touches), but only into a voxel whose stored TSDF is >= FREE_SPACE_MIN_TSDF
-// (never observed voxels read +1). Colour is averaged only inside the band.
-// Why the gate: a voxel on the surface gets sdf = noise. Its observations beyond -truncation are
-// dropped (occluded); if those beyond +truncation were averaged in as +1, the two tails would not
-// cancel and the zero crossing would move behind the surface by a share of the noise (5-7 mm for
-// walls 3.5-4.5 m from a Kinect-class sensor at 4 cm truncation). Gated, both tails are dropped
-// near the surface, as the band-only rule did, while the voxels in front of the band (stored
-// values near +1) are still carved, which the raycast needs to find the surface.
+// Rule: a voxel of a listed brick / block (the bricks the band reaches and the stored ones the
+// frame's free space reaches, view_front.glsl) whose centre (camera point p_c, z > 0) projects to
+// a pixel (nearest) with valid depth and sdf = depth - z >= -truncation is averaged into the
+// running Curless-Levoy mean with tsdf_obs = min(sdf / truncation, 1): in the band
+// |sdf| <= truncation it is the truncated distance; in front of it +1 (free space), except that
+// near the band (truncation < sdf <= FREE_SPACE_GATE_TRUNCATIONS truncations) the +1 only goes
+// into a voxel whose stored TSDF is >= FREE_SPACE_MIN_TSDF (never observed voxels read +1).
+// Colour is averaged only inside the band.
+// Why the gate, and why only near the band: a voxel on the surface gets sdf = noise. Its
+// observations beyond -truncation are dropped (occluded); if those just beyond +truncation were
+// averaged in as +1, the two tails would not cancel and the zero crossing would move behind the
+// surface by a share of the noise (5-7 mm for walls 3.5-4.5 m from a Kinect-class sensor at 4 cm
+// truncation). Gated, both tails are dropped near the surface, while the voxels in front of the
+// band (stored values near +1) are still carved, which the raycast needs to find the surface.
+// Farther out the tail is negligible, so a +1 there is the measurement that the voxel is empty
+// now: a surface that has gone (an object moved or removed) loses weight at the running
+// average's rate and disappears, as in KinectFusion.
 // Reference: vkfusion.reference.tsdf.integrate
 #ifndef VKF_TSDF_UPDATE_GLSL
 #define VKF_TSDF_UPDATE_GLSL
@@ -24,7 +29,8 @@ const uint FLAG_COLOR = 2u;       // integrate colour
 // run time costs its code on every voxel whether it is on or not.
 layout(constant_id = 1) const uint INTEGRATE_FLAGS = 0u;
 const float COLOR_WEIGHT_SCALE = 8.0;  // the colour weight is stored in the alpha byte in 1/8 units
-const float FREE_SPACE_MIN_TSDF = 0.5;  // a +1 free-space observation only updates voxels at or above this
+const float FREE_SPACE_MIN_TSDF = 0.5;  // a +1 free-space observation near the band only updates voxels at or above this
+const float FREE_SPACE_GATE_TRUNCATIONS = 2.5;  // ... near the band: sdf up to this many truncations
 
 float depth_at(ivec2 px);
 
@@ -33,6 +39,7 @@ struct Observation {
     float sdf;    // depth - z_cam, metres
     float w_obs;  // weight of this observation (> 0)
     bool band;    // |sdf| <= truncation: colour is averaged too
+    bool gated;   // truncation < sdf <= FREE_SPACE_GATE_TRUNCATIONS truncations: the free-space gate applies
 };
 
 // |cos θ| / depth (1 for a fronto-parallel surface at 1 m on the optical axis), normal from
@@ -52,7 +59,7 @@ float cos_depth_weight(vec4 intr, ivec2 image, ivec2 px, float depth) {
 
 // The observation of the voxel at camera point p_c; false when the rule leaves the voxel alone.
 bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, out Observation o) {
-    o = Observation(ivec2(0), 0.0, 0.0, false);
+    o = Observation(ivec2(0), 0.0, 0.0, false, false);
     if (p_c.z <= 0.0) return false;
     o.px = ivec2(floor(project(intr, p_c) + 0.5));
     if (any(lessThan(o.px, ivec2(0))) || any(greaterThanEqual(o.px, image))) return false;
@@ -61,12 +68,13 @@ bool observe(vec3 p_c, vec4 intr, ivec2 image, float truncation_m, out Observati
     if (!(depth > 0.0) || o.sdf < -truncation_m) return false;
     o.w_obs = (INTEGRATE_FLAGS & FLAG_COS_DEPTH) != 0u ? cos_depth_weight(intr, image, o.px, depth) : 1.0;
     o.band = o.sdf <= truncation_m;
+    o.gated = !o.band && o.sdf <= FREE_SPACE_GATE_TRUNCATIONS * truncation_m;
     return o.w_obs > 0.0;
 }
 
 // The packed voxel after averaging in observation o (unchanged where the free-space gate says so).
 uint tsdf_update(uint voxel, Observation o, float truncation_m, float max_weight) {
-    if (!o.band && voxel_tsdf(voxel) < FREE_SPACE_MIN_TSDF) return voxel;
+    if (o.gated && voxel_tsdf(voxel) < FREE_SPACE_MIN_TSDF) return voxel;
     float w = voxel_weight(voxel, max_weight);
     float tsdf = (w * voxel_tsdf(voxel) + o.w_obs * min(o.sdf / truncation_m, 1.0)) / (w + o.w_obs);
     return pack_voxel(tsdf, min(w + o.w_obs, max_weight), max_weight);

@@ -51,7 +51,7 @@ def unbudgeted():
     for f in frames:
         before = vol.allocated_blocks
         fuse([f], intrinsics, vol)
-        most = max(most, vol.allocated_blocks - before, vol.native.last_stats.visible)
+        most = max(most, vol.allocated_blocks - before, vol.native.last_stats.visible - vol.native.last_stats.view_listed)
     return vol, most
 
 

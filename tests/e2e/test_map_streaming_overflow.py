@@ -5,9 +5,13 @@ The corridor walk of test_map_streaming on 1 cm voxels reaches up to about 5300 
 from one pose (the frustum to 3 m, less what is hidden behind the measured surface), while one
 frame's integration requests at most about 2700. A budget of 1.5 times the latter cannot hold the
 reach: nothing may come back ahead of such frames, the blocks the integration asks for come back
-folded into the blocks it allocates (absorb), and the map must equal the unbudgeted one up to the
-rounding of that fold. Through KinectFusion the fold happens between integration and the tracking
-raycast, and tracking must follow the unbudgeted run.
+folded into the blocks it allocates (absorb). The stored blocks the frame's free space reaches
+(forgetting, shaders/include/view_front.glsl) are carved only while they are on the device, so
+the map equals the unbudgeted one up to the rounding of the fold where both saw the same
+observations (the same weight), and otherwise only differs in the free space that host-held
+blocks missed: every block that holds a surface is kept, and the TSDF sign differs in few voxels.
+Through KinectFusion the fold happens between integration and the tracking raycast, and tracking
+must follow the unbudgeted run.
 """
 from __future__ import annotations
 
@@ -33,12 +37,13 @@ VOXEL_M = 0.01
 # its 16-bit rounding; colour channels by the 8-bit rounding of each fold. A band observation within
 # 1/65534 of a truncation of +1 is stored as +1 and then reads as free space, which the free-space
 # gate may keep out of a stored voxel below 0.5 where integration would have averaged it in (and
-# the voxel's later updates then differ too): such voxels (20 of 10 million here) are allowed up to
-# ODD_SHARE of the observed ones.
+# the voxel's later updates then differ too). Such voxels, and those whose free-space observations
+# were missed in host memory, differ in weight (11.7 % of the observed voxels of surface blocks),
+# and in TSDF sign in SIGN_SHARE of them at most (0.13 % measured).
 TSDF_TOL = 4.0 / 32767.0
 WEIGHT_TOL = 1e-3
 COLOR_TOL = 3
-ODD_SHARE = 1e-5
+SIGN_SHARE = 0.005
 
 
 @lru_cache(maxsize=1)
@@ -48,7 +53,7 @@ def unbudgeted():
     requested = 0
     for f in frames:
         fuse([f], intrinsics, vol)
-        requested = max(requested, vol.native.last_stats.visible)
+        requested = max(requested, vol.native.last_stats.visible - vol.native.last_stats.view_listed)
     return vol, requested
 
 
@@ -74,7 +79,7 @@ def test_some_views_reach_more_than_the_budget_holds():
     assert reach > 1.2 * capacity
 
 
-def test_a_view_bigger_than_the_budget_fuses_as_without_one_up_to_rounding():
+def test_a_view_bigger_than_the_budget_fuses_as_without_one_but_for_free_space():
     ref, _ = unbudgeted()
     vol, peaks = budgeted()
     s = vol.summary()
@@ -83,20 +88,21 @@ def test_a_view_bigger_than_the_budget_fuses_as_without_one_up_to_rounding():
     assert s["dropped_blocks"] == 0 and s["swap_conflicts"] == 0
     keys = ref.all_block_keys()
     t_ref, c_ref = ref.blocks(keys)
-    observed = np.any(t_ref >> 16, axis=1)
+    tsdf_ref, w_ref = unpack_voxels(t_ref, ref.max_weight)
+    surface = np.any((w_ref > 0) & (tsdf_ref < 1.0), axis=1)  # blocks holding more than free space
     mine = vol.all_block_keys()
     assert len(np.unique(mine, axis=0)) == len(mine)
-    assert set(map(tuple, mine)) >= set(map(tuple, keys[observed]))
-    t, c = vol.blocks(keys[observed])
-    tsdf_ref, w_ref = unpack_voxels(t_ref[observed], ref.max_weight)
+    assert set(map(tuple, mine)) >= set(map(tuple, keys[surface]))
+    t, c = vol.blocks(keys[surface])
+    tsdf_ref, w_ref, c_ref = tsdf_ref[surface], w_ref[surface], c_ref[surface]
     tsdf, w = unpack_voxels(t, vol.max_weight)
     seen = w_ref > 0
-    odd = np.abs(w - w_ref) > WEIGHT_TOL
-    assert odd.sum() <= ODD_SHARE * seen.sum()
-    same = seen & ~odd
+    assert (seen & (np.sign(tsdf) != np.sign(tsdf_ref))).sum() <= SIGN_SHARE * seen.sum()
+    same = seen & (np.abs(w - w_ref) <= WEIGHT_TOL)
+    assert same.sum() > 0.8 * seen.sum()
     assert np.abs(tsdf - tsdf_ref)[same].max() <= TSDF_TOL
     rgb = lambda packed: packed.view(np.uint8).reshape(*packed.shape, 4)[..., :3].astype(int)  # noqa: E731
-    assert np.abs(rgb(c) - rgb(c_ref[observed]))[same].max() <= COLOR_TOL
+    assert np.abs(rgb(c) - rgb(c_ref))[same].max() <= COLOR_TOL
 
 
 def _track(config):
@@ -109,7 +115,7 @@ def _track(config):
 def test_tracking_with_an_overflowing_budget_follows_the_unbudgeted_run():
     config = FusionConfig(voxel_size_m=0.005)
     ref, T_ref, _ = _track(config)
-    requested = ref.volume.native.last_stats.visible
+    requested = ref.volume.native.last_stats.visible - ref.volume.native.last_stats.view_listed
     m = ref.volume.native.map
     budget_mb = (m.fixed_bytes + max(3 * requested // 2, 1024) * m.slot_bytes) / 2**20
     fusion, T, results = _track(config.with_(map_budget_mb=budget_mb))

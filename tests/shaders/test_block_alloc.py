@@ -55,13 +55,16 @@ def test_allocation_matches_reference_over_frames(ctx, size):
         T = np.eye(4)
         T[:3, 3] = (0.05 * frame, -0.03 * frame, 0.02 * frame)
         intr, depth, T = _frame(*size, seed=frame + size[0], T=T)
+        before = _keys(vol)
         vol.integrate(depth, intr, T)
         marked = ref.visible_blocks(depth, intr, T, VOXEL, vol.truncation_m)
         union.add(marked)
         stats = vol.native.last_stats
         assert stats.pool_full == 0 and stats.claims_full == 0 and stats.deferred_full == 0 and stats.deferred_left == 0
-        listed = len(marked.sure) <= stats.visible <= len(marked.maybe)  # each visible block listed once
-        assert listed, (stats.visible, len(marked.sure), len(marked.maybe))
+        listed = ref.listed_blocks(before, depth, intr, T, VOXEL, vol.truncation_m)
+        # each visible block listed once, and the stored ones in front of the surface with them
+        assert len(listed.sure) <= stats.visible <= len(listed.maybe), (stats.visible, len(listed.sure))
+        assert stats.view_listed <= len(before) and stats.visible - stats.view_listed <= len(marked.maybe)
         _check_allocation(vol, union)
     assert vol.allocated_blocks == len(_keys(vol)) > 0
 

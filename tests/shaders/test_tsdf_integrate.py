@@ -44,6 +44,8 @@ def _compare(vol, s, before_t, before_w, weighting="constant"):
     needed = ref.brick_linear_index(ref.bricks_of(r.updated & ~r.ambiguous))
     assert np.isin(needed, listed).all()  # the brick marking is conservative
     marked = ref.mark_bricks(s["depth"], s["intr"], s["T"], s["origin"], s["voxel"], vol.truncation_m, w.shape)
+    marked = ref.listed_bricks(marked, np.argwhere(ref.brick_occupancy(before_w)), s["depth"], s["intr"], s["T"],
+                               s["origin"], s["voxel"])
     linear = lambda b: np.sort(b[:, 0] + B[0] * (b[:, 1] + B[1] * b[:, 2]))  # noqa: E731
     B = ref.brick_resolution(w.shape)
     assert np.isin(linear(marked.sure), listed).all() and np.isin(listed, linear(marked.maybe)).all()

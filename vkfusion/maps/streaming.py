@@ -253,7 +253,9 @@ def merge_blocks(tsdf_a: np.ndarray, color_a: Optional[np.ndarray], tsdf_b: np.n
     in alpha, or None) as one: a, the stored version, with b, observations made since, folded in as
     tsdf_update.glsl would have: per voxel the weighted mean TSDF, the summed weight (capped), and
     the colour's weighted mean; a free-space +1 in b leaves a voxel of a below
-    FREE_SPACE_MIN_TSDF as it was."""
+    FREE_SPACE_MIN_TSDF as it was (b cannot tell a +1 near the band, which the gate of
+    tsdf_update.glsl holds back, from one farther out, which it lets in: the stored surface is
+    forgotten from the next frame on, once the block is on the device)."""
     from ..reference.tsdf import COLOR_WEIGHT_SCALE, FREE_SPACE_MIN_TSDF
     from ..voxel_grid import pack_voxels, unpack_voxels
 

@@ -4,7 +4,8 @@ sparse_raycast.comp, sparse_mc_*.comp; storage in shaders/include/block_map.glsl
 The sparse map is the dense map's rule on the infinite world grid: world voxel v has its centre at
 (v + 0.5) * voxel_size_m, block b = floor(v / 8) holds voxels 8 b .. 8 b + 7. A frame allocates and
 lists (visible) every block `vkfusion.reference.tsdf.mark_bricks` marks on that grid (origin at
-the world origin, no bounds), integrates the listed blocks with the dense rule, and everything
+the world origin, no bounds) and every allocated block in front of the measured surface
+(`vkfusion.reference.tsdf.view_front`), integrates the listed blocks with the dense rule, and everything
 else (raycast, render, marching cubes) sees unallocated blocks as unobserved voxels. So each
 reference here turns the blocks into a dense box (`to_dense`) and applies the dense reference.
 A map is held as a dict {block (bx, by, bz): (tsdf (8, 8, 8) float32, weight (8, 8, 8) float32)}
@@ -73,6 +74,16 @@ def visible_blocks(depth_m: np.ndarray, intr: Intrinsics, T_world_cam: np.ndarra
     return ref_tsdf.mark_bricks(depth_m, intr, T_world_cam, (0.0, 0.0, 0.0), voxel_size_m, truncation_m, None)
 
 
+def listed_blocks(blocks, depth_m: np.ndarray, intr: Intrinsics, T_world_cam: np.ndarray, voxel_size_m: float,
+                  truncation_m: float) -> ref_tsdf.MarkedBricks:
+    """The blocks one integration lists (block_list.comp): those it allocates (`visible_blocks`)
+    and the allocated ones (`blocks`: keys of the map before it) in front of the measured
+    surface (vkfusion.reference.tsdf.view_front)."""
+    marked = visible_blocks(depth_m, intr, T_world_cam, voxel_size_m, truncation_m)
+    stored = np.asarray(list(blocks), np.int64).reshape(-1, 3)
+    return ref_tsdf.listed_bricks(marked, stored, depth_m, intr, T_world_cam, (0.0, 0.0, 0.0), voxel_size_m)
+
+
 def bounding_blocks(blocks) -> tuple[np.ndarray, tuple[int, int, int]]:
     """(first block (3,), shape in blocks) of the box holding every listed block."""
     b = np.asarray(list(blocks), np.int64).reshape(-1, 3)
@@ -108,11 +119,15 @@ def allocated_mask(blocks, first_block: np.ndarray, shape_blocks) -> np.ndarray:
 def integrate(blocks: Blocks, depth_m: np.ndarray, intr: Intrinsics, T_world_cam: np.ndarray, voxel_size_m: float,
               truncation_m: float, max_weight: float, weighting: str = "constant"):
     """One sparse integration -> (new blocks dict, ambiguous dict {block: (8, 8, 8) bool},
-    visible MarkedBricks). The sure-visible blocks are allocated (new ones start empty) and
-    integrated with the dense rule; blocks only maybe visible are ambiguous throughout."""
+    visible MarkedBricks). The sure-visible blocks are allocated (new ones start empty) and they
+    and the allocated blocks in front of the measured surface (`listed_blocks`) are integrated with
+    the dense rule; blocks only maybe visible or maybe listed are ambiguous throughout."""
     vis = visible_blocks(depth_m, intr, T_world_cam, voxel_size_m, truncation_m)
+    stored = np.asarray(list(blocks), np.int64).reshape(-1, 3)
+    listed = ref_tsdf.listed_bricks(vis, stored, depth_m, intr, T_world_cam, (0.0, 0.0, 0.0), voxel_size_m)
     maybe = {tuple(b) for b in vis.maybe}
     sure = {tuple(b) for b in vis.sure}
+    listed_sure, listed_maybe = {tuple(b) for b in listed.sure}, {tuple(b) for b in listed.maybe}
     every = set(blocks) | maybe
     if not every:
         return dict(blocks), {}, vis
@@ -122,8 +137,8 @@ def integrate(blocks: Blocks, depth_m: np.ndarray, intr: Intrinsics, T_world_cam
     origin = first * BLOCK * voxel_size_m
     rel = lambda s: np.asarray(sorted(s), np.int64).reshape(-1, 3) - first  # noqa: E731
     r = ref_tsdf.integrate(t, w, depth_m, intr, T_world_cam, origin, voxel_size_m, truncation_m, max_weight,
-                           weighting, bricks=ref_tsdf.MarkedBricks(rel(sure), rel(maybe)))
-    ambiguous_mask = r.ambiguous | ref_tsdf.brick_mask(rel(maybe - sure), t.shape)
+                           weighting, bricks=ref_tsdf.MarkedBricks(rel(listed_sure), rel(listed_maybe)))
+    ambiguous_mask = r.ambiguous | ref_tsdf.brick_mask(rel((maybe - sure) | (listed_maybe - listed_sure)), t.shape)
     out, amb = {}, {}
     for b in set(blocks) | sure:
         sl = tuple(slice(int(a), int(a) + BLOCK) for a in (np.asarray(b) - first) * BLOCK)

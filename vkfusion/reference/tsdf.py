@@ -1,15 +1,16 @@
 """numpy reference of TSDF integration (shaders/tsdf_integrate.comp, tsdf_brick_mark.comp,
-tsdf_brick_compact.comp, shaders/include/tsdf_update.glsl) and of the brick occupancy flags
-(shaders/include/tsdf_voxel.glsl).
+tsdf_brick_compact.comp, shaders/include/tsdf_update.glsl, view_front.glsl) and of the brick
+occupancy flags (shaders/include/tsdf_voxel.glsl).
 
 Voxel arrays are (X, Y, Z) indexed [i, j, k]; voxel (i, j, k) has its centre at
 origin_m + (i + 0.5, j + 0.5, k + 0.5) * voxel_size_m. Geometry is evaluated in float64.
 
-The integration rule (both maps): a frame marks the bricks (8^3 voxels) its truncation band can
-reach (`mark_bricks`, conservative); every voxel of a marked brick whose centre projects to a
-valid pixel with sdf = depth - z_cam >= -truncation is averaged with tsdf_obs =
-min(sdf / truncation, 1) (free space in front of the surface is carved, within marked bricks);
-colour only where |sdf| <= truncation.
+The integration rule (both maps): a frame lists the bricks (8^3 voxels) its truncation band can
+reach (`mark_bricks`, conservative) and the stored bricks its free space reaches (`view_front`);
+every voxel of a listed brick whose centre projects to a valid pixel with sdf = depth - z_cam >=
+-truncation is averaged with tsdf_obs = min(sdf / truncation, 1), except that near the band
+(truncation < sdf <= FREE_SPACE_GATE_TRUNCATIONS truncations) the +1 only goes into voxels whose
+stored TSDF is at least FREE_SPACE_MIN_TSDF; colour only where |sdf| <= truncation.
 """
 from __future__ import annotations
 
@@ -23,7 +24,8 @@ from ..se3 import inverse
 COLOR_WEIGHT_SCALE = 8.0  # colour weight is stored in the alpha byte in units of 1/8
 AMBIGUOUS_PIXEL = 1e-3  # projections this close to a pixel boundary may round either way on the GPU
 AMBIGUOUS_METRES = 1e-5  # sdf this close to -truncation or +truncation may fall either side
-FREE_SPACE_MIN_TSDF = 0.5  # a +1 free-space observation only updates voxels whose TSDF is at or above this
+FREE_SPACE_MIN_TSDF = 0.5  # a +1 free-space observation near the band only updates voxels whose TSDF is at or above this
+FREE_SPACE_GATE_TRUNCATIONS = 2.5  # ... near the band: sdf up to this many truncations
 AMBIGUOUS_TSDF = 1e-4  # stored TSDF this close to FREE_SPACE_MIN_TSDF may fall either side (snorm16)
 PIXEL_MARGIN = 0.51  # brick marking: pieces are dilated by this many pixels (tsdf_brick_mark.comp)
 VOXEL_MARGIN = 0.01  # ... and their world boxes by this many voxels
@@ -160,6 +162,52 @@ def brick_mask(bricks: np.ndarray, resolution) -> np.ndarray:
     return full[:resolution[0], :resolution[1], :resolution[2]]
 
 
+def view_front(centres_c: np.ndarray, radius_m: float, depth_m: np.ndarray, intr: Intrinsics
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Which boxes (centres (N, 3) in the camera frame, half diagonal radius_m) lie partly in
+    front of the measured surface (shaders/include/view_front.glsl): the centre has z > 0, its
+    nearest pixel lies within h = floor(fx r / z) pixels of the image, and the largest valid
+    depth d of that pixel clamped to the image and of the four pixels h // 2 from it along x and y
+    (clamped) has z - r < d.
+    -> (in_front (N,) bool, ambiguous (N,) bool: float32 rounding may decide otherwise)."""
+    H, W = depth_m.shape
+    c = np.asarray(centres_c, np.float64).reshape(-1, 3)
+    z = c[:, 2]
+    safe_z = np.where(z > 0, z, 1.0)
+    u = intr.fx * c[:, 0] / safe_z + intr.cx
+    v = intr.fy * c[:, 1] / safe_z + intr.cy
+    ui, vi = np.floor(u + 0.5), np.floor(v + 0.5)
+    h_real = np.minimum(intr.fx * radius_m / safe_z, 65536.0)
+    h = np.floor(h_real)
+    inside = (z > 0) & (ui >= -h) & (ui < W + h) & (vi >= -h) & (vi < H + h)
+    ui = np.clip(np.nan_to_num(ui), 0, W - 1).astype(np.int64)
+    vi = np.clip(np.nan_to_num(vi), 0, H - 1).astype(np.int64)
+    half = h.astype(np.int64) // 2
+    d = np.where(depth_m > 0, depth_m, 0.0).astype(np.float64)
+    best = d[vi, ui]
+    for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        best = np.maximum(best, d[np.clip(vi + dy * half, 0, H - 1), np.clip(ui + dx * half, 0, W - 1)])
+    in_front = inside & (best > 0) & (z - radius_m < best)
+    near = lambda x: np.abs(x + 0.5 - np.round(x + 0.5)) < AMBIGUOUS_PIXEL  # noqa: E731
+    ambiguous = near(u) | near(v) | (np.abs(h_real - np.round(h_real)) < AMBIGUOUS_PIXEL) | (np.abs(z) < 1e-6)
+    ambiguous |= inside & (best > 0) & (np.abs(z - radius_m - best) < AMBIGUOUS_METRES)
+    return in_front, ambiguous & (z > -1e-6)
+
+
+def listed_bricks(marked: MarkedBricks, stored: np.ndarray, depth_m: np.ndarray, intr: Intrinsics,
+                  T_world_cam: np.ndarray, origin_m, voxel_size_m: float) -> MarkedBricks:
+    """The bricks one integration visits: the marked ones and the stored ones ((N, 3) brick
+    coordinates of occupied bricks / allocated blocks, origin_m their grid's corner) that
+    `view_front` finds in front of the measured surface (sure / maybe as MarkedBricks)."""
+    stored = np.asarray(stored, np.int64).reshape(-1, 3)
+    side = BRICK_SIZE * voxel_size_m
+    T_cw = inverse(np.asarray(T_world_cam, np.float64))
+    centres = (stored + 0.5) * side + np.asarray(origin_m, np.float64)
+    front, ambiguous = view_front(centres @ T_cw[:3, :3].T + T_cw[:3, 3], 0.5 * np.sqrt(3.0) * side, depth_m, intr)
+    union = lambda *a: np.unique(np.concatenate([np.asarray(x, np.int64).reshape(-1, 3) for x in a]), axis=0)  # noqa: E731
+    return MarkedBricks(union(marked.sure, stored[front & ~ambiguous]), union(marked.maybe, stored[front | ambiguous]))
+
+
 def voxel_centres(resolution, origin_m, voxel_size_m) -> np.ndarray:
     """(X, Y, Z, 3) float64 world centres of every voxel."""
     axes = [(np.arange(n) + 0.5) * voxel_size_m + o for n, o in zip(resolution, origin_m)]
@@ -221,16 +269,19 @@ def integrate(
     bricks: Optional[MarkedBricks] = None,
 ) -> IntegrateResult:
     """One projective integration (unquantised) of a dense volume under the module's rule:
-    voxels of the marked bricks (`bricks`, default `mark_bricks` of this volume) with sdf =
-    depth(nearest pixel) - z_cam >= -truncation_m are averaged with tsdf_obs =
-    min(sdf / truncation_m, 1), except that a free-space observation (sdf > truncation_m, +1) is
-    left out where the stored TSDF is below FREE_SPACE_MIN_TSDF (see shaders/include/tsdf_update.glsl
-    for why). Colour (0..255 floats, weight capped at min(max_weight, 255 / 8))
+    voxels of the listed bricks (`bricks`, default `listed_bricks` of this volume: the marked
+    ones and the occupied ones in front of the surface) with sdf = depth(nearest pixel) - z_cam >=
+    -truncation_m are averaged with tsdf_obs = min(sdf / truncation_m, 1), except that a
+    free-space observation near the band (truncation_m < sdf <= FREE_SPACE_GATE_TRUNCATIONS
+    truncations, +1) is left out where the stored TSDF is below FREE_SPACE_MIN_TSDF (see
+    shaders/include/tsdf_update.glsl for why). Colour (0..255 floats, weight capped at min(max_weight, 255 / 8))
     is averaged into the voxels with |sdf| <= truncation_m. `updated` in the result marks the
     voxels the rule changed; `ambiguous` those where float32 rounding (pixel choice, band edge,
     brick marking) may decide differently on the GPU."""
     if bricks is None:
-        bricks = mark_bricks(depth_m, intr, T_world_cam, origin_m, voxel_size_m, truncation_m, tsdf.shape)
+        marked = mark_bricks(depth_m, intr, T_world_cam, origin_m, voxel_size_m, truncation_m, tsdf.shape)
+        occupied = np.argwhere(brick_occupancy(weight))
+        bricks = listed_bricks(marked, occupied, depth_m, intr, T_world_cam, origin_m, voxel_size_m)
     p_c = voxel_centres(tsdf.shape, origin_m, voxel_size_m) @ inverse(T_world_cam)[:3, :3].T
     p_c += inverse(T_world_cam)[:3, 3]
     inside, vi, ui, ambiguous = _project(p_c, intr, depth_m)
@@ -241,11 +292,14 @@ def integrate(
     observed = inside & (d > 0) & (w_obs > 0)
     band = observed & (np.abs(sdf) <= truncation_m)
     sure, maybe = brick_mask(bricks.sure, tsdf.shape), brick_mask(bricks.maybe, tsdf.shape)
-    front = observed & (sdf > truncation_m) & (tsdf >= FREE_SPACE_MIN_TSDF)
+    gate_m = FREE_SPACE_GATE_TRUNCATIONS * truncation_m
+    gated = observed & (sdf > truncation_m) & (sdf <= gate_m)
+    front = (gated & (tsdf >= FREE_SPACE_MIN_TSDF)) | (observed & (sdf > gate_m))
     update = band | (front & sure)
     ambiguous |= inside & (d > 0) & (np.abs(np.abs(sdf) - truncation_m) < AMBIGUOUS_METRES)
+    ambiguous |= inside & (d > 0) & (np.abs(sdf - gate_m) < AMBIGUOUS_METRES)
     ambiguous |= front & maybe & ~sure
-    ambiguous |= observed & (sdf > truncation_m) & (np.abs(tsdf - FREE_SPACE_MIN_TSDF) < AMBIGUOUS_TSDF)
+    ambiguous |= gated & (np.abs(tsdf - FREE_SPACE_MIN_TSDF) < AMBIGUOUS_TSDF)
     w = weight.astype(np.float64)
     t_obs = np.minimum(sdf / truncation_m, 1.0)
     new_t = np.where(update, (w * tsdf + w_obs * t_obs) / np.where(update, w + w_obs, 1.0), tsdf)
