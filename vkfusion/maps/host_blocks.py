@@ -3,8 +3,9 @@
 Rows of numpy arrays keyed by block coordinate: keys (N, 3) int32, packed voxels (N, 512) uint32
 (vkfusion.voxel_grid layout, local voxel index x + 8 (y + 8 z)) and, for a map with colour,
 packed colours (N, 512) uint32. Rows freed by `take` are reused; the arrays double when full, so
-host memory follows the observed surface. Block coordinates must lie within +-2^20 (packed into
-one int64 per key for the lookups).
+host memory follows the observed surface. A hash from each packed key to its row finds a block in
+O(1), so `put`, `get`, `take`, `contains` and `len` cost what the blocks they touch cost, not what
+the store holds. Block coordinates must lie within +-2^20 (packed into one int64 per key).
 """
 from __future__ import annotations
 
@@ -50,10 +51,10 @@ class HostBlocks:
         self._packed = np.zeros(0, np.int64)
         self._live = np.zeros(0, bool)
         self._free: list[int] = []
-        self._index: Optional[tuple[np.ndarray, np.ndarray]] = None  # sorted packed keys, their rows
+        self._rows: dict[int, int] = {}  # packed key -> row of every held block
 
     def __len__(self) -> int:
-        return int(self._live.sum())
+        return len(self._rows)
 
     @property
     def nbytes(self) -> int:
@@ -62,16 +63,13 @@ class HostBlocks:
         return int(sum(a.nbytes for a in arrays))
 
     def keys(self) -> np.ndarray:
-        """(N, 3) int32 coordinates of the blocks held."""
+        """(N, 3) int32 coordinates of the blocks held (scans the store: for whole-map work)."""
         return self._keys[self._live]
 
     def _lookup(self, packed: np.ndarray) -> np.ndarray:
         """Rows of the packed keys, -1 where not held."""
-        if self._index is None:
-            rows = np.flatnonzero(self._live)
-            order = np.argsort(self._packed[rows], kind="stable")
-            self._index = (self._packed[rows][order], rows[order])
-        return find_rows(*self._index, packed)
+        get = self._rows.get
+        return np.fromiter((get(k, -1) for k in packed.tolist()), np.int64, len(packed))
 
     def contains(self, keys: np.ndarray) -> np.ndarray:
         """(N,) bool: which of the (N, 3) block coordinates are held."""
@@ -109,7 +107,7 @@ class HostBlocks:
             self._rgb[rows] = color
         self._packed[rows] = packed
         self._live[rows] = True
-        self._index = None
+        self._rows.update(zip(packed.tolist(), rows.tolist()))
 
     def get(self, keys: np.ndarray) -> tuple[np.ndarray, Optional[np.ndarray]]:
         """(tsdf (N, 512), color (N, 512) or None) of held blocks (KeyError when one is not)."""
@@ -125,8 +123,9 @@ class HostBlocks:
             raise KeyError("HostBlocks.take: a block is not held")
         out = self._tsdf[rows].copy(), (self._rgb[rows].copy() if self.color else None)
         self._live[rows] = False
-        self._free.extend(int(r) for r in rows)
-        self._index = None
+        self._free.extend(rows.tolist())
+        for k in self._packed[rows].tolist():
+            del self._rows[k]
         return out
 
     def clear(self) -> None:
