@@ -16,10 +16,10 @@ import numpy as np
 
 from .noise import NoiseModel
 from .primitives import Box
+from .render import Render, render
 from .scene import RoomScene, default_objects
 from .sequence import MIN_CLEARANCE_M, SyntheticSequence
 from .trajectory import look_at
-from .render import Render, render
 
 CHAIR_CENTRE_M = (0.95, -0.55, 0.39)  # on the floor (sunk 1 cm), clear of the default objects
 CHAIR_HALF_M = (0.225, 0.225, 0.40)
