@@ -6,8 +6,8 @@
 // blocks it newly reached.
 // Bindings: 0 last_frame (uint[capacity]), 1 visible (uint[capacity]: listed slots, written),
 //   2 stats (uint[16]: STAT_USED slots; STAT_VISIBLE listed and STAT_VIEW_LISTED those of the free
-//   space, counted), 3 keys (ivec4[capacity]:
-//   block coordinates), 4 depth_m (float[W*H], metres, 0 = invalid).
+//   space, counted), 3 keys (ivec4[capacity]: block coordinates), 4 depth_m (float[W*H], metres,
+//   0 = invalid).
 // Push constants: mat4 T_cam_world; vec4 intr (fx, fy, cx, cy); vec4 geom (voxel_m, 0, 0, 0);
 //   uvec4 image_frame (W, H, frame, 0) (112 bytes).
 // Local size: 64; the workgroups loop over the slots with a grid stride, one atomicAdd per listed
@@ -41,19 +41,18 @@ float depth_at(ivec2 px) { return depth_m[uint(px.y) * pc.image_frame.x + uint(p
 
 void main() {
     uint requested = 2u * pc.image_frame.z;
-    float side = BLOCK_SIDE * pc.geom.x, radius = 0.5 * sqrt(3.0) * side;
+    float side = BLOCK_SIDE * pc.geom.x;
     ivec2 image = ivec2(pc.image_frame.xy);
     uint count = stats[STAT_USED];
     uint stride = gl_NumWorkGroups.x * gl_WorkGroupSize.x;
     for (uint slot = gl_GlobalInvocationID.x; slot < count; slot += stride) {
         uint last = last_frame[slot];
-        if (last > requested) continue;
-        if (last < requested) {
-            vec3 c_c = transform_point(pc.T_cam_world, (vec3(block_keys[slot].xyz) + 0.5) * side);
-            if (!view_front(c_c, radius, pc.intr, image)) continue;
-        }
+        bool stored = last < requested;  // not requested by the band this frame
+        if (last > requested ||
+            (stored && !cube_view_front(pc.T_cam_world, vec3(block_keys[slot].xyz) * side, side, pc.intr, image)))
+            continue;
         last_frame[slot] = requested + 1u;
         visible[atomicAdd(stats[STAT_VISIBLE], 1u)] = slot;
-        if (last < requested) atomicAdd(stats[STAT_VIEW_LISTED], 1u);
+        if (stored) atomicAdd(stats[STAT_VIEW_LISTED], 1u);
     }
 }

@@ -43,8 +43,7 @@ void main() {
         if (brick_flag[b] == 0u) return;
         uvec3 i = uvec3(b % pc.bricks.x, (b / pc.bricks.x) % pc.bricks.y, b / (pc.bricks.x * pc.bricks.y));
         float side = BRICK_SIDE * pc.grid.w;
-        vec3 c_c = transform_point(pc.T_cam_world, pc.grid.xyz + (vec3(i) + 0.5) * side);
-        if (!view_front(c_c, 0.5 * sqrt(3.0) * side, pc.intr, ivec2(pc.image.xy))) return;
+        if (!cube_view_front(pc.T_cam_world, pc.grid.xyz + vec3(i) * side, side, pc.intr, ivec2(pc.image.xy))) return;
     }
     list[atomicAdd(count, 1u)] = b;
 }

@@ -31,4 +31,10 @@ bool view_front(vec3 c_c, float radius_m, vec4 intr, ivec2 image) {
     return d > 0.0 && c_c.z - radius_m < d;
 }
 
+// view_front for the cube of side side_m whose lowest world corner is lo_m.
+bool cube_view_front(mat4 T_cam_world, vec3 lo_m, float side_m, vec4 intr, ivec2 image) {
+    vec3 c_c = transform_point(T_cam_world, lo_m + 0.5 * side_m);
+    return view_front(c_c, 0.5 * sqrt(3.0) * side_m, intr, image);
+}
+
 #endif

@@ -162,6 +162,12 @@ def brick_mask(bricks: np.ndarray, resolution) -> np.ndarray:
     return full[:resolution[0], :resolution[1], :resolution[2]]
 
 
+def _near_rounding(x: np.ndarray) -> np.ndarray:
+    """Pixel coordinates this close to a rounding boundary (floor(x + 0.5)) may round either way
+    on the GPU."""
+    return np.abs(x + 0.5 - np.round(x + 0.5)) < AMBIGUOUS_PIXEL
+
+
 def view_front(centres_c: np.ndarray, radius_m: float, depth_m: np.ndarray, intr: Intrinsics
                ) -> tuple[np.ndarray, np.ndarray]:
     """Which boxes (centres (N, 3) in the camera frame, half diagonal radius_m) lie partly in
@@ -188,8 +194,7 @@ def view_front(centres_c: np.ndarray, radius_m: float, depth_m: np.ndarray, intr
     for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         best = np.maximum(best, d[np.clip(vi + dy * half, 0, H - 1), np.clip(ui + dx * half, 0, W - 1)])
     in_front = inside & (best > 0) & (z - radius_m < best)
-    near = lambda x: np.abs(x + 0.5 - np.round(x + 0.5)) < AMBIGUOUS_PIXEL  # noqa: E731
-    ambiguous = near(u) | near(v) | (np.abs(h_real - np.round(h_real)) < AMBIGUOUS_PIXEL) | (np.abs(z) < 1e-6)
+    ambiguous = _near_rounding(u) | _near_rounding(v) | _near_rounding(h_real - 0.5) | (np.abs(z) < 1e-6)
     ambiguous |= inside & (best > 0) & (np.abs(z - radius_m - best) < AMBIGUOUS_METRES)
     return in_front, ambiguous & (z > -1e-6)
 
@@ -247,8 +252,7 @@ def _project(p_c: np.ndarray, intr: Intrinsics, depth_m: np.ndarray):
     inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
     ui = np.where(inside, ui, 0).astype(np.int64)
     vi = np.where(inside, vi, 0).astype(np.int64)
-    near_edge = lambda x: np.abs(x + 0.5 - np.round(x + 0.5)) < AMBIGUOUS_PIXEL  # noqa: E731
-    ambiguous = near_edge(u) | near_edge(v) | (np.abs(z) < 1e-6)
+    ambiguous = _near_rounding(u) | _near_rounding(v) | (np.abs(z) < 1e-6)
     return inside, vi, ui, ambiguous
 
 
